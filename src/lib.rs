@@ -1,0 +1,14 @@
+//! svquad: a software-in-the-loop simulator of a structure-varying quadrotor.
+//!
+//! The library holds the deterministic core — plant ([`model`]), control laws ([`control`]),
+//! parameters ([`params`]) — and the headless scenario runner ([`scenario`]).
+
+pub mod app;
+pub mod cli;
+pub mod control;
+pub mod mavlink;
+pub mod model;
+pub mod params;
+pub mod sim;
+pub mod transport;
+pub mod vehicle;

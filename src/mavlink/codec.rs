@@ -1,0 +1,292 @@
+//! Bytes to frames and frames to bytes.
+//!
+//! Inbound bytes are CRC-checked and framed by mavlink-core, then decoded against the svquad
+//! dialect. COMMAND_LONG and COMMAND_INT whose command id (or frame) the dialect does not know
+//! cannot be decoded into typed messages, but must still be answered, so their few fixed
+//! fields are read from the payload directly. Outbound messages are MAVLink 2 frames.
+
+use super::dialect::mavlink_core::{
+    self, MAVLinkMessageRaw, MavHeader, MavlinkReader, MavlinkVersion, Message,
+    error::MessageReadError,
+};
+use super::dialect::num_traits::FromPrimitive;
+use super::dialect::{MavCmd, MavMessage, MavResult};
+use std::io::Read;
+
+/// Message ids read directly from the payload when typed decoding fails.
+const COMMAND_INT_ID: u32 = 75;
+const COMMAND_LONG_ID: u32 = 76;
+const COMMAND_ACK_ID: u32 = 77;
+
+/// One decoded inbound frame.
+// Nearly every frame is a `Message`; boxing it would cost an allocation per frame.
+#[allow(clippy::large_enum_variant)]
+#[derive(Debug, Clone)]
+pub enum Frame {
+    /// A message of the dialect.
+    Message {
+        /// Sender and sequence.
+        header: MavHeader,
+        /// Wire version of the frame.
+        version: MavlinkVersion,
+        /// The message.
+        msg: MavMessage,
+    },
+    /// A COMMAND_LONG or COMMAND_INT that could not be decoded (unknown command id or frame).
+    UndecodableCommand {
+        /// Sender and sequence.
+        header: MavHeader,
+        /// The raw command id.
+        command: u16,
+        /// Addressed system.
+        target_system: u8,
+        /// Addressed component.
+        target_component: u8,
+        /// True when the dialect knows the command id (so the fault is another field).
+        known_command: bool,
+    },
+    /// A CRC-valid frame of a known message whose payload does not decode.
+    Malformed {
+        /// Message id.
+        msg_id: u32,
+    },
+}
+
+/// A byte queue that mavlink-core's reader pulls from.
+#[derive(Default)]
+struct Feed {
+    bytes: Vec<u8>,
+    pos: usize,
+}
+
+impl Read for Feed {
+    fn read(&mut self, buf: &mut [u8]) -> std::io::Result<usize> {
+        let n = (self.bytes.len() - self.pos).min(buf.len());
+        buf[..n].copy_from_slice(&self.bytes[self.pos..self.pos + n]);
+        self.pos += n;
+        if self.pos == self.bytes.len() {
+            self.bytes.clear();
+            self.pos = 0;
+        }
+        Ok(n)
+    }
+}
+
+/// Frames MAVLink from a byte stream that arrives in arbitrary pieces.
+pub struct Decoder {
+    reader: MavlinkReader<Feed>,
+}
+
+impl Default for Decoder {
+    fn default() -> Self {
+        Decoder::new()
+    }
+}
+
+impl Decoder {
+    /// A decoder with nothing buffered.
+    pub fn new() -> Decoder {
+        Decoder {
+            reader: MavlinkReader::with_capacity(4096, Feed::default()),
+        }
+    }
+
+    /// Appends received bytes.
+    pub fn push(&mut self, bytes: &[u8]) {
+        self.reader.get_mut().bytes.extend_from_slice(bytes);
+    }
+
+    /// The next complete frame, or None when more bytes are needed. Garbage and frames with a
+    /// bad CRC or an unknown message id are skipped by the framer.
+    pub fn next_frame(&mut self) -> Option<Frame> {
+        loop {
+            match self.reader.read_any_raw_message::<MavMessage>() {
+                Ok(raw) => return Some(decode(&raw)),
+                Err(MessageReadError::Io(_)) => return None,
+                // The framer reports unparseable candidates; keep looking.
+                Err(MessageReadError::Parse(_)) => continue,
+            }
+        }
+    }
+}
+
+fn decode(raw: &MAVLinkMessageRaw) -> Frame {
+    let header = MavHeader {
+        system_id: raw.system_id(),
+        component_id: raw.component_id(),
+        sequence: raw.sequence(),
+    };
+    let id = raw.message_id();
+    match MavMessage::parse(raw.version(), id, raw.payload()) {
+        Ok(msg) => Frame::Message {
+            header,
+            version: raw.version(),
+            msg,
+        },
+        Err(_) if id == COMMAND_LONG_ID || id == COMMAND_INT_ID => {
+            // Both messages keep command, target_system, target_component at bytes 28..32
+            // (after their 28 bytes of 4-byte fields); MAVLink 2 trims trailing zeros.
+            let mut p = [0u8; 35];
+            let n = raw.payload().len().min(p.len());
+            p[..n].copy_from_slice(&raw.payload()[..n]);
+            let command = u16::from_le_bytes([p[28], p[29]]);
+            Frame::UndecodableCommand {
+                header,
+                command,
+                target_system: p[30],
+                target_component: p[31],
+                known_command: MavCmd::from_u16(command).is_some(),
+            }
+        }
+        Err(_) => Frame::Malformed { msg_id: id },
+    }
+}
+
+/// Encodes `msg` as a MAVLink 2 frame from `header`, appending to `out`.
+pub fn encode(out: &mut Vec<u8>, header: MavHeader, msg: &MavMessage) {
+    // Writing into a Vec cannot fail.
+    let _ = mavlink_core::write_v2_msg(out, header, msg);
+}
+
+/// Encodes a COMMAND_ACK for a command id the dialect does not know, appending to `out`.
+pub fn encode_raw_command_ack(
+    out: &mut Vec<u8>,
+    header: MavHeader,
+    command: u16,
+    result: MavResult,
+    target_system: u8,
+    target_component: u8,
+) {
+    // Payload in wire order: command u16, result u8, progress u8, result_param2 i32,
+    // target_system u8, target_component u8.
+    let mut payload = [0u8; 10];
+    payload[0..2].copy_from_slice(&command.to_le_bytes());
+    payload[2] = result as u8;
+    payload[8] = target_system;
+    payload[9] = target_component;
+    let mut len = payload.len();
+    while len > 1 && payload[len - 1] == 0 {
+        len -= 1;
+    }
+    let start = out.len();
+    out.extend_from_slice(&[
+        mavlink_core::MAV_STX_V2,
+        len as u8,
+        0,
+        0,
+        header.sequence,
+        header.system_id as u8,
+        header.component_id,
+        COMMAND_ACK_ID as u8,
+        0,
+        0,
+    ]);
+    out.extend_from_slice(&payload[..len]);
+    let crc = mavlink_core::calculate_crc(&out[start + 1..], MavMessage::extra_crc(COMMAND_ACK_ID));
+    out.extend_from_slice(&crc.to_le_bytes());
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::mavlink::dialect::HEARTBEAT_DATA;
+
+    fn header() -> MavHeader {
+        MavHeader {
+            system_id: 1,
+            component_id: 1,
+            sequence: 7,
+        }
+    }
+
+    fn heartbeat_frame() -> Vec<u8> {
+        let mut b = Vec::new();
+        encode(
+            &mut b,
+            header(),
+            &MavMessage::HEARTBEAT(HEARTBEAT_DATA::default()),
+        );
+        b
+    }
+
+    fn count_frames(d: &mut Decoder, bytes: &[u8], chunk: usize) -> usize {
+        let mut seen = 0;
+        for c in bytes.chunks(chunk) {
+            d.push(c);
+            while let Some(f) = d.next_frame() {
+                assert!(matches!(
+                    f,
+                    Frame::Message {
+                        msg: MavMessage::HEARTBEAT(_),
+                        ..
+                    }
+                ));
+                seen += 1;
+            }
+        }
+        seen
+    }
+
+    #[test]
+    fn frames_split_across_pushes_and_between_garbage_decode() {
+        // Garbage, including a short false start marker, between two frames.
+        let mut bytes = vec![0x55, 0x13, 0xfd, 0x01, 0x02];
+        bytes.extend(heartbeat_frame());
+        bytes.extend_from_slice(&[0x00, 0xfd, 0x00, 0x07]);
+        bytes.extend(heartbeat_frame());
+        assert_eq!(count_frames(&mut Decoder::new(), &bytes, 5), 2);
+    }
+
+    #[test]
+    fn a_false_long_frame_start_resyncs_once_enough_bytes_arrive() {
+        // A MAVLink 1 marker announcing a 253-byte payload swallows what follows until the
+        // candidate is complete and fails its CRC; framing then resumes inside it.
+        let mut bytes = vec![0xfe, 0xfd];
+        for _ in 0..30 {
+            bytes.extend(heartbeat_frame());
+        }
+        let seen = count_frames(&mut Decoder::new(), &bytes, 7);
+        assert!((28..=30).contains(&seen), "{seen}");
+    }
+
+    #[test]
+    fn a_corrupted_crc_is_dropped() {
+        let mut bytes = Vec::new();
+        encode(
+            &mut bytes,
+            header(),
+            &MavMessage::HEARTBEAT(HEARTBEAT_DATA::default()),
+        );
+        let last = bytes.len() - 1;
+        bytes[last] ^= 0xff;
+        let mut d = Decoder::new();
+        d.push(&bytes);
+        assert!(d.next_frame().is_none());
+    }
+
+    #[test]
+    fn the_raw_ack_decodes_as_a_command_ack() {
+        let mut bytes = Vec::new();
+        encode_raw_command_ack(
+            &mut bytes,
+            header(),
+            16,
+            MavResult::MAV_RESULT_UNSUPPORTED,
+            255,
+            190,
+        );
+        let mut d = Decoder::new();
+        d.push(&bytes);
+        match d.next_frame() {
+            Some(Frame::Message {
+                msg: MavMessage::COMMAND_ACK(a),
+                ..
+            }) => {
+                assert_eq!(a.command, MavCmd::MAV_CMD_NAV_WAYPOINT);
+                assert_eq!(a.result, MavResult::MAV_RESULT_UNSUPPORTED);
+                assert_eq!((a.target_system, a.target_component), (255, 190));
+            }
+            other => panic!("{other:?}"),
+        }
+    }
+}

@@ -1,0 +1,408 @@
+//! The command microservice: COMMAND_LONG and COMMAND_INT in, exactly one COMMAND_ACK out.
+//!
+//! Vehicle commands become [`vehicle::Command`]s; requests for messages and rates are answered
+//! here. NaN parameters mean "use the default" (PX4 convention).
+
+use super::dialect::*;
+use super::mission;
+use super::mode;
+use super::param;
+use super::telemetry::{self, MissionSummary, Schedule, stream_index};
+use crate::control::PlateMode as DomainPlateMode;
+use crate::vehicle::{Autopilot, Command, Outcome, TargetPoint, geo::GeoPoint};
+
+/// PX4's magic number that forces arming or disarming.
+const FORCE_MAGIC: f32 = 21196.0;
+/// QGroundControl's force-arm value.
+const FORCE_ARM_MAGIC: f32 = 2989.0;
+
+/// A command from either message, with its location fields decoded.
+#[derive(Clone, Debug)]
+pub struct Request {
+    /// The command.
+    pub command: MavCmd,
+    /// param1 … param4.
+    pub p: [f32; 4],
+    /// param7 / z.
+    pub p7: f32,
+    /// Latitude and longitude, degrees, when the command carries a location (None = unset).
+    pub lat_lon: Option<(f64, f64)>,
+    /// The altitude's reference: true when relative to home.
+    pub alt_relative: bool,
+}
+
+impl Request {
+    /// From COMMAND_LONG: location in degrees, altitude AMSL.
+    pub fn from_long(c: &COMMAND_LONG_DATA) -> Request {
+        let (lat, lon) = (f64::from(c.param5), f64::from(c.param6));
+        Request {
+            command: c.command,
+            p: [c.param1, c.param2, c.param3, c.param4],
+            p7: c.param7,
+            lat_lon: (lat.is_finite() && lon.is_finite()).then_some((lat, lon)),
+            alt_relative: false,
+        }
+    }
+
+    /// From COMMAND_INT: location in degE7 (INT32_MAX = unset), altitude per frame.
+    pub fn from_int(c: &COMMAND_INT_DATA) -> Request {
+        let unset = c.x == i32::MAX || c.y == i32::MAX;
+        Request {
+            command: c.command,
+            p: [c.param1, c.param2, c.param3, c.param4],
+            p7: c.z,
+            lat_lon: (!unset).then(|| (f64::from(c.x) * 1e-7, f64::from(c.y) * 1e-7)),
+            alt_relative: matches!(
+                c.frame,
+                MavFrame::MAV_FRAME_GLOBAL_RELATIVE_ALT
+                    | MavFrame::MAV_FRAME_GLOBAL_RELATIVE_ALT_INT
+                    | MavFrame::MAV_FRAME_GLOBAL_TERRAIN_ALT
+                    | MavFrame::MAV_FRAME_GLOBAL_TERRAIN_ALT_INT
+            ),
+        }
+    }
+
+    /// The target altitude AMSL, if given.
+    fn alt_amsl(&self, ap: &Autopilot) -> Option<f64> {
+        let z = f64::from(self.p7);
+        z.is_finite().then(|| {
+            if self.alt_relative {
+                ap.home().alt_amsl_m + z
+            } else {
+                z
+            }
+        })
+    }
+}
+
+/// What a command may touch.
+pub struct Context<'a> {
+    /// The autopilot.
+    pub ap: &'a mut Autopilot,
+    /// The schedule of the link the command came on.
+    pub schedule: &'a mut Schedule,
+    /// The parameter service.
+    pub params: &'a mut param::Service,
+    /// The mission summary for MISSION_CURRENT.
+    pub summary: &'a MissionSummary,
+}
+
+fn opt(v: f32) -> Option<f64> {
+    v.is_finite().then_some(f64::from(v))
+}
+
+fn result_of(o: Outcome) -> MavResult {
+    match o {
+        Outcome::Accepted => MavResult::MAV_RESULT_ACCEPTED,
+        Outcome::Denied(_) => MavResult::MAV_RESULT_DENIED,
+        Outcome::TemporarilyRejected(_) => MavResult::MAV_RESULT_TEMPORARILY_REJECTED,
+        Outcome::Failed(_) => MavResult::MAV_RESULT_FAILED,
+        Outcome::Unsupported => MavResult::MAV_RESULT_UNSUPPORTED,
+    }
+}
+
+/// Runs `req`; returns the ACK result and any messages to send after the ACK.
+pub fn run(ctx: &mut Context<'_>, req: &Request) -> (MavResult, Vec<MavMessage>) {
+    use MavCmd::*;
+    let p = req.p;
+    let vehicle =
+        |ctx: &mut Context<'_>, cmd: Command| (result_of(ctx.ap.command(cmd)), Vec::new());
+    match req.command {
+        MAV_CMD_COMPONENT_ARM_DISARM => {
+            let force = p[1] == FORCE_MAGIC || p[1] == FORCE_ARM_MAGIC;
+            if p[0] == 1.0 {
+                vehicle(ctx, Command::Arm { force })
+            } else if p[0] == 0.0 {
+                vehicle(
+                    ctx,
+                    Command::Disarm {
+                        force: p[1] == FORCE_MAGIC,
+                    },
+                )
+            } else {
+                (MavResult::MAV_RESULT_DENIED, Vec::new())
+            }
+        }
+        MAV_CMD_NAV_TAKEOFF => {
+            let alt = if f64::from(req.p7).is_finite() {
+                req.alt_amsl(ctx.ap)
+            } else {
+                None
+            };
+            vehicle(
+                ctx,
+                Command::Takeoff {
+                    alt_amsl_m: alt,
+                    yaw_rad: opt(p[3]).map(f64::to_radians),
+                },
+            )
+        }
+        MAV_CMD_NAV_LAND => vehicle(
+            ctx,
+            Command::Land {
+                yaw_rad: opt(p[3]).map(f64::to_radians),
+            },
+        ),
+        MAV_CMD_NAV_RETURN_TO_LAUNCH => vehicle(ctx, Command::ReturnToLaunch),
+        MAV_CMD_DO_SET_MODE => {
+            let base = p[0];
+            if !base.is_finite() || (base as u32) & 1 == 0 {
+                return (MavResult::MAV_RESULT_DENIED, Vec::new());
+            }
+            let (main, sub) = (p[1], p[2]);
+            let valid = |v: f32| v.is_finite() && (0.0..=255.0).contains(&v);
+            let sub = if valid(sub) { sub as u8 } else { 0 };
+            match valid(main)
+                .then(|| mode::from_px4(main as u8, sub))
+                .flatten()
+            {
+                Some(m) => vehicle(ctx, Command::SetMode(m)),
+                None => (MavResult::MAV_RESULT_DENIED, Vec::new()),
+            }
+        }
+        MAV_CMD_DO_REPOSITION => {
+            let target = TargetPoint {
+                lat_deg: req.lat_lon.map(|l| l.0),
+                lon_deg: req.lat_lon.map(|l| l.1),
+                alt_amsl_m: req.alt_amsl(ctx.ap),
+            };
+            let speed = opt(p[0]).filter(|s| *s > 0.0);
+            vehicle(
+                ctx,
+                Command::Reposition {
+                    target,
+                    speed_mps: speed,
+                    yaw_rad: opt(p[3]),
+                },
+            )
+        }
+        MAV_CMD_DO_CHANGE_SPEED => {
+            let speed = p[1];
+            if speed.is_finite() && speed > 0.0 {
+                vehicle(
+                    ctx,
+                    Command::ChangeSpeed {
+                        speed_mps: Some(f64::from(speed)),
+                    },
+                )
+            } else if speed == -2.0 {
+                vehicle(ctx, Command::ChangeSpeed { speed_mps: None })
+            } else if speed == -1.0 {
+                (MavResult::MAV_RESULT_ACCEPTED, Vec::new())
+            } else {
+                (MavResult::MAV_RESULT_DENIED, Vec::new())
+            }
+        }
+        MAV_CMD_DO_SET_HOME => {
+            let use_current = p[0] == 1.0;
+            let point = match (req.lat_lon, req.alt_amsl(ctx.ap)) {
+                (Some((lat, lon)), Some(alt)) => GeoPoint {
+                    lat_deg: lat,
+                    lon_deg: lon,
+                    alt_amsl_m: alt,
+                },
+                _ if use_current => ctx.ap.home(),
+                _ => return (MavResult::MAV_RESULT_DENIED, Vec::new()),
+            };
+            vehicle(ctx, Command::SetHome { use_current, point })
+        }
+        MAV_CMD_DO_SET_PLATES => {
+            let mode = if p[2].is_nan() {
+                None
+            } else {
+                match p[2] {
+                    0.0 => Some(DomainPlateMode::Manual),
+                    1.0 => Some(DomainPlateMode::Assist),
+                    2.0 => Some(DomainPlateMode::Locked),
+                    other => {
+                        let text = format!("Plates denied: {other} is not a plate mode");
+                        return (result_of(ctx.ap.refuse(text)), Vec::new());
+                    }
+                }
+            };
+            // NaN keeps a setpoint; infinities are refused by the autopilot.
+            let keep_or = |v: f32| (!v.is_nan()).then_some(f64::from(v));
+            vehicle(
+                ctx,
+                Command::SetPlates {
+                    ep1_m: keep_or(p[0]),
+                    ep2_m: keep_or(p[1]),
+                    mode,
+                },
+            )
+        }
+        MAV_CMD_DO_FLIGHTTERMINATION => {
+            if p[0] >= 0.5 {
+                vehicle(ctx, Command::Disarm { force: true })
+            } else {
+                (MavResult::MAV_RESULT_ACCEPTED, Vec::new())
+            }
+        }
+        MAV_CMD_REQUEST_MESSAGE => request_message(ctx, p[0], p[1]),
+        MAV_CMD_SET_MESSAGE_INTERVAL => set_interval(ctx, p[0], p[1]),
+        MAV_CMD_GET_MESSAGE_INTERVAL => {
+            let id = p[0];
+            match valid_id(id).and_then(stream_index) {
+                Some(i) => {
+                    let us = ctx
+                        .schedule
+                        .interval(i)
+                        .map_or(-1, |s| (s * 1e6).round() as i32);
+                    (
+                        MavResult::MAV_RESULT_ACCEPTED,
+                        vec![MavMessage::MESSAGE_INTERVAL(MESSAGE_INTERVAL_DATA {
+                            interval_us: us,
+                            message_id: id as u16,
+                        })],
+                    )
+                }
+                None => (
+                    MavResult::MAV_RESULT_ACCEPTED,
+                    vec![MavMessage::MESSAGE_INTERVAL(MESSAGE_INTERVAL_DATA {
+                        interval_us: 0,
+                        message_id: if id.is_finite() { id as u16 } else { 0 },
+                    })],
+                ),
+            }
+        }
+        MAV_CMD_GET_HOME_POSITION => (
+            MavResult::MAV_RESULT_ACCEPTED,
+            vec![telemetry::home_position(ctx.ap)],
+        ),
+        MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES => {
+            (MavResult::MAV_RESULT_ACCEPTED, vec![autopilot_version()])
+        }
+        MAV_CMD_PREFLIGHT_STORAGE => param::storage_command(ctx, p[0]),
+        MAV_CMD_MISSION_START | MAV_CMD_DO_SET_MISSION_CURRENT | MAV_CMD_DO_PAUSE_CONTINUE => {
+            mission::command(ctx, req)
+        }
+        _ => (MavResult::MAV_RESULT_UNSUPPORTED, Vec::new()),
+    }
+}
+
+fn valid_id(v: f32) -> Option<u32> {
+    ((0.0..16_777_216.0).contains(&v) && v.fract() == 0.0).then_some(v as u32)
+}
+
+fn request_message(ctx: &mut Context<'_>, id: f32, p2: f32) -> (MavResult, Vec<MavMessage>) {
+    let Some(id) = valid_id(id) else {
+        return (MavResult::MAV_RESULT_DENIED, Vec::new());
+    };
+    match id {
+        148 => (MavResult::MAV_RESULT_ACCEPTED, vec![autopilot_version()]),
+        435 => available_modes(p2),
+        _ => match telemetry::message(id, ctx.ap, ctx.summary) {
+            Some(m) => (MavResult::MAV_RESULT_ACCEPTED, vec![m]),
+            None => (MavResult::MAV_RESULT_UNSUPPORTED, Vec::new()),
+        },
+    }
+}
+
+fn set_interval(ctx: &mut Context<'_>, id: f32, interval_us: f32) -> (MavResult, Vec<MavMessage>) {
+    let now = ctx.ap.time_s();
+    let Some(index) = valid_id(id).and_then(stream_index) else {
+        return (MavResult::MAV_RESULT_UNSUPPORTED, Vec::new());
+    };
+    if !interval_us.is_finite() {
+        return (MavResult::MAV_RESULT_DENIED, Vec::new());
+    }
+    match interval_us {
+        -1.0 => ctx.schedule.set_interval(index, None, now),
+        0.0 => ctx.schedule.set_default(index, now),
+        // Faster than the physics step cannot be honoured; slower than an hour is off.
+        v if v > 0.0 => {
+            let s = (f64::from(v) * 1e-6).clamp(1e-3, 3600.0);
+            ctx.schedule.set_interval(index, Some(s), now);
+        }
+        _ => return (MavResult::MAV_RESULT_DENIED, Vec::new()),
+    }
+    (MavResult::MAV_RESULT_ACCEPTED, Vec::new())
+}
+
+/// REQUEST_DATA_STREAM (MAVProxy, ArduPilot-style GCSs): sets the rate of a stream group.
+pub fn request_data_stream(schedule: &mut Schedule, r: &REQUEST_DATA_STREAM_DATA, now_s: f64) {
+    use MavDataStream::*;
+    let ids: &[u32] = match r.req_stream_id {
+        MAV_DATA_STREAM_ALL => &[
+            1, 2, 24, 30, 31, 32, 33, 36, 42, 74, 141, 147, 242, 245, 53100,
+        ],
+        MAV_DATA_STREAM_RAW_SENSORS => &[105],
+        MAV_DATA_STREAM_EXTENDED_STATUS => &[1, 24, 42, 147, 245],
+        MAV_DATA_STREAM_RC_CHANNELS => &[36, 65],
+        MAV_DATA_STREAM_POSITION => &[32, 33],
+        MAV_DATA_STREAM_EXTRA1 => &[30, 31, 53100],
+        MAV_DATA_STREAM_EXTRA2 => &[74],
+        MAV_DATA_STREAM_EXTRA3 => &[2, 141, 242],
+        _ => &[],
+    };
+    for id in ids {
+        if let Some(i) = stream_index(*id) {
+            if r.start_stop == 0 || r.req_message_rate == 0 {
+                schedule.set_interval(i, None, now_s);
+            } else {
+                schedule.set_interval(i, Some(1.0 / f64::from(r.req_message_rate)), now_s);
+            }
+        }
+    }
+}
+
+/// AUTOPILOT_VERSION with the capabilities clients look for.
+pub fn autopilot_version() -> MavMessage {
+    let caps = MavProtocolCapability::MAV_PROTOCOL_CAPABILITY_MISSION_INT
+        | MavProtocolCapability::MAV_PROTOCOL_CAPABILITY_COMMAND_INT
+        | MavProtocolCapability::MAV_PROTOCOL_CAPABILITY_PARAM_ENCODE_BYTEWISE
+        | MavProtocolCapability::MAV_PROTOCOL_CAPABILITY_SET_POSITION_TARGET_LOCAL_NED
+        | MavProtocolCapability::MAV_PROTOCOL_CAPABILITY_SET_POSITION_TARGET_GLOBAL_INT
+        | MavProtocolCapability::MAV_PROTOCOL_CAPABILITY_SET_ATTITUDE_TARGET
+        | MavProtocolCapability::MAV_PROTOCOL_CAPABILITY_MISSION_FENCE
+        | MavProtocolCapability::MAV_PROTOCOL_CAPABILITY_MISSION_RALLY
+        | MavProtocolCapability::MAV_PROTOCOL_CAPABILITY_MAVLINK2;
+    // Version 1.15.0, type OFFICIAL (255): QGroundControl's PX4 plugin wants at least 1.4.1.
+    let sw = (1u32 << 24) | (15 << 16) | 255;
+    let mut custom = [0u8; 8];
+    custom.copy_from_slice(b"svquad\0\0");
+    MavMessage::AUTOPILOT_VERSION(AUTOPILOT_VERSION_DATA {
+        capabilities: caps,
+        uid: 0x5351_5541_4400_0001,
+        flight_sw_version: sw,
+        middleware_sw_version: sw,
+        os_sw_version: 0,
+        board_version: 0,
+        vendor_id: 0,
+        product_id: 0,
+        flight_custom_version: custom,
+        middleware_custom_version: [0; 8],
+        os_custom_version: [0; 8],
+        uid2: [0; 18],
+    })
+}
+
+/// AVAILABLE_MODES: one mode (`index` 1…n) or all of them (`index` 0).
+fn available_modes(index: f32) -> (MavResult, Vec<MavMessage>) {
+    let n = mode::SELECTABLE.len();
+    let one = |i: usize| {
+        let m = mode::SELECTABLE[i];
+        let name = m.name();
+        let mut bytes = [0u8; 35];
+        bytes[..name.len()].copy_from_slice(name.as_bytes());
+        MavMessage::AVAILABLE_MODES(AVAILABLE_MODES_DATA {
+            custom_mode: mode::px4_custom_mode(m),
+            properties: MavModeProperty::empty(),
+            number_modes: n as u8,
+            mode_index: (i + 1) as u8,
+            standard_mode: telemetry::standard_mode(m),
+            mode_name: bytes.into(),
+        })
+    };
+    if !index.is_finite() || index < 0.0 {
+        return (MavResult::MAV_RESULT_DENIED, Vec::new());
+    }
+    let i = index as usize;
+    if i == 0 {
+        (MavResult::MAV_RESULT_ACCEPTED, (0..n).map(one).collect())
+    } else if i <= n {
+        (MavResult::MAV_RESULT_ACCEPTED, vec![one(i - 1)])
+    } else {
+        (MavResult::MAV_RESULT_DENIED, Vec::new())
+    }
+}

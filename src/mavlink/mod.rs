@@ -1,0 +1,452 @@
+//! The MAVLink face of one vehicle: microservices that translate between MAVLink and the
+//! autopilot's domain types.
+//!
+//! A [`Node`] is sans-IO: frames come in through [`Node::handle`] with the link they arrived
+//! on, and everything to send collects in an outbox that the transport drains. Time is the
+//! simulation's. One file per microservice; wire units are converted here and nowhere else.
+
+// Clients still send the legacy messages (SET_MODE, REQUEST_DATA_STREAM, PING, …) that
+// MAVLink marks deprecated; answering them is the point.
+#![allow(deprecated)]
+
+pub mod codec;
+mod command;
+pub mod dialect;
+mod ftp;
+mod mission;
+pub mod mode;
+mod offboard;
+mod param;
+mod plates;
+pub mod telemetry;
+
+use crate::params::ParamSet;
+use crate::vehicle::{Autopilot, LandedState, geo::GeoPoint};
+use codec::Frame;
+use dialect::mavlink_core::{MavHeader, Message};
+use dialect::*;
+use telemetry::{MissionSummary, Schedule};
+
+/// Index of a link of this node (one per socket or server).
+pub type LinkId = usize;
+
+/// Where an outgoing message goes.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Dest {
+    /// Every link.
+    All,
+    /// One link.
+    Link(LinkId),
+}
+
+/// An outgoing message with where it goes and whether it may be dropped under load.
+#[derive(Clone, Debug)]
+pub struct Queued {
+    /// Destination.
+    pub dest: Dest,
+    /// What to send.
+    pub item: Outgoing,
+    /// A reply or event that must not be dropped (telemetry may be).
+    pub reliable: bool,
+}
+
+/// An outgoing message.
+// Nearly everything sent is a `Msg`; boxing it would cost an allocation per message.
+#[allow(clippy::large_enum_variant)]
+#[derive(Clone, Debug)]
+pub enum Outgoing {
+    /// A message of the dialect.
+    Msg(MavMessage),
+    /// An ACK for a command id the dialect does not know.
+    RawAck {
+        /// Command id.
+        command: u16,
+        /// Result.
+        result: MavResult,
+        /// Requester.
+        target_system: u8,
+        /// Requester.
+        target_component: u8,
+    },
+}
+
+/// How a vehicle node is set up.
+#[derive(Clone, Debug)]
+pub struct NodeConfig {
+    /// MAVLink system id.
+    pub sysid: u8,
+    /// Parameters at start.
+    pub params: ParamSet,
+    /// Home (and the local frame's origin).
+    pub home: GeoPoint,
+    /// Heading at start, rad.
+    pub home_yaw_rad: f64,
+    /// Unix time at boot, µs, for SYSTEM_TIME (the only wall-clock value, given from outside).
+    pub unix_start_us: u64,
+}
+
+/// Per-link state.
+#[derive(Clone, Debug, Default)]
+struct Link {
+    schedule: Schedule,
+    params: param::ListStream,
+}
+
+/// Counters of what was refused, for diagnostics.
+#[derive(Clone, Debug, Default, PartialEq, Eq)]
+pub struct Counters {
+    /// Frames addressed to another system or component.
+    pub not_for_us: u64,
+    /// Frames that did not decode.
+    pub malformed: u64,
+    /// Commands answered.
+    pub commands: u64,
+}
+
+/// One vehicle as a MAVLink autopilot.
+pub struct Node {
+    sysid: u8,
+    ap: Autopilot,
+    links: Vec<Link>,
+    out: Vec<Queued>,
+    params: param::Service,
+    mission: mission::Service,
+    last_landed: LandedState,
+    unix_start_us: u64,
+    counters: Counters,
+    statustext_id: u16,
+}
+
+/// The autopilot's component id.
+pub const COMPID: u8 = 1;
+
+impl Node {
+    /// A node for a vehicle set up by `cfg`, with no links yet.
+    pub fn new(cfg: NodeConfig) -> Node {
+        let ap = Autopilot::new(cfg.params, cfg.home, cfg.home_yaw_rad);
+        Node {
+            sysid: cfg.sysid,
+            last_landed: ap.landed_state(),
+            ap,
+            links: Vec::new(),
+            out: Vec::new(),
+            params: param::Service::default(),
+            mission: mission::Service::default(),
+            unix_start_us: cfg.unix_start_us,
+            counters: Counters::default(),
+            statustext_id: 0,
+        }
+    }
+
+    /// Adds a link and returns its id.
+    pub fn add_link(&mut self) -> LinkId {
+        self.links.push(Link::default());
+        self.links.len() - 1
+    }
+
+    /// The system id.
+    pub fn sysid(&self) -> u8 {
+        self.sysid
+    }
+
+    /// The autopilot.
+    pub fn autopilot(&self) -> &Autopilot {
+        &self.ap
+    }
+
+    /// What was refused so far.
+    pub fn counters(&self) -> &Counters {
+        &self.counters
+    }
+
+    /// The header of the next outgoing frame from this vehicle (the sequence is per link and
+    /// filled in by the transport).
+    pub fn header(&self) -> MavHeader {
+        MavHeader {
+            system_id: u32::from(self.sysid),
+            component_id: COMPID,
+            sequence: 0,
+        }
+    }
+
+    /// Takes everything queued for sending.
+    pub fn drain(&mut self) -> std::vec::Drain<'_, Queued> {
+        self.out.drain(..)
+    }
+
+    /// Queues a reply or event (never dropped).
+    fn send(&mut self, dest: Dest, msg: MavMessage) {
+        self.out.push(Queued {
+            dest,
+            item: Outgoing::Msg(msg),
+            reliable: true,
+        });
+    }
+
+    /// Queues a telemetry message (may be dropped when a link is congested).
+    fn stream(&mut self, dest: Dest, msg: MavMessage) {
+        self.out.push(Queued {
+            dest,
+            item: Outgoing::Msg(msg),
+            reliable: false,
+        });
+    }
+
+    fn mission_summary(&self) -> MissionSummary {
+        let mut s = self.mission.summary();
+        s.unix_start_us = self.unix_start_us;
+        s
+    }
+
+    /// True when a message addressed to (`sys`, `comp`) is for this vehicle's autopilot.
+    fn for_us(&self, sys: u8, comp: u8) -> bool {
+        (sys == 0 || sys == self.sysid) && (comp == 0 || comp == COMPID)
+    }
+
+    /// Handles one inbound frame from link `link`.
+    pub fn handle(&mut self, link: LinkId, frame: Frame) {
+        if link >= self.links.len() {
+            return;
+        }
+        match frame {
+            Frame::Message { header, msg, .. } => self.handle_message(link, header, msg),
+            Frame::UndecodableCommand {
+                header,
+                command,
+                target_system,
+                target_component,
+                known_command,
+            } => {
+                if !self.for_us(target_system, target_component) {
+                    self.counters.not_for_us += 1;
+                    return;
+                }
+                self.counters.commands += 1;
+                self.out.push(Queued {
+                    dest: Dest::Link(link),
+                    item: Outgoing::RawAck {
+                        command,
+                        result: if known_command {
+                            MavResult::MAV_RESULT_DENIED
+                        } else {
+                            MavResult::MAV_RESULT_UNSUPPORTED
+                        },
+                        target_system: header.system_id as u8,
+                        target_component: header.component_id,
+                    },
+                    reliable: true,
+                });
+            }
+            Frame::Malformed { .. } => self.counters.malformed += 1,
+        }
+    }
+
+    fn handle_message(&mut self, link: LinkId, header: MavHeader, msg: MavMessage) {
+        let from = (header.system_id as u8, header.component_id);
+        // Messages addressed to someone else are not ours to act on.
+        if let (Some(ts), tc) = (msg.target_system_id(), msg.target_component_id())
+            && !self.for_us(ts, tc.unwrap_or(0))
+        {
+            self.counters.not_for_us += 1;
+            return;
+        }
+        match msg {
+            MavMessage::HEARTBEAT(hb) => {
+                if hb.mavtype == MavType::MAV_TYPE_GCS {
+                    self.ap.gcs_heartbeat();
+                }
+            }
+            MavMessage::COMMAND_LONG(c) => {
+                self.counters.commands += 1;
+                let cmd = command::Request::from_long(&c);
+                self.run_command(link, from, cmd);
+            }
+            MavMessage::COMMAND_INT(c) => {
+                self.counters.commands += 1;
+                let cmd = command::Request::from_int(&c);
+                self.run_command(link, from, cmd);
+            }
+            MavMessage::SET_MODE(m) => self.set_mode_message(&m),
+            MavMessage::MANUAL_CONTROL(m) => offboard::manual_control(&mut self.ap, &m),
+            MavMessage::SET_POSITION_TARGET_LOCAL_NED(m) => {
+                let r = offboard::local_ned(&mut self.ap, &m);
+                self.report(r);
+            }
+            MavMessage::SET_POSITION_TARGET_GLOBAL_INT(m) => {
+                let r = offboard::global_int(&mut self.ap, &m);
+                self.report(r);
+            }
+            MavMessage::SET_ATTITUDE_TARGET(m) => {
+                let r = offboard::attitude(&mut self.ap, &m);
+                self.report(r);
+            }
+            MavMessage::PLATE_SETPOINT(m) => {
+                plates::setpoint(&mut self.ap, &m);
+                self.flush_events();
+            }
+            MavMessage::REQUEST_DATA_STREAM(r) => {
+                let now = self.ap.time_s();
+                command::request_data_stream(&mut self.links[link].schedule, &r, now);
+            }
+            MavMessage::PING(p) if p.target_system == 0 => {
+                self.send(
+                    Dest::Link(link),
+                    MavMessage::PING(PING_DATA {
+                        time_usec: p.time_usec,
+                        seq: p.seq,
+                        target_system: from.0,
+                        target_component: from.1,
+                    }),
+                );
+            }
+            MavMessage::TIMESYNC(t) if t.tc1 == 0 => {
+                let now_ns = (self.ap.time_s() * 1e9) as i64;
+                self.send(
+                    Dest::Link(link),
+                    MavMessage::TIMESYNC(TIMESYNC_DATA {
+                        tc1: now_ns,
+                        ts1: t.ts1,
+                        target_system: from.0,
+                        target_component: from.1,
+                    }),
+                );
+            }
+            MavMessage::FILE_TRANSFER_PROTOCOL(f) => {
+                let reply = ftp::nak(&f, from);
+                self.send(Dest::Link(link), reply);
+            }
+            MavMessage::PARAM_REQUEST_LIST(_) => {
+                self.links[link].params.start();
+            }
+            MavMessage::PARAM_REQUEST_READ(r) => {
+                let replies = self.params.read(&self.ap, &r, from);
+                for m in replies {
+                    self.send(Dest::Link(link), m);
+                }
+            }
+            MavMessage::PARAM_SET(p) => {
+                let (dest_all, link_only) = self.params.set(&mut self.ap, &p, from);
+                for m in link_only {
+                    self.send(Dest::Link(link), m);
+                }
+                for m in dest_all {
+                    self.send(Dest::All, m);
+                }
+                self.flush_events();
+            }
+            other => {
+                if let Some(replies) = self.mission.handle(&mut self.ap, &other, from) {
+                    for m in replies {
+                        self.send(Dest::Link(link), m);
+                    }
+                }
+            }
+        }
+    }
+
+    /// Queues a STATUSTEXT (chunked when long) for every link.
+    fn say(&mut self, severity: crate::vehicle::Severity, text: &str) {
+        self.statustext_id = self.statustext_id.wrapping_add(1).max(1);
+        for m in telemetry::statustext(severity, text, self.statustext_id) {
+            self.send(Dest::All, m);
+        }
+    }
+
+    fn report(&mut self, r: Result<(), String>) {
+        if let Err(e) = r {
+            self.say(
+                crate::vehicle::Severity::Warning,
+                &format!("Setpoint ignored: {e}"),
+            );
+        }
+    }
+
+    fn set_mode_message(&mut self, m: &SET_MODE_DATA) {
+        if !m
+            .base_mode
+            .contains(MavModeFlag::MAV_MODE_FLAG_CUSTOM_MODE_ENABLED)
+        {
+            return;
+        }
+        match mode::from_custom_mode(m.custom_mode) {
+            Some(mode) => {
+                self.ap.command(crate::vehicle::Command::SetMode(mode));
+            }
+            None => self.say(
+                crate::vehicle::Severity::Critical,
+                &format!("Unknown mode 0x{:08x}", m.custom_mode),
+            ),
+        }
+        self.flush_events();
+    }
+
+    fn run_command(&mut self, link: LinkId, from: (u8, u8), req: command::Request) {
+        let summary = self.mission_summary();
+        let mut ctx = command::Context {
+            ap: &mut self.ap,
+            schedule: &mut self.links[link].schedule,
+            params: &mut self.params,
+            summary: &summary,
+        };
+        let (result, extra) = command::run(&mut ctx, &req);
+        let ack = MavMessage::COMMAND_ACK(COMMAND_ACK_DATA {
+            command: req.command,
+            result,
+            progress: 0,
+            result_param2: 0,
+            target_system: from.0,
+            target_component: from.1,
+        });
+        self.send(Dest::Link(link), ack);
+        for m in extra {
+            self.send(Dest::Link(link), m);
+        }
+        self.flush_events();
+    }
+
+    /// Moves the autopilot's status events into the outbox as STATUSTEXT.
+    fn flush_events(&mut self) {
+        for e in self.ap.take_events() {
+            self.say(e.severity, &e.text);
+        }
+    }
+
+    /// Applies a parameter set (e.g. loaded from storage) as if set one by one.
+    pub fn set_params(&mut self, params: ParamSet) {
+        self.ap.set_params(params);
+    }
+
+    /// One fixed step: the autopilot and plant move, then the services queue what is due.
+    pub fn step(&mut self) {
+        self.ap.step();
+        self.mission.step(&mut self.ap);
+        self.flush_events();
+        let now = self.ap.time_s();
+        let summary = self.mission_summary();
+        // Landed-state changes go out at once (EXTENDED_SYS_STATE "on change").
+        if self.ap.landed_state() != self.last_landed {
+            self.last_landed = self.ap.landed_state();
+            if let Some(m) = telemetry::message(245, &self.ap, &summary) {
+                self.send(Dest::All, m);
+            }
+        }
+        for m in self.mission.take_outbox() {
+            self.send(Dest::All, m);
+        }
+        for i in 0..self.links.len() {
+            let mut due = Vec::new();
+            self.links[i].schedule.due(now, |id| due.push(id));
+            for id in due {
+                if let Some(m) = telemetry::message(id, &self.ap, &summary) {
+                    self.stream(Dest::Link(i), m);
+                }
+            }
+            for m in self.links[i].params.poll(&self.ap) {
+                self.send(Dest::Link(i), m);
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests;

@@ -1,0 +1,292 @@
+//! The plant: the structure-varying quadrotor's rigid body, plates, motors and environment.
+//!
+//! Reads actuator commands ([`PlantInput`]) and produces the true state ([`PlantState`]);
+//! knows nothing of control, parameters files or MAVLink. World frame NED, body frame FRD,
+//! SI units. Two variants share one interface ([`Variant`]): the paper's Euler model and a
+//! rigid-multibody model. Integration is fixed-step RK4, so runs are deterministic.
+
+mod airframe;
+mod env;
+mod forces;
+mod multibody;
+mod paper;
+mod state;
+
+pub use airframe::{Airframe, ModelOptions};
+pub use env::Environment;
+pub use state::X;
+
+use nalgebra::{UnitQuaternion, Vector2, Vector3};
+
+/// Which equations of motion the plant integrates.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Deserialize, serde::Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Variant {
+    /// The paper's model (its eqs 17–37): COM shift in the thrust torques, plate-dependent
+    /// MOI about the shell centre, plates driven by `r̈ = U/w`.
+    Paper,
+    /// Rigid multibody: shell and two sliding plates, inertia about the moving COM, actuator
+    /// reactions on the shell, relative motion of the plates in the rotating body.
+    Multibody,
+}
+
+impl Variant {
+    /// The variant selected by the `SIM_MODEL` parameter value.
+    pub fn from_index(i: i32) -> Variant {
+        if i == 1 {
+            Variant::Multibody
+        } else {
+            Variant::Paper
+        }
+    }
+}
+
+/// What the plant is commanded with for one step.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct PlantInput {
+    /// Commanded thrust of motors 1..4 (front, right, rear, left), N. Clamped by the plant
+    /// to the motor's range.
+    pub thrust_cmd_n: [f64; 4],
+    /// Actuator force on EP1 and EP2 along their travel, N.
+    pub plate_force_n: [f64; 2],
+}
+
+/// The plant's true state, as the controller and telemetry see it.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PlantState {
+    /// Simulation time, s.
+    pub time_s: f64,
+    /// Shell-centre position, NED, m (origin at home on the ground).
+    pub pos_ned: Vector3<f64>,
+    /// Shell-centre velocity, NED, m/s.
+    pub vel_ned: Vector3<f64>,
+    /// Acceleration of the shell centre, NED, m/s² (from the last step).
+    pub accel_ned: Vector3<f64>,
+    /// Attitude, body FRD to world NED.
+    pub attitude: UnitQuaternion<f64>,
+    /// Body rates, FRD, rad/s.
+    pub omega_frd: Vector3<f64>,
+    /// Plate positions along their travel (EP1 along +y, EP2 along +x), m.
+    pub plate_pos_m: Vector2<f64>,
+    /// Plate velocities along their travel, m/s.
+    pub plate_vel_mps: Vector2<f64>,
+    /// Plates at a mechanical stop.
+    pub plate_at_stop: [bool; 2],
+    /// Actual thrust of motors 1..4, N.
+    pub thrust_n: [f64; 4],
+    /// Plate actuator forces applied this step, N.
+    pub plate_force_n: [f64; 2],
+    /// Whole-vehicle COM in the body frame, FRD, m.
+    pub com_frd: Vector3<f64>,
+    /// Whole-vehicle MOI diagonal, kg·m² (about the shell centre for the paper variant,
+    /// about the COM for the multibody variant).
+    pub inertia_diag: Vector3<f64>,
+    /// Resting on the ground.
+    pub on_ground: bool,
+}
+
+impl PlantState {
+    /// Roll, pitch, yaw (ZYX Euler angles), rad.
+    pub fn euler(&self) -> (f64, f64, f64) {
+        self.attitude.euler_angles()
+    }
+}
+
+/// The simulated vehicle body: integrates its state one fixed step at a time.
+#[derive(Clone, Debug)]
+pub struct Plant {
+    airframe: Airframe,
+    options: ModelOptions,
+    variant: Variant,
+    env: Environment,
+    x: X,
+    thrust_n: [f64; 4],
+    plate_force_n: [f64; 2],
+    accel_ned: Vector3<f64>,
+    on_ground: bool,
+    dt_s: f64,
+    steps: u64,
+}
+
+impl Plant {
+    /// A plant at rest on the ground at the origin, heading north, plates retracted.
+    pub fn new(airframe: Airframe, options: ModelOptions, variant: Variant, dt_s: f64) -> Plant {
+        let env = Environment::new(&options);
+        Plant {
+            airframe,
+            options,
+            variant,
+            env,
+            x: X::at_rest(Vector3::zeros(), 0.0),
+            thrust_n: [0.0; 4],
+            plate_force_n: [0.0; 2],
+            accel_ned: Vector3::zeros(),
+            on_ground: true,
+            dt_s,
+            steps: 0,
+        }
+    }
+
+    /// Places the vehicle at `pos_ned` with heading `yaw_rad`, at rest, motors at hover thrust
+    /// when airborne. On or below the ground it rests on the ground.
+    pub fn place(&mut self, pos_ned: Vector3<f64>, yaw_rad: f64) {
+        let mut pos = pos_ned;
+        pos.z = pos.z.min(0.0);
+        self.x = X::at_rest(pos, yaw_rad);
+        self.on_ground = pos.z >= 0.0;
+        let hover = if self.on_ground {
+            0.0
+        } else {
+            self.airframe.hover_thrust_n()
+        };
+        self.thrust_n = [hover; 4];
+        self.accel_ned = Vector3::zeros();
+    }
+
+    /// The fixed step, s.
+    pub fn dt_s(&self) -> f64 {
+        self.dt_s
+    }
+
+    /// The airframe the plant was built with.
+    pub fn airframe(&self) -> &Airframe {
+        &self.airframe
+    }
+
+    /// The variant in use.
+    pub fn variant(&self) -> Variant {
+        self.variant
+    }
+
+    /// Replaces airframe constants and model options (for parameter changes in flight);
+    /// the state is kept.
+    pub fn reconfigure(&mut self, airframe: Airframe, options: ModelOptions, variant: Variant) {
+        self.env.reconfigure(&options);
+        self.airframe = airframe;
+        self.options = options;
+        self.variant = variant;
+    }
+
+    /// Advances the plant by one fixed step under `input`.
+    pub fn step(&mut self, input: &PlantInput) {
+        let dt = self.dt_s;
+        let af = &self.airframe;
+        // Motors: exact first-order response over the step, held constant inside RK4.
+        let alpha = if self.options.motor_tau_s > 0.0 {
+            1.0 - (-dt / self.options.motor_tau_s).exp()
+        } else {
+            1.0
+        };
+        for (t, cmd) in self.thrust_n.iter_mut().zip(input.thrust_cmd_n) {
+            let cmd = if cmd.is_finite() { cmd } else { 0.0 };
+            *t += (cmd.clamp(af.thrust_min_n, af.thrust_max_n) - *t) * alpha;
+        }
+        let force = input
+            .plate_force_n
+            .map(|f| if f.is_finite() { f } else { 0.0 });
+        self.plate_force_n = force;
+        let wind = self.env.step(dt);
+        let ctx = state::Inputs {
+            thrust_n: self.thrust_n,
+            plate_force_n: force,
+            wind_ned: wind,
+        };
+        let deriv = |x: &X| -> X {
+            match self.variant {
+                Variant::Paper => paper::derivative(af, &self.options, x, &ctx),
+                Variant::Multibody => multibody::derivative(af, &self.options, x, &ctx),
+            }
+        };
+        let v0 = self.x.vel();
+        let mut next = state::rk4(&self.x, dt, deriv);
+        next.normalize_attitude();
+        self.enforce_plate_stops(&mut next);
+        self.accel_ned = (next.vel() - v0) / dt;
+        self.x = next;
+        self.ground_contact();
+        self.steps += 1;
+    }
+
+    /// Plates at a stop stay there with their travel velocity removed. In the multibody model
+    /// the stop is an inelastic impact that conserves the system's momentum.
+    fn enforce_plate_stops(&self, x: &mut X) {
+        let limit = self.airframe.plate_travel_m;
+        for k in 0..2 {
+            let r = x.plate_pos()[k];
+            if r.abs() < limit {
+                continue;
+            }
+            let clamped = limit.copysign(r);
+            x.set_plate_pos(k, clamped);
+            if self.variant == Variant::Multibody {
+                // Moving the plate back onto its stop moves the shell the other way, so that
+                // the projection leaves the system's COM where the dynamics put it.
+                multibody::keep_com(&self.airframe, x, k, clamped - r);
+            }
+            let v = x.plate_vel()[k];
+            if v * r > 0.0 {
+                match self.variant {
+                    Variant::Paper => x.set_plate_vel(k, 0.0),
+                    Variant::Multibody => multibody::stop_impact(&self.airframe, x, k),
+                }
+            }
+        }
+    }
+
+    /// The ground at d = 0 holds the vehicle level and still until thrust lifts it: an
+    /// inelastic contact, so a landing neither bounces nor sinks.
+    fn ground_contact(&mut self) {
+        if self.x.pos().z < 0.0 {
+            self.on_ground = false;
+            return;
+        }
+        let (_, _, yaw) = self.x.attitude().euler_angles();
+        let mut pos = self.x.pos();
+        pos.z = 0.0;
+        let plates = (self.x.plate_pos(), self.x.plate_vel());
+        self.x = X::at_rest(pos, yaw);
+        self.x.set_plates(plates.0, plates.1);
+        self.accel_ned = Vector3::zeros();
+        self.on_ground = true;
+    }
+
+    /// Moves the plates directly (for scenarios that start with the plates extended).
+    pub fn set_plates(&mut self, pos_m: Vector2<f64>) {
+        let lim = self.airframe.plate_travel_m;
+        let p = pos_m.map(|r| r.clamp(-lim, lim));
+        self.x.set_plates(p, Vector2::zeros());
+    }
+
+    /// The current true state.
+    pub fn state(&self) -> PlantState {
+        let r = self.x.plate_pos();
+        let lim = self.airframe.plate_travel_m;
+        PlantState {
+            time_s: self.steps as f64 * self.dt_s,
+            pos_ned: self.x.pos(),
+            vel_ned: self.x.vel(),
+            accel_ned: self.accel_ned,
+            attitude: self.x.attitude(),
+            omega_frd: self.x.omega(),
+            plate_pos_m: r,
+            plate_vel_mps: self.x.plate_vel(),
+            plate_at_stop: [r[0].abs() >= lim, r[1].abs() >= lim],
+            thrust_n: self.thrust_n,
+            plate_force_n: self.plate_force_n,
+            com_frd: self.airframe.com_frd(r),
+            inertia_diag: match self.variant {
+                Variant::Paper => self.airframe.inertia_paper(r),
+                Variant::Multibody => self.airframe.inertia_about_com(r).diagonal(),
+            },
+            on_ground: self.on_ground,
+        }
+    }
+
+    /// The raw integrator state (for tests and validation).
+    pub fn raw(&self) -> &X {
+        &self.x
+    }
+}
+
+#[cfg(test)]
+mod tests;

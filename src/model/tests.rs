@@ -1,0 +1,322 @@
+//! Physics invariants of both plant variants.
+
+use super::*;
+use nalgebra::Vector2;
+
+const VARIANTS: [Variant; 2] = [Variant::Paper, Variant::Multibody];
+
+fn plant(variant: Variant, dt: f64) -> Plant {
+    Plant::new(Airframe::default(), ModelOptions::default(), variant, dt)
+}
+
+fn airborne(variant: Variant, dt: f64) -> Plant {
+    let mut p = plant(variant, dt);
+    p.place(Vector3::new(0.0, 0.0, -50.0), 0.0);
+    p
+}
+
+fn run(p: &mut Plant, input: &PlantInput, seconds: f64) {
+    let n = (seconds / p.dt_s()).round() as usize;
+    for _ in 0..n {
+        p.step(input);
+    }
+}
+
+fn hover_input(p: &Plant) -> PlantInput {
+    PlantInput {
+        thrust_cmd_n: [p.airframe().hover_thrust_n(); 4],
+        plate_force_n: [0.0; 2],
+    }
+}
+
+#[test]
+fn hover_needs_a_quarter_of_the_weight_per_motor() {
+    for v in VARIANTS {
+        let mut p = airborne(v, 1e-3);
+        let hover = p.airframe().hover_thrust_n();
+        assert!((hover - 1.887 * 9.81 / 4.0).abs() < 1e-9);
+        let input = hover_input(&p);
+        run(&mut p, &input, 10.0);
+        let s = p.state();
+        assert!(
+            (s.pos_ned - Vector3::new(0.0, 0.0, -50.0)).norm() < 1e-9,
+            "{v:?} {s:?}"
+        );
+        assert!(s.omega_frd.norm() < 1e-12);
+    }
+}
+
+#[test]
+fn free_fall_matches_half_g_t_squared() {
+    for v in VARIANTS {
+        let mut p = airborne(v, 1e-3);
+        run(&mut p, &PlantInput::default(), 2.0);
+        let s = p.state();
+        let expected = -50.0 + 0.5 * 9.81 * 4.0;
+        assert!(
+            (s.pos_ned.z - expected).abs() < 1e-9,
+            "{v:?}: {}",
+            s.pos_ned.z
+        );
+        assert!((s.vel_ned.z - 9.81 * 2.0).abs() < 1e-9);
+    }
+}
+
+#[test]
+fn more_or_less_thrust_than_hover_climbs_or_sinks() {
+    for v in VARIANTS {
+        for (scale, climbs) in [(1.1, true), (0.9, false)] {
+            let mut p = airborne(v, 1e-3);
+            let mut input = hover_input(&p);
+            input.thrust_cmd_n = input.thrust_cmd_n.map(|t| t * scale);
+            run(&mut p, &input, 1.0);
+            let s = p.state();
+            assert_eq!(s.pos_ned.z < -50.0, climbs, "{v:?} x{scale}");
+            let (roll, pitch, yaw) = s.euler();
+            assert!(roll.abs() < 1e-12 && pitch.abs() < 1e-12 && yaw.abs() < 1e-12);
+        }
+    }
+}
+
+#[test]
+fn extending_ep1_shifts_the_com_and_rolls_toward_the_plate_without_yaw() {
+    for v in VARIANTS {
+        let mut p = airborne(v, 1e-3);
+        p.set_plates(Vector2::new(0.1, 0.0));
+        let s = p.state();
+        let w = p.airframe().mass_plate_kg[0];
+        let m = p.airframe().total_mass_kg();
+        assert!((s.com_frd - Vector3::new(0.0, w * 0.1 / m, 0.0)).norm() < 1e-15);
+        let input = hover_input(&p);
+        run(&mut p, &input, 0.2);
+        let (roll, pitch, yaw) = p.state().euler();
+        assert!(roll > 1e-3, "{v:?}: roll {roll}");
+        assert!(
+            pitch.abs() < 1e-9 && yaw.abs() < 1e-9,
+            "{v:?}: {pitch} {yaw}"
+        );
+    }
+}
+
+#[test]
+fn extending_ep2_forward_pitches_nose_down_without_yaw() {
+    for v in VARIANTS {
+        let mut p = airborne(v, 1e-3);
+        p.set_plates(Vector2::new(0.0, 0.1));
+        let s = p.state();
+        let w = p.airframe().mass_plate_kg[1];
+        assert!((s.com_frd.x - w * 0.1 / p.airframe().total_mass_kg()).abs() < 1e-15);
+        let input = hover_input(&p);
+        run(&mut p, &input, 0.2);
+        let (roll, pitch, yaw) = p.state().euler();
+        assert!(pitch < -1e-3, "{v:?}: pitch {pitch}");
+        assert!(roll.abs() < 1e-9 && yaw.abs() < 1e-9);
+    }
+}
+
+#[test]
+fn paper_roll_acceleration_is_the_com_torque_over_the_paper_inertia() {
+    let mut p = airborne(Variant::Paper, 1e-4);
+    p.set_plates(Vector2::new(0.1, 0.0));
+    let af = p.airframe().clone();
+    p.step(&hover_input(&p));
+    let torque = af.com_frd(Vector2::new(0.1, 0.0)).y * 4.0 * af.hover_thrust_n();
+    let expected = torque / af.inertia_paper(Vector2::new(0.1, 0.0)).x;
+    let got = p.state().omega_frd.x / 1e-4;
+    assert!(
+        (got - expected).abs() / expected < 1e-3,
+        "{got} vs {expected}"
+    );
+}
+
+#[test]
+fn multibody_plate_motion_leaves_the_system_com_in_place() {
+    let opts = ModelOptions::default();
+    let af = Airframe {
+        gravity_mps2: 0.0,
+        ..Airframe::default()
+    };
+    let mut p = Plant::new(af.clone(), opts, Variant::Multibody, 1e-3);
+    p.place(Vector3::new(0.0, 0.0, -10.0), 0.3);
+    let com_world = |p: &Plant| {
+        let s = p.state();
+        s.pos_ned + s.attitude * s.com_frd
+    };
+    let c0 = com_world(&p);
+    let input = PlantInput {
+        thrust_cmd_n: [0.0; 4],
+        plate_force_n: [0.25, -0.2],
+    };
+    run(&mut p, &input, 0.5);
+    let s = p.state();
+    assert!(s.plate_pos_m[0] > 0.05 && s.plate_pos_m[1] < -0.05, "{s:?}");
+    let drift = (com_world(&p) - c0).norm();
+    assert!(drift < 1e-9, "system COM moved {drift} m");
+    // The shell itself moved the other way.
+    assert!(s.pos_ned.norm() > 0.01);
+}
+
+#[test]
+fn multibody_stop_impact_conserves_momentum() {
+    let af = Airframe {
+        gravity_mps2: 0.0,
+        ..Airframe::default()
+    };
+    let mut p = Plant::new(af, ModelOptions::default(), Variant::Multibody, 1e-3);
+    p.place(Vector3::new(0.0, 0.0, -10.0), 0.0);
+    let com_world = |p: &Plant| {
+        let s = p.state();
+        s.pos_ned + s.attitude * s.com_frd
+    };
+    let c0 = com_world(&p);
+    let input = PlantInput {
+        thrust_cmd_n: [0.0; 4],
+        plate_force_n: [2.0, 0.0],
+    };
+    run(&mut p, &input, 1.0);
+    let s = p.state();
+    assert!(s.plate_at_stop[0] && s.plate_vel_mps[0] == 0.0);
+    // With the plate pushed against its stop the system is one rigid body at rest again.
+    assert!((com_world(&p) - c0).norm() < 1e-6);
+}
+
+#[test]
+fn plates_stop_at_their_travel() {
+    for v in VARIANTS {
+        let mut p = airborne(v, 1e-3);
+        let mut input = hover_input(&p);
+        input.plate_force_n = [5.0, -5.0];
+        run(&mut p, &input, 1.0);
+        let s = p.state();
+        assert_eq!(s.plate_pos_m, Vector2::new(0.15, -0.15), "{v:?}");
+        assert_eq!(s.plate_vel_mps, Vector2::zeros());
+        assert_eq!(s.plate_at_stop, [true, true]);
+    }
+}
+
+#[test]
+fn variants_agree_while_the_plates_are_still_and_retracted() {
+    let mut a = airborne(Variant::Paper, 1e-3);
+    let mut b = airborne(Variant::Multibody, 1e-3);
+    let input = PlantInput {
+        thrust_cmd_n: [4.8, 4.7, 4.5, 4.6],
+        plate_force_n: [0.0; 2],
+    };
+    run(&mut a, &input, 1.0);
+    run(&mut b, &input, 1.0);
+    let (sa, sb) = (a.state(), b.state());
+    assert!((sa.pos_ned - sb.pos_ned).norm() < 1e-9);
+    assert!(sa.attitude.angle_to(&sb.attitude) < 1e-9);
+}
+
+#[test]
+fn rk4_at_1khz_agrees_with_rk4_at_4khz() {
+    for v in VARIANTS {
+        let mut coarse = airborne(v, 1e-3);
+        let mut fine = airborne(v, 2.5e-4);
+        for k in 0..700 {
+            let t = k as f64 * 1e-3;
+            let input = PlantInput {
+                thrust_cmd_n: [
+                    4.63 + 0.05 * (3.0 * t).cos(),
+                    4.63 + 0.04 * (2.0 * t).cos(),
+                    4.63,
+                    4.63,
+                ],
+                // Cosine forces keep the plates inside their travel, away from the stops.
+                plate_force_n: [0.2 * (4.0 * t).cos(), -0.15 * (3.0 * t).cos()],
+            };
+            coarse.step(&input);
+            for _ in 0..4 {
+                fine.step(&input);
+            }
+        }
+        let (a, b) = (coarse.state(), fine.state());
+        assert!(
+            a.attitude.angle() > 0.05,
+            "the input should turn the vehicle"
+        );
+        assert!(
+            (a.pos_ned - b.pos_ned).norm() < 1e-9,
+            "{v:?} {}",
+            (a.pos_ned - b.pos_ned).norm()
+        );
+        assert!(a.attitude.angle_to(&b.attitude) < 1e-9, "{v:?}");
+        assert!((a.plate_pos_m - b.plate_pos_m).norm() < 1e-9, "{v:?}");
+    }
+}
+
+#[test]
+fn the_ground_holds_the_vehicle_until_thrust_lifts_it() {
+    for v in VARIANTS {
+        let mut p = plant(v, 1e-3);
+        let mut input = hover_input(&p);
+        input.thrust_cmd_n = input.thrust_cmd_n.map(|t| t * 0.9);
+        run(&mut p, &input, 1.0);
+        assert!(p.state().on_ground && p.state().pos_ned.z == 0.0);
+        input.thrust_cmd_n = input.thrust_cmd_n.map(|t| t * 1.3);
+        run(&mut p, &input, 1.0);
+        assert!(!p.state().on_ground && p.state().pos_ned.z < -0.5, "{v:?}");
+    }
+}
+
+#[test]
+fn a_landing_neither_bounces_nor_sinks() {
+    for v in VARIANTS {
+        let mut p = plant(v, 1e-3);
+        p.place(Vector3::new(0.0, 0.0, -2.0), 0.5);
+        let mut input = hover_input(&p);
+        input.thrust_cmd_n = input.thrust_cmd_n.map(|t| t * 0.8);
+        run(&mut p, &input, 2.0);
+        for _ in 0..500 {
+            p.step(&input);
+            let s = p.state();
+            assert!(
+                s.on_ground && s.pos_ned.z == 0.0 && s.vel_ned.norm() == 0.0,
+                "{v:?}"
+            );
+        }
+        let (_, _, yaw) = p.state().euler();
+        assert!((yaw - 0.5).abs() < 1e-9);
+    }
+}
+
+#[test]
+fn opposite_yaw_torques_cancel_and_unequal_ones_turn_the_vehicle() {
+    for v in VARIANTS {
+        let mut p = airborne(v, 1e-3);
+        let h = p.airframe().hover_thrust_n();
+        // More thrust on the counter-clockwise motors (2, 4): the body yaws clockwise (+).
+        let input = PlantInput {
+            thrust_cmd_n: [h - 0.2, h + 0.2, h - 0.2, h + 0.2],
+            plate_force_n: [0.0; 2],
+        };
+        run(&mut p, &input, 0.5);
+        let (roll, pitch, yaw) = p.state().euler();
+        assert!(
+            yaw > 1e-3 && roll.abs() < 1e-9 && pitch.abs() < 1e-9,
+            "{v:?}"
+        );
+    }
+}
+
+#[test]
+fn same_seed_same_gusts() {
+    let mut opts = ModelOptions {
+        gust_std_mps: 2.0,
+        drag_lin_per_s: 0.3,
+        ..ModelOptions::default()
+    };
+    let mk = |o: &ModelOptions| {
+        let mut p = Plant::new(Airframe::default(), o.clone(), Variant::Paper, 1e-3);
+        p.place(Vector3::new(0.0, 0.0, -20.0), 0.0);
+        let input = hover_input(&p);
+        run(&mut p, &input, 2.0);
+        p.state().pos_ned
+    };
+    let a = mk(&opts);
+    assert_eq!(a, mk(&opts));
+    assert!(a.xy().norm() > 1e-3, "gusts should push the vehicle");
+    opts.seed = 7;
+    assert_ne!(a, mk(&opts));
+}

@@ -1,0 +1,102 @@
+//! The simulation core: the plant and the controller stepped together at the fixed rate.
+//!
+//! Synchronous and deterministic: no sockets, no OS clock. Both the headless scenario
+//! runner and the MAVLink autopilot drive a [`FlightLoop`].
+
+pub mod runner;
+
+use crate::control::{
+    ControlOutput, Controller, ControllerConfig, Measured, PlateSetpoint, Setpoint,
+};
+use crate::model::{Airframe, ModelOptions, Plant, PlantInput, PlantState, Variant};
+use crate::params::ParamSet;
+
+/// A plant flown by the cascaded controller, one fixed step at a time.
+#[derive(Clone, Debug)]
+pub struct FlightLoop {
+    /// The simulated vehicle body.
+    pub plant: Plant,
+    /// The flight controller.
+    pub controller: Controller,
+    last: ControlOutput,
+}
+
+impl FlightLoop {
+    /// A vehicle on the ground at the origin, configured by `params`.
+    pub fn new(params: &ParamSet) -> FlightLoop {
+        let dt = 1.0 / f64::from(params.rate_hz);
+        FlightLoop {
+            plant: Plant::new(
+                Airframe::from_params(params),
+                ModelOptions::from_params(params),
+                Variant::from_index(params.model),
+                dt,
+            ),
+            controller: Controller::new(ControllerConfig::from_params(params)),
+            last: ControlOutput::default(),
+        }
+    }
+
+    /// Applies changed parameters without disturbing the state (the step rate is kept).
+    pub fn reconfigure(&mut self, params: &ParamSet) {
+        self.plant.reconfigure(
+            Airframe::from_params(params),
+            ModelOptions::from_params(params),
+            Variant::from_index(params.model),
+        );
+        self.controller
+            .reconfigure(ControllerConfig::from_params(params));
+    }
+
+    /// The fixed step, s.
+    pub fn dt_s(&self) -> f64 {
+        self.plant.dt_s()
+    }
+
+    /// The plant's true state.
+    pub fn state(&self) -> PlantState {
+        self.plant.state()
+    }
+
+    /// The controller's last output.
+    pub fn last_output(&self) -> &ControlOutput {
+        &self.last
+    }
+
+    /// One closed-loop step: the controller flies `sp` and `plates`, then the plant moves.
+    pub fn step(&mut self, sp: &Setpoint, plates: &PlateSetpoint) -> &ControlOutput {
+        let measured = Measured::from(&self.plant.state());
+        let dt = self.plant.dt_s();
+        self.last = self.controller.update(sp, plates, &measured, dt);
+        self.plant.step(&PlantInput {
+            thrust_cmd_n: self.last.thrust_cmd_n,
+            plate_force_n: self.last.plate_force_n,
+        });
+        &self.last
+    }
+
+    /// One step with the motors commanded directly (controller bypassed); the plate PIDs
+    /// still fly `plates`.
+    pub fn step_open_loop(
+        &mut self,
+        thrust_n: [f64; 4],
+        sp: &Setpoint,
+        plates: &PlateSetpoint,
+    ) -> &ControlOutput {
+        let measured = Measured::from(&self.plant.state());
+        let dt = self.plant.dt_s();
+        let out = self.controller.update(sp, plates, &measured, dt);
+        self.last = ControlOutput {
+            thrust_cmd_n: thrust_n,
+            ..out
+        };
+        self.plant.step(&PlantInput {
+            thrust_cmd_n: thrust_n,
+            plate_force_n: out.plate_force_n,
+        });
+        &self.last
+    }
+}
+
+#[cfg(test)]
+mod tests;

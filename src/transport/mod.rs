@@ -1,0 +1,344 @@
+//! Sockets and peers: UDP links (to a fixed peer, or serving whoever speaks) and a TCP server.
+//!
+//! Link tasks run on tokio. They frame inbound bytes into MAVLink frames and hand them to the
+//! simulation thread through a bounded queue (full = dropped and counted, like a saturated
+//! radio); outbound bytes arrive per link on two queues: telemetry (bounded, dropped when the
+//! link is congested) and replies (never dropped). Every link sends to every peer that spoke
+//! to it recently, plus its configured peer.
+
+use crate::mavlink::LinkId;
+use crate::mavlink::codec::{Decoder, Frame};
+use std::collections::HashMap;
+use std::net::SocketAddr;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::mpsc::{SyncSender, TrySendError};
+use std::time::{Duration, Instant};
+use tokio::io::{AsyncReadExt, AsyncWriteExt};
+use tokio::net::{TcpListener, UdpSocket};
+use tokio::sync::mpsc;
+
+/// A peer that has been silent this long is no longer sent to.
+const PEER_TIMEOUT: Duration = Duration::from_secs(10);
+/// Most peers one UDP link tracks.
+const MAX_PEERS: usize = 32;
+/// A TCP peer whose writes stall this long is dropped.
+const TCP_WRITE_TIMEOUT: Duration = Duration::from_secs(2);
+/// Telemetry batches queued per link before new ones are dropped.
+const TELEMETRY_QUEUE: usize = 64;
+
+/// A frame that arrived on a link of a vehicle.
+#[derive(Debug)]
+pub struct Inbound {
+    /// Index of the vehicle.
+    pub node: usize,
+    /// The vehicle's link.
+    pub link: LinkId,
+    /// The frame.
+    pub frame: Frame,
+}
+
+/// Counts shared between the link tasks and the simulation.
+#[derive(Debug, Default)]
+pub struct Stats {
+    /// Inbound frames dropped because the simulation's queue was full.
+    pub inbound_dropped: AtomicU64,
+    /// Telemetry batches dropped because a link was congested.
+    pub telemetry_dropped: AtomicU64,
+    /// Bytes received.
+    pub bytes_in: AtomicU64,
+    /// Bytes sent.
+    pub bytes_out: AtomicU64,
+}
+
+/// The simulation's handle on one link: where to put outbound bytes.
+#[derive(Clone, Debug)]
+pub struct LinkSender {
+    telemetry: mpsc::Sender<Arc<[u8]>>,
+    replies: mpsc::UnboundedSender<Arc<[u8]>>,
+    stats: Arc<Stats>,
+}
+
+impl LinkSender {
+    /// Sends a batch of frames; telemetry is dropped when the link is congested.
+    pub fn send(&self, bytes: Vec<u8>, reliable: bool) {
+        if bytes.is_empty() {
+            return;
+        }
+        let b: Arc<[u8]> = bytes.into();
+        if reliable {
+            let _ = self.replies.send(b);
+        } else if self.telemetry.try_send(b).is_err() {
+            self.stats.telemetry_dropped.fetch_add(1, Ordering::Relaxed);
+        }
+    }
+}
+
+struct Outbound {
+    telemetry: mpsc::Receiver<Arc<[u8]>>,
+    replies: mpsc::UnboundedReceiver<Arc<[u8]>>,
+}
+
+fn channels(stats: &Arc<Stats>) -> (LinkSender, Outbound) {
+    let (tt, tr) = mpsc::channel(TELEMETRY_QUEUE);
+    let (rt, rr) = mpsc::unbounded_channel();
+    (
+        LinkSender {
+            telemetry: tt,
+            replies: rt,
+            stats: stats.clone(),
+        },
+        Outbound {
+            telemetry: tr,
+            replies: rr,
+        },
+    )
+}
+
+/// Hands decoded frames to the simulation.
+#[derive(Clone)]
+pub struct InboundSink {
+    tx: SyncSender<Inbound>,
+    stats: Arc<Stats>,
+}
+
+impl InboundSink {
+    /// A sink feeding `tx`.
+    pub fn new(tx: SyncSender<Inbound>, stats: Arc<Stats>) -> InboundSink {
+        InboundSink { tx, stats }
+    }
+
+    fn deliver(&self, node: usize, link: LinkId, decoder: &mut Decoder, bytes: &[u8]) {
+        self.stats
+            .bytes_in
+            .fetch_add(bytes.len() as u64, Ordering::Relaxed);
+        decoder.push(bytes);
+        while let Some(frame) = decoder.next_frame() {
+            if let Err(TrySendError::Full(_)) = self.tx.try_send(Inbound { node, link, frame }) {
+                self.stats.inbound_dropped.fetch_add(1, Ordering::Relaxed);
+            }
+        }
+    }
+}
+
+/// What a UDP link does with peers.
+#[derive(Clone, Copy, Debug)]
+pub enum UdpRole {
+    /// Sends to a fixed address (and to whoever else speaks to it).
+    Client(SocketAddr),
+    /// Waits to be spoken to, then answers the speakers.
+    Server,
+}
+
+/// Binds a UDP link at `bind` and starts its task; returns the bound address and the sender.
+pub async fn spawn_udp(
+    bind: SocketAddr,
+    role: UdpRole,
+    node: usize,
+    link: LinkId,
+    sink: InboundSink,
+) -> std::io::Result<(SocketAddr, LinkSender)> {
+    let sock = UdpSocket::bind(bind).await?;
+    let local = sock.local_addr()?;
+    let (sender, out) = channels(&sink.stats);
+    tokio::spawn(udp_task(sock, role, node, link, sink, out));
+    Ok((local, sender))
+}
+
+async fn udp_task(
+    sock: UdpSocket,
+    role: UdpRole,
+    node: usize,
+    link: LinkId,
+    sink: InboundSink,
+    mut out: Outbound,
+) {
+    let mut buf = vec![0u8; 65_536];
+    let mut peers: HashMap<SocketAddr, Instant> = HashMap::new();
+    let fixed = match role {
+        UdpRole::Client(a) => Some(a),
+        UdpRole::Server => None,
+    };
+    let send_all = |bytes: &[u8], peers: &HashMap<SocketAddr, Instant>, sock: &UdpSocket| {
+        let now = Instant::now();
+        let mut sent_fixed = false;
+        for (addr, heard) in peers {
+            if now.duration_since(*heard) < PEER_TIMEOUT {
+                for chunk in datagrams(bytes) {
+                    let _ = sock.try_send_to(chunk, *addr);
+                }
+                sent_fixed |= Some(*addr) == fixed;
+            }
+        }
+        if let (Some(addr), false) = (fixed, sent_fixed) {
+            for chunk in datagrams(bytes) {
+                let _ = sock.try_send_to(chunk, addr);
+            }
+        }
+        sink.stats
+            .bytes_out
+            .fetch_add(bytes.len() as u64, Ordering::Relaxed);
+    };
+    loop {
+        tokio::select! {
+            biased;
+            b = out.replies.recv() => match b {
+                Some(b) => send_all(&b, &peers, &sock),
+                None => return,
+            },
+            r = sock.recv_from(&mut buf) => {
+                let Ok((n, from)) = r else { continue };
+                if !peers.contains_key(&from) && peers.len() >= MAX_PEERS {
+                    // Forget the peer heard from longest ago.
+                    if let Some(old) = peers.iter().min_by_key(|(_, t)| **t).map(|(a, _)| *a) {
+                        peers.remove(&old);
+                    }
+                }
+                peers.insert(from, Instant::now());
+                // A datagram holds whole frames: a fresh decoder per datagram keeps a bad
+                // datagram from holding back the next one.
+                sink.deliver(node, link, &mut Decoder::new(), &buf[..n]);
+            }
+            b = out.telemetry.recv() => match b {
+                Some(b) => send_all(&b, &peers, &sock),
+                None => return,
+            },
+        }
+    }
+}
+
+/// Splits a batch of whole frames into datagrams of at most about 1400 bytes, never
+/// cutting a frame.
+fn datagrams(bytes: &[u8]) -> impl Iterator<Item = &[u8]> {
+    const MTU: usize = 1400;
+    let mut rest = bytes;
+    std::iter::from_fn(move || {
+        if rest.is_empty() {
+            return None;
+        }
+        let mut end = 0;
+        while end < rest.len() {
+            let len = frame_len(&rest[end..]);
+            if end > 0 && end + len > MTU {
+                break;
+            }
+            end += len;
+        }
+        let (a, b) = rest.split_at(end.min(rest.len()));
+        rest = b;
+        Some(a)
+    })
+}
+
+/// Length of the MAVLink 2 frame at the start of `b` (our own output: always well formed).
+fn frame_len(b: &[u8]) -> usize {
+    if b.len() < 3 {
+        return b.len();
+    }
+    let signed = b[2] & 1 != 0;
+    (12 + usize::from(b[1]) + if signed { 13 } else { 0 }).min(b.len())
+}
+
+/// Binds a TCP server at `bind` and starts it; returns the bound address and the sender.
+pub async fn spawn_tcp(
+    bind: SocketAddr,
+    node: usize,
+    link: LinkId,
+    sink: InboundSink,
+) -> std::io::Result<(SocketAddr, LinkSender)> {
+    let listener = TcpListener::bind(bind).await?;
+    let local = listener.local_addr()?;
+    let (sender, out) = channels(&sink.stats);
+    tokio::spawn(tcp_task(listener, node, link, sink, out));
+    Ok((local, sender))
+}
+
+async fn tcp_task(
+    listener: TcpListener,
+    node: usize,
+    link: LinkId,
+    sink: InboundSink,
+    mut out: Outbound,
+) {
+    let mut conns: Vec<mpsc::Sender<Arc<[u8]>>> = Vec::new();
+    let fan_out = |b: Arc<[u8]>, conns: &mut Vec<mpsc::Sender<Arc<[u8]>>>, reliable: bool| {
+        conns.retain(|c| match c.try_send(b.clone()) {
+            Ok(()) => true,
+            // A peer that cannot keep up with replies is dropped; telemetry just skips it.
+            Err(mpsc::error::TrySendError::Full(_)) => !reliable,
+            Err(mpsc::error::TrySendError::Closed(_)) => false,
+        });
+        sink.stats
+            .bytes_out
+            .fetch_add(b.len() as u64, Ordering::Relaxed);
+    };
+    loop {
+        tokio::select! {
+            biased;
+            b = out.replies.recv() => match b {
+                Some(b) => fan_out(b, &mut conns, true),
+                None => return,
+            },
+            a = listener.accept() => {
+                let Ok((stream, _)) = a else { continue };
+                let _ = stream.set_nodelay(true);
+                let (tx, rx) = mpsc::channel(1024);
+                conns.push(tx);
+                tokio::spawn(tcp_conn(stream, node, link, sink.clone(), rx));
+            }
+            b = out.telemetry.recv() => match b {
+                Some(b) => fan_out(b, &mut conns, false),
+                None => return,
+            },
+        }
+    }
+}
+
+async fn tcp_conn(
+    stream: tokio::net::TcpStream,
+    node: usize,
+    link: LinkId,
+    sink: InboundSink,
+    mut rx: mpsc::Receiver<Arc<[u8]>>,
+) {
+    let (mut rd, mut wr) = stream.into_split();
+    let reader = tokio::spawn(async move {
+        let mut decoder = Decoder::new();
+        let mut buf = vec![0u8; 16_384];
+        loop {
+            match rd.read(&mut buf).await {
+                Ok(0) | Err(_) => return,
+                Ok(n) => sink.deliver(node, link, &mut decoder, &buf[..n]),
+            }
+        }
+    });
+    while let Some(b) = rx.recv().await {
+        match tokio::time::timeout(TCP_WRITE_TIMEOUT, wr.write_all(&b)).await {
+            Ok(Ok(())) => {}
+            _ => break,
+        }
+        if reader.is_finished() {
+            break;
+        }
+    }
+    reader.abort();
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn datagrams_never_cut_a_frame() {
+        // Frames of 12 + 100 payload bytes: 12 fit in 1400 bytes.
+        let mut bytes = Vec::new();
+        for i in 0..30u8 {
+            bytes.extend_from_slice(&[0xfd, 100, 0]);
+            bytes.extend(std::iter::repeat_n(i, 109));
+        }
+        let parts: Vec<&[u8]> = datagrams(&bytes).collect();
+        assert_eq!(parts.iter().map(|p| p.len()).sum::<usize>(), bytes.len());
+        assert!(parts.iter().all(|p| p.len() % 112 == 0 && p.len() <= 1400));
+        assert_eq!(parts.len(), 3);
+    }
+}

@@ -1,0 +1,1128 @@
+//! The autopilot: arming, modes, takeoff, land, return, hold, offboard, sticks and failsafes.
+//!
+//! Speaks domain types ([`Command`], [`FlightMode`], [`OffboardSetpoint`]) and never MAVLink
+//! enums. Owns the [`FlightLoop`] and turns the current mode into the controller's setpoint
+//! each fixed step. Every timer runs on simulation time, so a speed-up changes nothing.
+
+mod battery;
+pub mod geo;
+mod types;
+
+pub use battery::Battery;
+pub use types::*;
+
+use crate::control::{Heading, Horizontal, PlateMode, PlateSetpoint, Setpoint, Vertical, wrap_pi};
+use crate::model::PlantState;
+use crate::params::ParamSet;
+use crate::sim::FlightLoop;
+use geo::{GeoPoint, LocalFrame};
+use nalgebra::{Vector2, Vector3};
+
+/// Altitude above which a vehicle that has left the ground counts as flying, m.
+const AIRBORNE_ALT_M: f64 = 0.3;
+/// Time on the ground before a touchdown counts as a landing, s.
+const TOUCHDOWN_CONFIRM_S: f64 = 0.3;
+/// Stick deflection below which a stick counts as centred.
+const STICK_DEADBAND: f64 = 0.05;
+/// Largest yaw rate the yaw stick commands, rad/s (PX4's MPC_MAN_Y_MAX, 150 °/s).
+const STICK_YAW_RATE_MAX: f64 = 2.618;
+/// Largest body rate the ACRO sticks command, rad/s.
+const STICK_ACRO_RATE_MAX: f64 = 3.5;
+/// A takeoff is complete within this distance of its altitude, m.
+const TAKEOFF_DONE_M: f64 = 0.2;
+/// How far past the plate travel a setpoint may be and still mean the stop (f32 rounding), m.
+const TRAVEL_TOLERANCE_M: f64 = 1e-6;
+/// An RTL climb or return leg is complete within this distance, m.
+const RTL_LEG_DONE_M: f64 = 1.0;
+
+/// The phases of a return.
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum RtlPhase {
+    Climb,
+    Return,
+    Land,
+}
+
+/// What the vehicle is flying toward in the position-holding modes.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct Target {
+    /// Position NED, m.
+    pos_ned: Vector3<f64>,
+    /// Heading, rad.
+    yaw_rad: f64,
+    /// Horizontal speed limit, m/s.
+    speed_mps: Option<f64>,
+}
+
+/// The last offboard setpoint and when it came, s.
+#[derive(Clone, Copy, Debug)]
+struct OffboardInput {
+    setpoint: OffboardSetpoint,
+    time_s: f64,
+    /// Where "keep" axes hold, captured when the setpoint kind started.
+    anchor: Target,
+}
+
+/// The last stick input and when it came, s.
+#[derive(Clone, Copy, Debug)]
+struct StickInput {
+    sticks: Sticks,
+    time_s: f64,
+}
+
+/// The simulated autopilot and the vehicle it flies.
+#[derive(Clone, Debug)]
+pub struct Autopilot {
+    params: ParamSet,
+    flight: FlightLoop,
+    /// The local frame's origin: where the vehicle booted (PX4's EKF origin). Fixed.
+    frame: LocalFrame,
+    home: GeoPoint,
+    home_ned: Vector3<f64>,
+    home_yaw_rad: f64,
+    armed: bool,
+    mode: FlightMode,
+    landed: bool,
+    landed_state: LandedState,
+    /// Time the vehicle has spent on the ground since the last touchdown began, s.
+    ground_time_s: f64,
+    /// When the motors were armed, and whether the vehicle has flown since.
+    armed_at_s: f64,
+    flown_since_arming: bool,
+    landed_at_s: f64,
+    target: Target,
+    takeoff_alt_m: f64,
+    rtl_phase: RtlPhase,
+    land_ne: Vector2<f64>,
+    cruise_override_mps: Option<f64>,
+    plates: PlateSetpoint,
+    offboard: Option<OffboardInput>,
+    sticks: Option<StickInput>,
+    gcs_heartbeat_s: Option<f64>,
+    dl_failsafe_active: bool,
+    battery: Battery,
+    events: Vec<StatusEvent>,
+    last_ctrl: [f64; 4],
+}
+
+impl Autopilot {
+    /// A disarmed vehicle on the ground at `home`, heading `home_yaw_rad`, in POSCTL.
+    pub fn new(params: ParamSet, home: GeoPoint, home_yaw_rad: f64) -> Autopilot {
+        let mut flight = FlightLoop::new(&params);
+        flight.plant.place(Vector3::zeros(), home_yaw_rad);
+        let plates = PlateSetpoint {
+            mode: plate_mode_from_index(params.plate_mode),
+            pos_m: [0.0; 2],
+        };
+        let battery = Battery::new(
+            params.bat_capacity,
+            params.bat_n_cells.max(1) as u32,
+            params.bat_v_charged,
+            params.bat_v_empty,
+        );
+        Autopilot {
+            target: Target {
+                pos_ned: Vector3::zeros(),
+                yaw_rad: home_yaw_rad,
+                speed_mps: None,
+            },
+            params,
+            flight,
+            frame: LocalFrame { origin: home },
+            home,
+            home_ned: Vector3::zeros(),
+            home_yaw_rad,
+            armed: false,
+            mode: FlightMode::PosCtl,
+            landed: true,
+            landed_state: LandedState::OnGround,
+            ground_time_s: 0.0,
+            armed_at_s: 0.0,
+            flown_since_arming: false,
+            landed_at_s: 0.0,
+            takeoff_alt_m: 0.0,
+            rtl_phase: RtlPhase::Climb,
+            land_ne: Vector2::zeros(),
+            cruise_override_mps: None,
+            plates,
+            offboard: None,
+            sticks: None,
+            gcs_heartbeat_s: None,
+            dl_failsafe_active: false,
+            battery,
+            events: Vec::new(),
+            last_ctrl: [0.0; 4],
+        }
+    }
+
+    // ----- What the outside reads -----
+
+    /// Simulation time since boot, s.
+    pub fn time_s(&self) -> f64 {
+        self.flight.plant.state().time_s
+    }
+
+    /// The true state of the vehicle.
+    pub fn state(&self) -> PlantState {
+        self.flight.state()
+    }
+
+    /// The flight loop (plant and controller).
+    pub fn flight(&self) -> &FlightLoop {
+        &self.flight
+    }
+
+    /// The parameters in force.
+    pub fn params(&self) -> &ParamSet {
+        &self.params
+    }
+
+    /// True when the motors are armed.
+    pub fn armed(&self) -> bool {
+        self.armed
+    }
+
+    /// The flight mode.
+    pub fn mode(&self) -> FlightMode {
+        self.mode
+    }
+
+    /// On the ground, flying, taking off or landing.
+    pub fn landed_state(&self) -> LandedState {
+        self.landed_state
+    }
+
+    /// Home: where RTL returns to and what relative altitudes refer to.
+    pub fn home(&self) -> GeoPoint {
+        self.home
+    }
+
+    /// Home in the local frame, NED, m.
+    pub fn home_ned(&self) -> Vector3<f64> {
+        self.home_ned
+    }
+
+    /// Altitude above home, m.
+    pub fn alt_above_home_m(&self) -> f64 {
+        self.home_ned.z - self.state().pos_ned.z
+    }
+
+    /// Heading at home, rad.
+    pub fn home_yaw_rad(&self) -> f64 {
+        self.home_yaw_rad
+    }
+
+    /// The local NED frame (origin where the vehicle booted).
+    pub fn local_frame(&self) -> &LocalFrame {
+        &self.frame
+    }
+
+    /// The current position as latitude, longitude and AMSL altitude.
+    pub fn position_geo(&self) -> GeoPoint {
+        self.frame.to_geo(&self.state().pos_ned)
+    }
+
+    /// The plate setpoint in force.
+    pub fn plate_setpoint(&self) -> &PlateSetpoint {
+        &self.plates
+    }
+
+    /// The battery.
+    pub fn battery(&self) -> &Battery {
+        &self.battery
+    }
+
+    /// True when a failsafe is acting.
+    pub fn in_failsafe(&self) -> bool {
+        self.dl_failsafe_active
+    }
+
+    /// Takes the status messages raised since the last call.
+    pub fn take_events(&mut self) -> Vec<StatusEvent> {
+        std::mem::take(&mut self.events)
+    }
+
+    fn say(&mut self, severity: Severity, text: impl Into<String>) {
+        self.events.push(StatusEvent {
+            severity,
+            text: text.into(),
+        });
+    }
+
+    // ----- Parameters -----
+
+    /// Applies a changed parameter set in flight (gains, limits, airframe, options).
+    pub fn set_params(&mut self, params: ParamSet) {
+        self.flight.reconfigure(&params);
+        self.battery.reconfigure(
+            params.bat_capacity,
+            params.bat_n_cells.max(1) as u32,
+            params.bat_v_charged,
+            params.bat_v_empty,
+        );
+        self.params = params;
+    }
+
+    // ----- Inputs -----
+
+    /// Notes a ground station's heartbeat (for the data-link failsafe).
+    pub fn gcs_heartbeat(&mut self) {
+        self.gcs_heartbeat_s = Some(self.time_s());
+        if self.dl_failsafe_active {
+            self.dl_failsafe_active = false;
+            self.say(Severity::Info, "Data link regained");
+        }
+    }
+
+    /// Takes a stick input.
+    pub fn manual_control(&mut self, sticks: Sticks) {
+        self.sticks = Some(StickInput {
+            sticks,
+            time_s: self.time_s(),
+        });
+    }
+
+    /// Takes an offboard setpoint; non-finite values are refused and change nothing.
+    pub fn offboard_setpoint(&mut self, setpoint: OffboardSetpoint) -> Result<(), String> {
+        validate_offboard(&setpoint)?;
+        let now = self.time_s();
+        let same_kind = self.offboard.as_ref().is_some_and(|o| {
+            std::mem::discriminant(&o.setpoint) == std::mem::discriminant(&setpoint)
+        });
+        let anchor = match (&self.offboard, same_kind) {
+            (Some(o), true) => o.anchor,
+            _ => self.here(),
+        };
+        self.offboard = Some(OffboardInput {
+            setpoint,
+            time_s: now,
+            anchor,
+        });
+        Ok(())
+    }
+
+    fn offboard_fresh(&self) -> bool {
+        self.offboard
+            .as_ref()
+            .is_some_and(|o| self.time_s() - o.time_s <= self.params.of_loss_t)
+    }
+
+    fn sticks_fresh(&self) -> bool {
+        self.sticks
+            .as_ref()
+            .is_some_and(|s| self.time_s() - s.time_s <= self.params.rc_loss_t)
+    }
+
+    /// The current position and heading as a hold target.
+    fn here(&self) -> Target {
+        let s = self.state();
+        Target {
+            pos_ned: s.pos_ned,
+            yaw_rad: s.euler().2,
+            speed_mps: None,
+        }
+    }
+
+    // ----- Commands -----
+
+    /// Carries out `cmd` and says how it went.
+    pub fn command(&mut self, cmd: Command) -> Outcome {
+        match cmd {
+            Command::Arm { force } => self.arm(force),
+            Command::Disarm { force } => self.disarm(force),
+            Command::Takeoff {
+                alt_amsl_m,
+                yaw_rad,
+            } => self.takeoff(alt_amsl_m, yaw_rad),
+            Command::Land { yaw_rad } => {
+                if let Some(y) = yaw_rad {
+                    self.target.yaw_rad = y;
+                }
+                self.set_mode(FlightMode::Auto(AutoMode::Land))
+            }
+            Command::ReturnToLaunch => self.set_mode(FlightMode::Auto(AutoMode::Rtl)),
+            Command::SetMode(mode) => self.set_mode(mode),
+            Command::Reposition {
+                target,
+                speed_mps,
+                yaw_rad,
+            } => self.reposition(target, speed_mps, yaw_rad),
+            Command::ChangeSpeed { speed_mps } => {
+                self.cruise_override_mps = speed_mps;
+                if self.mode == FlightMode::Auto(AutoMode::Loiter) {
+                    self.target.speed_mps = speed_mps;
+                }
+                Outcome::Accepted
+            }
+            Command::SetHome { use_current, point } => self.set_home(use_current, point),
+            Command::SetPlates { ep1_m, ep2_m, mode } => self.set_plates(ep1_m, ep2_m, mode),
+        }
+    }
+
+    /// Refuses a request that the vehicle cannot even express as a [`Command`] (a bad mode
+    /// number, say), telling the user why.
+    pub fn refuse(&mut self, text: String) -> Outcome {
+        self.deny(text)
+    }
+
+    fn deny(&mut self, text: String) -> Outcome {
+        self.say(Severity::Critical, text.clone());
+        Outcome::Denied(text)
+    }
+
+    fn arm(&mut self, force: bool) -> Outcome {
+        if self.armed {
+            return Outcome::Accepted;
+        }
+        if !force {
+            if !self.landed {
+                return self.deny("Arming denied: vehicle is not landed".into());
+            }
+            if self.mode.needs_sticks() && !self.sticks_fresh() {
+                return self.deny(format!(
+                    "Arming denied: {} needs manual control input",
+                    self.mode.name()
+                ));
+            }
+            if self.mode == FlightMode::Offboard && !self.offboard_fresh() {
+                return self.deny("Arming denied: no offboard setpoints".into());
+            }
+            if self.mode == FlightMode::Auto(AutoMode::Mission) {
+                return self.deny("Arming denied: no mission to fly".into());
+            }
+            if self.battery.remaining() <= 0.05 {
+                return self.deny("Arming denied: battery empty".into());
+            }
+        }
+        self.armed = true;
+        self.armed_at_s = self.time_s();
+        self.flown_since_arming = false;
+        self.flight.controller.reset();
+        if self.landed {
+            self.target = self.here();
+        }
+        self.say(Severity::Info, "Armed");
+        if self.mode == FlightMode::Auto(AutoMode::Takeoff) && self.landed {
+            self.start_takeoff(self.params.takeoff_alt);
+        }
+        Outcome::Accepted
+    }
+
+    fn disarm(&mut self, force: bool) -> Outcome {
+        if !self.armed {
+            return Outcome::Accepted;
+        }
+        if !self.landed && !force {
+            return self.deny("Disarming denied: vehicle is not landed".into());
+        }
+        self.do_disarm("Disarmed");
+        Outcome::Accepted
+    }
+
+    fn do_disarm(&mut self, why: &str) {
+        self.armed = false;
+        self.flight.controller.reset();
+        self.say(Severity::Info, why.to_string());
+    }
+
+    fn takeoff(&mut self, alt_amsl_m: Option<f64>, yaw_rad: Option<f64>) -> Outcome {
+        if !self.armed {
+            return self.deny("Takeoff denied: disarmed".into());
+        }
+        let rel = match alt_amsl_m {
+            Some(a) if a.is_finite() => a - self.home.alt_amsl_m,
+            Some(_) => return self.deny("Takeoff denied: altitude is not a number".into()),
+            None => self.params.takeoff_alt,
+        };
+        if !(0.5..=1000.0).contains(&rel) {
+            return self.deny(format!(
+                "Takeoff denied: {rel:.1} m above home is out of range"
+            ));
+        }
+        if let Some(y) = yaw_rad {
+            self.target.yaw_rad = wrap_pi(y);
+        }
+        self.start_takeoff(rel);
+        Outcome::Accepted
+    }
+
+    /// Climbs to `alt_rel_m` above home where the vehicle is.
+    fn start_takeoff(&mut self, alt_rel_m: f64) {
+        let here = self.state().pos_ned;
+        self.takeoff_alt_m = alt_rel_m;
+        self.target.pos_ned = Vector3::new(here.x, here.y, self.home_ned.z - alt_rel_m);
+        self.target.speed_mps = None;
+        self.mode = FlightMode::Auto(AutoMode::Takeoff);
+        self.say(Severity::Info, format!("Takeoff to {alt_rel_m:.1} m"));
+    }
+
+    /// Switches mode if the vehicle's state allows it.
+    fn set_mode(&mut self, mode: FlightMode) -> Outcome {
+        if mode == self.mode {
+            return Outcome::Accepted;
+        }
+        match mode {
+            FlightMode::Auto(AutoMode::Ready) => {
+                return self.deny("Mode AUTO.READY cannot be selected".into());
+            }
+            FlightMode::Auto(AutoMode::Mission) => {
+                return self.deny("Mission mode denied: no mission".into());
+            }
+            FlightMode::Offboard if !self.offboard_fresh() => {
+                let text = "Switching to OFFBOARD rejected: no offboard setpoints".to_string();
+                self.say(Severity::Critical, text.clone());
+                return Outcome::TemporarilyRejected(text);
+            }
+            m if m.needs_sticks() && !self.sticks_fresh() && self.armed => {
+                return self.deny(format!(
+                    "Switching to {} denied: no manual control input",
+                    m.name()
+                ));
+            }
+            _ => {}
+        }
+        self.enter_mode(mode);
+        Outcome::Accepted
+    }
+
+    /// Enters `mode`, setting up its targets (no checks).
+    fn enter_mode(&mut self, mode: FlightMode) {
+        let here = self.here();
+        match mode {
+            FlightMode::Auto(AutoMode::Takeoff) => {
+                if self.armed && self.landed {
+                    self.start_takeoff(self.params.takeoff_alt);
+                    return;
+                }
+                if !self.landed {
+                    // Already flying: climb to the takeoff altitude where we are.
+                    let alt = self.params.takeoff_alt.max(self.alt_above_home_m());
+                    self.start_takeoff(alt);
+                    return;
+                }
+            }
+            FlightMode::Auto(AutoMode::Loiter) | FlightMode::PosCtl | FlightMode::AltCtl => {
+                self.target = here;
+            }
+            FlightMode::Auto(AutoMode::Land) => {
+                self.land_ne = here.pos_ned.xy();
+                self.target.yaw_rad = here.yaw_rad;
+            }
+            FlightMode::Auto(AutoMode::Rtl) => {
+                self.rtl_phase = RtlPhase::Climb;
+                self.target = Target {
+                    pos_ned: Vector3::new(
+                        here.pos_ned.x,
+                        here.pos_ned.y,
+                        here.pos_ned
+                            .z
+                            .min(self.home_ned.z - self.params.rtl_return_alt),
+                    ),
+                    yaw_rad: here.yaw_rad,
+                    speed_mps: None,
+                };
+            }
+            FlightMode::Offboard => {
+                if let Some(o) = self.offboard.as_mut() {
+                    o.anchor = here;
+                }
+            }
+            _ => {
+                self.target = here;
+            }
+        }
+        self.mode = mode;
+    }
+
+    fn reposition(&mut self, t: TargetPoint, speed: Option<f64>, yaw: Option<f64>) -> Outcome {
+        if !self.armed || self.landed {
+            return self.deny("Reposition denied: not flying".into());
+        }
+        let here = self.state().pos_ned;
+        let cur = self.frame.to_geo(&here);
+        let point = GeoPoint {
+            lat_deg: t.lat_deg.unwrap_or(cur.lat_deg),
+            lon_deg: t.lon_deg.unwrap_or(cur.lon_deg),
+            alt_amsl_m: t.alt_amsl_m.unwrap_or(cur.alt_amsl_m),
+        };
+        if !point.is_valid() {
+            return self.deny("Reposition denied: invalid position".into());
+        }
+        let ned = self.frame.to_ned(&point);
+        if ned.xy().norm() > 100_000.0 || ned.z > 0.0 || ned.z < -10_000.0 {
+            return self.deny("Reposition denied: target out of reach".into());
+        }
+        self.mode = FlightMode::Auto(AutoMode::Loiter);
+        self.target = Target {
+            pos_ned: ned,
+            yaw_rad: yaw.map(wrap_pi).unwrap_or(self.target.yaw_rad),
+            speed_mps: speed.or(Some(self.cruise_speed())),
+        };
+        Outcome::Accepted
+    }
+
+    fn set_home(&mut self, use_current: bool, point: GeoPoint) -> Outcome {
+        let new_home = if use_current {
+            self.position_geo()
+        } else {
+            point
+        };
+        if !new_home.is_valid() {
+            return self.deny("Set home denied: invalid position".into());
+        }
+        let ned = self.frame.to_ned(&new_home);
+        if ned.xy().norm() > 100_000.0 || ned.z.abs() > 10_000.0 {
+            return self.deny("Set home denied: too far away".into());
+        }
+        self.home = new_home;
+        self.home_ned = ned;
+        self.say(Severity::Info, "Home position set");
+        Outcome::Accepted
+    }
+
+    fn set_plates(
+        &mut self,
+        ep1: Option<f64>,
+        ep2: Option<f64>,
+        mode: Option<PlateMode>,
+    ) -> Outcome {
+        let travel = self.params.plate_travel;
+        for (name, v) in [("EP1", ep1), ("EP2", ep2)] {
+            if let Some(v) = v {
+                if !v.is_finite() {
+                    return self.deny(format!("Plates denied: {name} setpoint is not a number"));
+                }
+                // A value sent as f32 may sit a hair beyond the stop it names.
+                if v.abs() > travel + TRAVEL_TOLERANCE_M {
+                    return self.deny(format!(
+                        "Plates denied: {name} {v:.3} m beyond ±{travel:.3} m"
+                    ));
+                }
+            }
+        }
+        if let Some(v) = ep1 {
+            self.plates.pos_m[0] = v.clamp(-travel, travel);
+        }
+        if let Some(v) = ep2 {
+            self.plates.pos_m[1] = v.clamp(-travel, travel);
+        }
+        if let Some(m) = mode {
+            self.plates.mode = m;
+        }
+        Outcome::Accepted
+    }
+
+    fn cruise_speed(&self) -> f64 {
+        self.cruise_override_mps
+            .unwrap_or(self.params.xy_cruise)
+            .min(self.params.xy_vel_max)
+    }
+
+    // ----- The step -----
+
+    /// Advances the autopilot and the vehicle by one fixed step.
+    pub fn step(&mut self) {
+        let dt = self.flight.dt_s();
+        self.failsafes();
+        let sp = self.setpoint();
+        let controlling = self.armed && (!self.landed || self.wants_to_climb(&sp));
+        if controlling {
+            self.flight.step(&sp, &self.plates);
+        } else {
+            // Disarmed, or armed and idling on the ground: motors at their minimum, the
+            // flight integrators held at zero, the plates still driven.
+            self.flight.controller.reset();
+            let idle = [self.params.thrust_min; 4];
+            let hold = Setpoint::hold(self.state().pos_ned, self.state().euler().2);
+            self.flight.step_open_loop(idle, &hold, &self.plates);
+        }
+        self.last_ctrl = self.flight.last_output().thrust_cmd_n;
+        self.battery.step(&self.state().thrust_n, dt);
+        self.progress();
+        self.update_landed(dt);
+    }
+
+    /// True when the setpoint asks an armed vehicle on the ground to leave it.
+    fn wants_to_climb(&self, sp: &Setpoint) -> bool {
+        match sp.vertical {
+            Vertical::Altitude { alt_m, .. } => alt_m > AIRBORNE_ALT_M,
+            Vertical::ClimbRate(r) => r > 0.2,
+            Vertical::Acceleration(a) => a > 0.5,
+            Vertical::Collective(n) => n > self.flight.plant.airframe().hover_thrust_n(),
+        }
+    }
+
+    /// Touchdown and liftoff detection, landed state and auto-disarm.
+    fn update_landed(&mut self, dt: f64) {
+        let s = self.state();
+        if s.on_ground {
+            self.ground_time_s += dt;
+        } else {
+            self.ground_time_s = 0.0;
+        }
+        if self.landed {
+            if -s.pos_ned.z > AIRBORNE_ALT_M || (!s.on_ground && self.armed && -s.vel_ned.z > 0.1) {
+                self.landed = false;
+                self.flown_since_arming = true;
+            }
+        } else if self.ground_time_s >= TOUCHDOWN_CONFIRM_S {
+            self.landed = true;
+            self.landed_at_s = self.time_s();
+            self.target = self.here();
+            self.say(Severity::Info, "Landing detected");
+        }
+        self.landed_state = if self.landed {
+            LandedState::OnGround
+        } else {
+            match self.mode {
+                FlightMode::Auto(AutoMode::Takeoff) => LandedState::Takeoff,
+                FlightMode::Auto(AutoMode::Land) => LandedState::Landing,
+                FlightMode::Auto(AutoMode::Rtl) if self.rtl_phase == RtlPhase::Land => {
+                    LandedState::Landing
+                }
+                _ => LandedState::InAir,
+            }
+        };
+        if self.armed && self.landed {
+            let now = self.time_s();
+            let (since, delay) = if self.flown_since_arming {
+                (now - self.landed_at_s, self.params.disarm_land)
+            } else {
+                (now - self.armed_at_s, self.params.disarm_prflt)
+            };
+            let idle = !self.wants_to_climb(&self.current_setpoint());
+            if delay >= 0.0 && since >= delay && idle {
+                self.do_disarm(if self.flown_since_arming {
+                    "Disarmed after landing"
+                } else {
+                    "Disarmed: no takeoff after arming"
+                });
+            }
+        }
+    }
+
+    /// Mode transitions that follow from progress: takeoff done, RTL legs.
+    fn progress(&mut self) {
+        let s = self.state();
+        match self.mode {
+            FlightMode::Auto(AutoMode::Takeoff)
+                if !self.landed
+                    && (self.alt_above_home_m() - self.takeoff_alt_m).abs() < TAKEOFF_DONE_M =>
+            {
+                self.mode = FlightMode::Auto(AutoMode::Loiter);
+                self.say(Severity::Info, "Takeoff complete, holding");
+            }
+            FlightMode::Auto(AutoMode::Rtl) => match self.rtl_phase {
+                RtlPhase::Climb if (s.pos_ned.z - self.target.pos_ned.z).abs() < RTL_LEG_DONE_M => {
+                    self.rtl_phase = RtlPhase::Return;
+                    self.target.pos_ned.x = self.home_ned.x;
+                    self.target.pos_ned.y = self.home_ned.y;
+                    self.target.speed_mps = Some(self.cruise_speed());
+                }
+                RtlPhase::Return
+                    if (s.pos_ned.xy() - self.home_ned.xy()).norm() < RTL_LEG_DONE_M
+                        && s.vel_ned.xy().norm() < 0.5 =>
+                {
+                    self.rtl_phase = RtlPhase::Land;
+                    self.land_ne = self.home_ned.xy();
+                }
+                _ => {}
+            },
+            _ => {}
+        }
+    }
+
+    /// Failsafes on simulation time: data link, offboard stream, sticks.
+    fn failsafes(&mut self) {
+        let now = self.time_s();
+        if !self.armed || self.landed {
+            return;
+        }
+        let auto_or_offboard = matches!(self.mode, FlightMode::Auto(_) | FlightMode::Offboard);
+        if let Some(t) = self.gcs_heartbeat_s
+            && !self.dl_failsafe_active
+            && auto_or_offboard
+            && now - t > self.params.dl_loss_t
+            && self.params.dll_act != 0
+        {
+            self.dl_failsafe_active = true;
+            let mode = match self.params.dll_act {
+                1 => FlightMode::Auto(AutoMode::Loiter),
+                2 => FlightMode::Auto(AutoMode::Rtl),
+                _ => FlightMode::Auto(AutoMode::Land),
+            };
+            self.say(
+                Severity::Critical,
+                format!("Failsafe: data link lost, {}", mode.name()),
+            );
+            self.enter_mode(mode);
+        }
+        if self.mode == FlightMode::Offboard && !self.offboard_fresh() {
+            let mode = match self.params.obl_act {
+                0 => FlightMode::PosCtl,
+                1 => FlightMode::AltCtl,
+                2 => FlightMode::Stabilized,
+                3 => FlightMode::Auto(AutoMode::Rtl),
+                4 => FlightMode::Auto(AutoMode::Land),
+                _ => FlightMode::Auto(AutoMode::Loiter),
+            };
+            // Stick modes need sticks; without them the vehicle holds instead.
+            let mode = if mode.needs_sticks() && !self.sticks_fresh() {
+                FlightMode::Auto(AutoMode::Loiter)
+            } else {
+                mode
+            };
+            self.say(
+                Severity::Critical,
+                format!("Failsafe: offboard lost, {}", mode.name()),
+            );
+            self.enter_mode(mode);
+        }
+        if self.mode.needs_sticks() && !self.sticks_fresh() {
+            self.say(
+                Severity::Critical,
+                "Failsafe: manual control lost, AUTO.LOITER",
+            );
+            self.enter_mode(FlightMode::Auto(AutoMode::Loiter));
+        }
+    }
+
+    fn setpoint(&mut self) -> Setpoint {
+        // Stick modes latch their hold points from the sticks; the rest is read-only.
+        if matches!(self.mode, FlightMode::PosCtl | FlightMode::AltCtl) {
+            self.latch_stick_holds();
+        }
+        self.current_setpoint()
+    }
+
+    /// The controller setpoint for the current mode and inputs.
+    fn current_setpoint(&self) -> Setpoint {
+        let t = self.target;
+        let hold = |t: &Target| Setpoint {
+            speed_limit_mps: t.speed_mps,
+            ..Setpoint::hold(t.pos_ned, t.yaw_rad)
+        };
+        match self.mode {
+            FlightMode::Auto(AutoMode::Takeoff) => Setpoint {
+                climb_limit_mps: Some(self.params.tko_speed),
+                ..hold(&t)
+            },
+            FlightMode::Auto(AutoMode::Loiter) | FlightMode::Auto(AutoMode::Ready) => hold(&t),
+            FlightMode::Auto(AutoMode::Mission) => hold(&t),
+            FlightMode::Auto(AutoMode::Land) => self.land_setpoint(),
+            FlightMode::Auto(AutoMode::Rtl) => match self.rtl_phase {
+                RtlPhase::Land => self.land_setpoint(),
+                _ => hold(&t),
+            },
+            FlightMode::Offboard => self.offboard_to_setpoint(),
+            FlightMode::PosCtl => self.posctl_setpoint(),
+            FlightMode::AltCtl => self.altctl_setpoint(),
+            FlightMode::Manual | FlightMode::Stabilized | FlightMode::Acro => self.stick_setpoint(),
+        }
+    }
+
+    fn land_setpoint(&self) -> Setpoint {
+        let s = self.state();
+        let alt = -s.pos_ned.z;
+        // Descend at the cruise descent rate high up, at the landing speed near the ground.
+        let rate = if alt > 10.0 {
+            self.params.z_vel_max_dn
+        } else {
+            self.params.land_speed
+        };
+        Setpoint {
+            horizontal: Horizontal::Position {
+                ne_m: self.land_ne,
+                vel_ff_mps: Vector2::zeros(),
+            },
+            vertical: Vertical::ClimbRate(-rate),
+            heading: Heading::Angle(self.target.yaw_rad),
+            speed_limit_mps: None,
+            climb_limit_mps: None,
+        }
+    }
+
+    fn current_sticks(&self) -> Sticks {
+        match &self.sticks {
+            Some(s) if self.sticks_fresh() => s.sticks,
+            _ => Sticks {
+                throttle: 0.5,
+                ..Sticks::default()
+            },
+        }
+    }
+
+    /// In POSCTL and ALTCTL a deflected stick moves the hold point with the vehicle.
+    fn latch_stick_holds(&mut self) {
+        let st = self.current_sticks();
+        let here = self.here();
+        let horizontal_moving = self.mode == FlightMode::AltCtl
+            || st.pitch.abs() > STICK_DEADBAND
+            || st.roll.abs() > STICK_DEADBAND;
+        if horizontal_moving {
+            self.target.pos_ned.x = here.pos_ned.x;
+            self.target.pos_ned.y = here.pos_ned.y;
+        }
+        if (st.throttle - 0.5).abs() > STICK_DEADBAND {
+            self.target.pos_ned.z = here.pos_ned.z;
+        }
+        if st.yaw.abs() > STICK_DEADBAND {
+            self.target.yaw_rad = here.yaw_rad;
+        }
+    }
+
+    fn stick_vertical(&self, st: &Sticks) -> Vertical {
+        let c = st.throttle - 0.5;
+        if c.abs() > STICK_DEADBAND {
+            let lim = if c > 0.0 {
+                self.params.z_vel_max_up
+            } else {
+                self.params.z_vel_max_dn
+            };
+            Vertical::ClimbRate(2.0 * c * lim)
+        } else {
+            Vertical::Altitude {
+                alt_m: -self.target.pos_ned.z,
+                climb_ff_mps: 0.0,
+            }
+        }
+    }
+
+    fn stick_heading(&self, st: &Sticks) -> Heading {
+        if st.yaw.abs() > STICK_DEADBAND {
+            Heading::Rate(st.yaw * STICK_YAW_RATE_MAX)
+        } else {
+            Heading::Angle(self.target.yaw_rad)
+        }
+    }
+
+    fn posctl_setpoint(&self) -> Setpoint {
+        let st = self.current_sticks();
+        let yaw = self.state().euler().2;
+        let horizontal = if st.pitch.abs() > STICK_DEADBAND || st.roll.abs() > STICK_DEADBAND {
+            let (s, c) = yaw.sin_cos();
+            let v = self.params.xy_vel_max;
+            let (fwd, right) = (st.pitch * v, st.roll * v);
+            Horizontal::Velocity {
+                ne_mps: Vector2::new(fwd * c - right * s, fwd * s + right * c),
+                accel_ff_mps2: Vector2::zeros(),
+            }
+        } else {
+            Horizontal::Position {
+                ne_m: self.target.pos_ned.xy(),
+                vel_ff_mps: Vector2::zeros(),
+            }
+        };
+        Setpoint {
+            horizontal,
+            vertical: self.stick_vertical(&st),
+            heading: self.stick_heading(&st),
+            speed_limit_mps: None,
+            climb_limit_mps: None,
+        }
+    }
+
+    fn altctl_setpoint(&self) -> Setpoint {
+        let st = self.current_sticks();
+        let lim = self.params.att_lim;
+        Setpoint {
+            horizontal: Horizontal::Attitude {
+                roll_rad: st.roll * lim,
+                pitch_rad: -st.pitch * lim,
+            },
+            vertical: self.stick_vertical(&st),
+            heading: self.stick_heading(&st),
+            speed_limit_mps: None,
+            climb_limit_mps: None,
+        }
+    }
+
+    fn stick_setpoint(&self) -> Setpoint {
+        let st = self.current_sticks();
+        let lim = self.params.att_lim;
+        let collective = Vertical::Collective(st.throttle.clamp(0.0, 1.0) * self.params.thrust_max);
+        let horizontal = if self.mode == FlightMode::Acro {
+            Horizontal::Rates(Vector2::new(
+                st.roll * STICK_ACRO_RATE_MAX,
+                -st.pitch * STICK_ACRO_RATE_MAX,
+            ))
+        } else {
+            Horizontal::Attitude {
+                roll_rad: st.roll * lim,
+                pitch_rad: -st.pitch * lim,
+            }
+        };
+        Setpoint {
+            horizontal,
+            vertical: collective,
+            heading: Heading::Rate(st.yaw * STICK_YAW_RATE_MAX),
+            speed_limit_mps: None,
+            climb_limit_mps: None,
+        }
+    }
+
+    fn offboard_to_setpoint(&self) -> Setpoint {
+        let Some(o) = self.offboard.as_ref() else {
+            return Setpoint::hold(self.target.pos_ned, self.target.yaw_rad);
+        };
+        let thrust_n = |t: f64| t.clamp(0.0, 1.0) * self.params.thrust_max;
+        match o.setpoint {
+            OffboardSetpoint::Attitude { euler_rad, thrust } => Setpoint {
+                horizontal: Horizontal::Attitude {
+                    roll_rad: euler_rad.x,
+                    pitch_rad: euler_rad.y,
+                },
+                vertical: Vertical::Collective(thrust_n(thrust)),
+                heading: Heading::Angle(euler_rad.z),
+                speed_limit_mps: None,
+                climb_limit_mps: None,
+            },
+            OffboardSetpoint::Rates {
+                rates_radps,
+                thrust,
+            } => Setpoint {
+                horizontal: Horizontal::Rates(rates_radps.xy()),
+                vertical: Vertical::Collective(thrust_n(thrust)),
+                heading: Heading::Rate(rates_radps.z),
+                speed_limit_mps: None,
+                climb_limit_mps: None,
+            },
+            OffboardSetpoint::Local {
+                frame,
+                pos,
+                vel,
+                acc,
+                yaw_rad,
+                yaw_rate_radps,
+            } => {
+                let yaw_now = self.state().euler().2;
+                let anchor = o.anchor;
+                // Body-NED vectors turn with the heading; positions are offsets from the anchor.
+                let turn = |v: Vector2<f64>| match frame {
+                    OffboardFrame::LocalNed => v,
+                    OffboardFrame::BodyNed => {
+                        let (s, c) = yaw_now.sin_cos();
+                        Vector2::new(v.x * c - v.y * s, v.x * s + v.y * c)
+                    }
+                };
+                let base = match frame {
+                    OffboardFrame::LocalNed => Vector3::zeros(),
+                    OffboardFrame::BodyNed => anchor.pos_ned,
+                };
+                let xy = |a: &[Option<f64>; 3]| match (a[0], a[1]) {
+                    (Some(x), Some(y)) => Some(Vector2::new(x, y)),
+                    _ => None,
+                };
+                let vel_xy = xy(&vel).map(turn);
+                let acc_xy = xy(&acc).map(turn);
+                let horizontal = if let Some(p) = xy(&pos) {
+                    Horizontal::Position {
+                        ne_m: base.xy() + turn(p),
+                        vel_ff_mps: vel_xy.unwrap_or_else(Vector2::zeros),
+                    }
+                } else if let Some(v) = vel_xy {
+                    Horizontal::Velocity {
+                        ne_mps: v,
+                        accel_ff_mps2: acc_xy.unwrap_or_else(Vector2::zeros),
+                    }
+                } else if let Some(a) = acc_xy {
+                    Horizontal::Acceleration(a)
+                } else {
+                    Horizontal::Position {
+                        ne_m: anchor.pos_ned.xy(),
+                        vel_ff_mps: Vector2::zeros(),
+                    }
+                };
+                let vertical = if let Some(z) = pos[2] {
+                    Vertical::Altitude {
+                        alt_m: -(base.z + z),
+                        climb_ff_mps: -vel[2].unwrap_or(0.0),
+                    }
+                } else if let Some(vz) = vel[2] {
+                    Vertical::ClimbRate(-vz)
+                } else if let Some(az) = acc[2] {
+                    Vertical::Acceleration(-az)
+                } else {
+                    Vertical::Altitude {
+                        alt_m: -anchor.pos_ned.z,
+                        climb_ff_mps: 0.0,
+                    }
+                };
+                let heading = match (yaw_rad, yaw_rate_radps) {
+                    (Some(y), _) => Heading::Angle(wrap_pi(y)),
+                    (None, Some(r)) => Heading::Rate(r),
+                    (None, None) => Heading::Angle(anchor.yaw_rad),
+                };
+                Setpoint {
+                    horizontal,
+                    vertical,
+                    heading,
+                    speed_limit_mps: None,
+                    climb_limit_mps: None,
+                }
+            }
+        }
+    }
+
+    /// The thrust commands of the last step, N.
+    pub fn motor_commands(&self) -> [f64; 4] {
+        self.last_ctrl
+    }
+}
+
+fn plate_mode_from_index(i: i32) -> PlateMode {
+    match i {
+        1 => PlateMode::Assist,
+        2 => PlateMode::Locked,
+        _ => PlateMode::Manual,
+    }
+}
+
+fn validate_offboard(sp: &OffboardSetpoint) -> Result<(), String> {
+    let finite = |v: Option<f64>| v.is_none_or(f64::is_finite);
+    match sp {
+        OffboardSetpoint::Local {
+            pos,
+            vel,
+            acc,
+            yaw_rad,
+            yaw_rate_radps,
+            ..
+        } => {
+            let all = pos.iter().chain(vel).chain(acc).copied();
+            if !all.clone().all(finite) || !finite(*yaw_rad) || !finite(*yaw_rate_radps) {
+                return Err("offboard setpoint has a non-finite value".into());
+            }
+            if pos.iter().flatten().any(|p| p.abs() > 100_000.0)
+                || vel.iter().flatten().any(|v| v.abs() > 100.0)
+                || acc.iter().flatten().any(|a| a.abs() > 100.0)
+            {
+                return Err("offboard setpoint is out of range".into());
+            }
+            if pos[2].is_some_and(|z| z > 0.0) {
+                return Err("offboard position is below home".into());
+            }
+            Ok(())
+        }
+        OffboardSetpoint::Attitude { euler_rad, thrust } => {
+            if euler_rad.iter().all(|v| v.is_finite()) && thrust.is_finite() {
+                Ok(())
+            } else {
+                Err("attitude setpoint has a non-finite value".into())
+            }
+        }
+        OffboardSetpoint::Rates {
+            rates_radps,
+            thrust,
+        } => {
+            if rates_radps.iter().all(|v| v.is_finite() && v.abs() < 50.0) && thrust.is_finite() {
+                Ok(())
+            } else {
+                Err("rate setpoint is not finite or out of range".into())
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests;

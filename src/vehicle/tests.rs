@@ -1,0 +1,324 @@
+//! Autopilot behaviour, flown on the simulated vehicle without any link.
+
+use super::*;
+
+fn zurich() -> GeoPoint {
+    GeoPoint {
+        lat_deg: 47.397742,
+        lon_deg: 8.545594,
+        alt_amsl_m: 488.0,
+    }
+}
+
+fn autopilot() -> Autopilot {
+    Autopilot::new(ParamSet::default(), zurich(), 0.0)
+}
+
+fn run(ap: &mut Autopilot, seconds: f64) {
+    let n = (seconds / ap.flight().dt_s()).round() as usize;
+    for _ in 0..n {
+        ap.step();
+    }
+}
+
+fn run_until(ap: &mut Autopilot, timeout_s: f64, cond: impl Fn(&Autopilot) -> bool) -> bool {
+    let n = (timeout_s / ap.flight().dt_s()).round() as usize;
+    for _ in 0..n {
+        if cond(ap) {
+            return true;
+        }
+        ap.step();
+    }
+    cond(ap)
+}
+
+fn airborne_at(alt: f64) -> Autopilot {
+    let mut ap = autopilot();
+    assert_eq!(ap.command(Command::Arm { force: false }), Outcome::Accepted);
+    assert_eq!(
+        ap.command(Command::Takeoff {
+            alt_amsl_m: Some(488.0 + alt),
+            yaw_rad: None
+        }),
+        Outcome::Accepted
+    );
+    assert!(run_until(&mut ap, 60.0, |a| a.mode()
+        == FlightMode::Auto(AutoMode::Loiter)));
+    ap
+}
+
+#[test]
+fn arm_takeoff_hold_land_and_auto_disarm() {
+    let mut ap = autopilot();
+    assert_eq!(ap.landed_state(), LandedState::OnGround);
+    assert_eq!(ap.command(Command::Arm { force: false }), Outcome::Accepted);
+    assert!(ap.armed());
+    assert_eq!(
+        ap.command(Command::Takeoff {
+            alt_amsl_m: None,
+            yaw_rad: None
+        }),
+        Outcome::Accepted
+    );
+    assert_eq!(ap.mode(), FlightMode::Auto(AutoMode::Takeoff));
+    run(&mut ap, 1.0);
+    assert_eq!(ap.landed_state(), LandedState::Takeoff);
+    assert!(run_until(&mut ap, 30.0, |a| a.mode()
+        == FlightMode::Auto(AutoMode::Loiter)));
+    assert!((ap.alt_above_home_m() - 2.5).abs() < 0.25);
+    assert_eq!(ap.landed_state(), LandedState::InAir);
+    run(&mut ap, 5.0);
+    assert!((ap.alt_above_home_m() - 2.5).abs() < 0.05);
+    assert_eq!(
+        ap.command(Command::Land { yaw_rad: None }),
+        Outcome::Accepted
+    );
+    assert!(run_until(&mut ap, 30.0, |a| a.landed_state() == LandedState::OnGround));
+    assert!(ap.armed());
+    assert!(run_until(&mut ap, 3.0, |a| !a.armed()));
+    let events: Vec<String> = ap.take_events().into_iter().map(|e| e.text).collect();
+    assert!(
+        events.iter().any(|e| e == "Disarmed after landing"),
+        "{events:?}"
+    );
+}
+
+#[test]
+fn arming_in_the_air_or_taking_off_disarmed_is_denied_with_a_reason() {
+    let mut ap = autopilot();
+    assert!(matches!(
+        ap.command(Command::Takeoff {
+            alt_amsl_m: None,
+            yaw_rad: None
+        }),
+        Outcome::Denied(_)
+    ));
+    let mut ap = airborne_at(10.0);
+    ap.take_events();
+    // Already armed: arming again is a no-op. Disarming in the air is refused.
+    assert_eq!(ap.command(Command::Arm { force: false }), Outcome::Accepted);
+    assert!(matches!(
+        ap.command(Command::Disarm { force: false }),
+        Outcome::Denied(_)
+    ));
+    assert!(ap.armed());
+    let events = ap.take_events();
+    assert!(
+        events.iter().any(|e| e.text.contains("not landed")),
+        "{events:?}"
+    );
+}
+
+#[test]
+fn an_unused_arming_times_out() {
+    let mut ap = autopilot();
+    ap.command(Command::Arm { force: false });
+    run(&mut ap, 9.0);
+    assert!(ap.armed());
+    run(&mut ap, 1.5);
+    assert!(!ap.armed());
+}
+
+#[test]
+fn reposition_flies_to_the_point_and_holds_there() {
+    let mut ap = airborne_at(10.0);
+    let target = ap.local_frame().to_geo(&Vector3::new(50.0, 0.0, -10.0));
+    let out = ap.command(Command::Reposition {
+        target: TargetPoint {
+            lat_deg: Some(target.lat_deg),
+            lon_deg: Some(target.lon_deg),
+            alt_amsl_m: None,
+        },
+        speed_mps: None,
+        yaw_rad: None,
+    });
+    assert_eq!(out, Outcome::Accepted);
+    run(&mut ap, 25.0);
+    let p = ap.state().pos_ned;
+    assert!((p - Vector3::new(50.0, 0.0, -10.0)).norm() < 0.3, "{p:?}");
+}
+
+#[test]
+fn rtl_climbs_returns_and_lands_at_home() {
+    let params = ParamSet {
+        rtl_return_alt: 15.0,
+        ..ParamSet::default()
+    };
+    let mut ap = Autopilot::new(params, zurich(), 0.0);
+    ap.command(Command::Arm { force: false });
+    ap.command(Command::Takeoff {
+        alt_amsl_m: Some(498.0),
+        yaw_rad: None,
+    });
+    assert!(run_until(&mut ap, 30.0, |a| a.mode()
+        == FlightMode::Auto(AutoMode::Loiter)));
+    let away = ap.local_frame().to_geo(&Vector3::new(-30.0, 40.0, -10.0));
+    ap.command(Command::Reposition {
+        target: TargetPoint {
+            lat_deg: Some(away.lat_deg),
+            lon_deg: Some(away.lon_deg),
+            alt_amsl_m: None,
+        },
+        speed_mps: None,
+        yaw_rad: None,
+    });
+    run(&mut ap, 20.0);
+    assert_eq!(ap.command(Command::ReturnToLaunch), Outcome::Accepted);
+    let mut max_alt: f64 = 0.0;
+    for _ in 0..120_000 {
+        ap.step();
+        max_alt = max_alt.max(ap.alt_above_home_m());
+        if ap.landed_state() == LandedState::OnGround {
+            break;
+        }
+    }
+    assert_eq!(ap.landed_state(), LandedState::OnGround);
+    assert!((max_alt - 15.0).abs() < 0.5, "climbed to {max_alt}");
+    let p = ap.state().pos_ned;
+    assert!(p.xy().norm() < 1.0, "landed at {p:?}");
+}
+
+#[test]
+fn plates_follow_commands_and_reject_bad_values() {
+    let mut ap = autopilot();
+    assert_eq!(
+        ap.command(Command::SetPlates {
+            ep1_m: Some(0.1),
+            ep2_m: None,
+            mode: None
+        }),
+        Outcome::Accepted
+    );
+    run(&mut ap, 2.0);
+    assert!((ap.state().plate_pos_m[0] - 0.1).abs() < 1e-3);
+    for bad in [Some(f64::NAN), Some(0.3), Some(f64::INFINITY)] {
+        assert!(matches!(
+            ap.command(Command::SetPlates {
+                ep1_m: None,
+                ep2_m: bad,
+                mode: None
+            }),
+            Outcome::Denied(_)
+        ));
+    }
+    assert_eq!(ap.plate_setpoint().pos_m, [0.1, 0.0]);
+}
+
+#[test]
+fn altctl_with_ep1_extended_rolls_right_and_drifts_east() {
+    let mut ap = airborne_at(10.0);
+    ap.command(Command::SetMode(FlightMode::AltCtl));
+    ap.command(Command::SetPlates {
+        ep1_m: Some(0.15),
+        ep2_m: None,
+        mode: None,
+    });
+    run(&mut ap, 3.0);
+    let s = ap.state();
+    let (roll, _, yaw) = s.euler();
+    assert!(roll > 0.1, "roll {roll}");
+    assert!(yaw.abs() < 0.01);
+    assert!(s.vel_ned.y > 1.0, "east speed {}", s.vel_ned.y);
+    assert!((ap.alt_above_home_m() - 10.0).abs() < 0.3);
+}
+
+#[test]
+fn offboard_needs_a_stream_and_falls_back_when_it_stops() {
+    let mut ap = airborne_at(10.0);
+    assert!(matches!(
+        ap.command(Command::SetMode(FlightMode::Offboard)),
+        Outcome::TemporarilyRejected(_)
+    ));
+    let sp = OffboardSetpoint::Local {
+        frame: OffboardFrame::LocalNed,
+        pos: [Some(5.0), Some(-5.0), Some(-12.0)],
+        vel: [None; 3],
+        acc: [None; 3],
+        yaw_rad: Some(0.5),
+        yaw_rate_radps: None,
+    };
+    ap.offboard_setpoint(sp).unwrap();
+    assert_eq!(
+        ap.command(Command::SetMode(FlightMode::Offboard)),
+        Outcome::Accepted
+    );
+    for _ in 0..100 {
+        ap.offboard_setpoint(sp).unwrap();
+        run(&mut ap, 0.1);
+    }
+    let s = ap.state();
+    assert!(
+        (s.pos_ned - Vector3::new(5.0, -5.0, -12.0)).norm() < 0.2,
+        "{:?}",
+        s.pos_ned
+    );
+    assert!((s.euler().2 - 0.5).abs() < 0.02);
+    // The stream stops: after COM_OF_LOSS_T the vehicle falls back to POSCTL and holds.
+    run(&mut ap, 1.5);
+    assert_eq!(ap.mode(), FlightMode::PosCtl);
+    let here = ap.state().pos_ned;
+    run(&mut ap, 5.0);
+    assert!((ap.state().pos_ned - here).norm() < 0.5);
+}
+
+#[test]
+fn offboard_rejects_non_finite_setpoints() {
+    let mut ap = autopilot();
+    let bad = OffboardSetpoint::Local {
+        frame: OffboardFrame::LocalNed,
+        pos: [Some(f64::NAN), Some(0.0), Some(-5.0)],
+        vel: [None; 3],
+        acc: [None; 3],
+        yaw_rad: None,
+        yaw_rate_radps: None,
+    };
+    assert!(ap.offboard_setpoint(bad).is_err());
+    assert!(matches!(
+        ap.command(Command::SetMode(FlightMode::Offboard)),
+        Outcome::TemporarilyRejected(_)
+    ));
+}
+
+#[test]
+fn data_link_loss_triggers_the_configured_action_on_sim_time() {
+    let params = ParamSet {
+        dll_act: 2,
+        dl_loss_t: 5.0,
+        rtl_return_alt: 12.0,
+        ..ParamSet::default()
+    };
+    let mut ap = Autopilot::new(params, zurich(), 0.0);
+    ap.gcs_heartbeat();
+    ap.command(Command::Arm { force: false });
+    ap.command(Command::Takeoff {
+        alt_amsl_m: Some(498.0),
+        yaw_rad: None,
+    });
+    for _ in 0..40 {
+        ap.gcs_heartbeat();
+        run(&mut ap, 0.5);
+    }
+    assert_eq!(ap.mode(), FlightMode::Auto(AutoMode::Loiter));
+    run(&mut ap, 4.5);
+    assert_eq!(ap.mode(), FlightMode::Auto(AutoMode::Loiter));
+    run(&mut ap, 1.0);
+    assert_eq!(ap.mode(), FlightMode::Auto(AutoMode::Rtl));
+}
+
+#[test]
+fn set_home_moves_the_return_point() {
+    let mut ap = airborne_at(10.0);
+    let target = ap.local_frame().to_geo(&Vector3::new(20.0, 20.0, 0.0));
+    assert_eq!(
+        ap.command(Command::SetHome {
+            use_current: false,
+            point: target
+        }),
+        Outcome::Accepted
+    );
+    assert!((ap.home_ned() - Vector3::new(20.0, 20.0, 0.0)).norm() < 1e-6);
+    ap.command(Command::ReturnToLaunch);
+    assert!(run_until(&mut ap, 200.0, |a| a.landed_state()
+        == LandedState::OnGround));
+    assert!((ap.state().pos_ned.xy() - Vector2::new(20.0, 20.0)).norm() < 1.0);
+}
