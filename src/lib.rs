@@ -9,6 +9,7 @@ pub mod control;
 pub mod mavlink;
 pub mod model;
 pub mod params;
+pub mod scenario;
 pub mod sim;
 pub mod transport;
 pub mod vehicle;

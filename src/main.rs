@@ -19,7 +19,11 @@ fn main() -> Result<()> {
             print!("{}", svquad::params::defaults_file_text());
             Ok(())
         }
-        Some(Command::Scenario { .. }) => anyhow::bail!("scenario runner not built yet"),
+        Some(Command::Scenario { file, out, params }) => {
+            let summary = svquad::scenario::run_file(&file, &out, params.as_deref(), true)?;
+            println!("{summary}");
+            Ok(())
+        }
         Some(Command::Run(args)) => svquad::app::run(svquad::app::RunConfig::from_args(&args)?),
         None => svquad::app::run(svquad::app::RunConfig::from_args(&cli.run)?),
     }

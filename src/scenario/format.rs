@@ -1,0 +1,814 @@
+//! The scenario file format (TOML): parsing, validation and the typed [`Scenario`].
+//!
+//! Parsing keeps the byte span of every value that a later check may reject, so that each
+//! error names its `file:line:column`. Depends on the parameter declaration and the control
+//! setpoint types only; knows nothing of the runner or of output files.
+
+use super::{Location, ScenarioError};
+use crate::control::PlateMode;
+use crate::model::Variant;
+use crate::params::{ParamSet, ParamValue, index_of};
+use serde::Deserialize;
+use std::collections::BTreeMap;
+use std::ops::Range;
+use toml::Spanned;
+
+/// Rows per second written when the file does not say.
+pub const DEFAULT_OUTPUT_RATE_HZ: f64 = 50.0;
+
+/// A validated scenario: where the vehicle starts, what it is told and when.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Scenario {
+    /// Name used in messages (usually the file's path).
+    pub origin: String,
+    /// Simulated time to run, s.
+    pub duration_s: f64,
+    /// Trace rows per second, Hz.
+    pub output_rate_hz: f64,
+    /// Plant variant, overriding `SIM_MODEL` when given.
+    pub model: Option<Variant>,
+    /// Parameter overrides from the `[params]` table, applied in name order.
+    pub params: Vec<ParamOverride>,
+    /// Initial state.
+    pub start: Start,
+    /// Events in time order.
+    pub events: Vec<Event>,
+}
+
+/// One `NAME = value` line of the `[params]` table.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ParamOverride {
+    /// Parameter name, as declared in `params/`.
+    pub name: String,
+    /// Value as written (checked against the declaration when the scenario is run).
+    pub value: ParamValue,
+    /// Where the value is written.
+    pub at: Location,
+}
+
+/// The initial state of the vehicle.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Start {
+    /// Altitude above home, m; 0 = resting on the ground.
+    pub altitude_m: f64,
+    /// North of home, m.
+    pub north_m: f64,
+    /// East of home, m.
+    pub east_m: f64,
+    /// Heading, rad (positive clockwise seen from above).
+    pub yaw_rad: f64,
+    /// EP1 and EP2 positions at the start, m (also their initial setpoints).
+    pub plates_m: [f64; 2],
+    /// Where the plate positions are written, for the travel check.
+    pub plates_at: Location,
+}
+
+/// Something that happens to the vehicle at a given time.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Event {
+    /// Time, s; applied at the first step whose start time is at or after it.
+    pub t_s: f64,
+    /// What happens.
+    pub action: Action,
+    /// Where the action is written.
+    pub at: Location,
+}
+
+/// The action of one event.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Action {
+    /// Hold a roll and pitch angle (the position loop is off, the vehicle drifts), rad.
+    Attitude {
+        /// Roll setpoint, rad (positive = right side down).
+        roll_rad: f64,
+        /// Pitch setpoint, rad (positive = nose up).
+        pitch_rad: f64,
+    },
+    /// Go to and hold a horizontal position; a missing axis keeps its last target, m.
+    Position {
+        /// North target, m.
+        north_m: Option<f64>,
+        /// East target, m.
+        east_m: Option<f64>,
+    },
+    /// Fly a horizontal velocity, m/s.
+    Velocity {
+        /// North velocity, m/s.
+        north_mps: f64,
+        /// East velocity, m/s.
+        east_mps: f64,
+    },
+    /// Hold an altitude above home, m.
+    Altitude(f64),
+    /// Fly a climb rate, m/s (positive up).
+    ClimbRate(f64),
+    /// Hold a heading, rad.
+    Yaw(f64),
+    /// Turn at a yaw rate, rad/s.
+    YawRate(f64),
+    /// Move the plates to these setpoints and switch to manual plate mode; a missing plate
+    /// keeps its setpoint, m.
+    Plates {
+        /// EP1 setpoint, m.
+        ep1_m: Option<f64>,
+        /// EP2 setpoint, m.
+        ep2_m: Option<f64>,
+    },
+    /// Switch the plate mode.
+    PlateMode(PlateMode),
+    /// Open loop from now on: these motor thrusts, N (motors 1 front, 2 right, 3 rear, 4 left).
+    Thrusts([f64; 4]),
+    /// Open loop from now on: T_i = mean_i + amplitude_i·sin(2π·f·(t − t_event) + phase_i).
+    ThrustsSine {
+        /// Mean thrust per motor, N.
+        mean_n: [f64; 4],
+        /// Amplitude per motor, N.
+        amplitude_n: [f64; 4],
+        /// Frequency, Hz.
+        freq_hz: f64,
+        /// Phase per motor, rad.
+        phase_rad: [f64; 4],
+    },
+    /// Give the motors back to the controller (its integrators restart from zero).
+    ClosedLoop,
+}
+
+// ---------------------------------------------------------------------------------------
+// The file as serde sees it.
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawScenario {
+    duration_s: Spanned<f64>,
+    output_rate_hz: Option<Spanned<f64>>,
+    model: Option<Spanned<Variant>>,
+    #[serde(default)]
+    params: BTreeMap<Spanned<String>, Spanned<toml::Value>>,
+    start: Option<Spanned<RawStart>>,
+    #[serde(default)]
+    event: Vec<Spanned<RawEvent>>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawStart {
+    on_ground: Option<Spanned<bool>>,
+    altitude_m: Option<Spanned<f64>>,
+    north_m: Option<Spanned<f64>>,
+    east_m: Option<Spanned<f64>>,
+    yaw_rad: Option<Spanned<f64>>,
+    ep1_m: Option<Spanned<f64>>,
+    ep2_m: Option<Spanned<f64>>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawEvent {
+    t_s: Spanned<f64>,
+    attitude: Option<Spanned<RawAttitude>>,
+    position: Option<Spanned<RawPosition>>,
+    velocity: Option<Spanned<RawVelocity>>,
+    altitude_m: Option<Spanned<f64>>,
+    climb_rate_mps: Option<Spanned<f64>>,
+    yaw_rad: Option<Spanned<f64>>,
+    yaw_rate_radps: Option<Spanned<f64>>,
+    plates: Option<Spanned<RawPlates>>,
+    plate_mode: Option<Spanned<PlateMode>>,
+    thrusts_n: Option<Spanned<[f64; 4]>>,
+    thrusts_sine: Option<Spanned<RawSine>>,
+    closed_loop: Option<Spanned<bool>>,
+}
+
+/// The action keys of an event, in the order the messages list them.
+const ACTION_KEYS: &[&str] = &[
+    "attitude",
+    "position",
+    "velocity",
+    "altitude_m",
+    "climb_rate_mps",
+    "yaw_rad",
+    "yaw_rate_radps",
+    "plates",
+    "plate_mode",
+    "thrusts_n",
+    "thrusts_sine",
+    "closed_loop",
+];
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawAttitude {
+    #[serde(default)]
+    roll_rad: f64,
+    #[serde(default)]
+    pitch_rad: f64,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawPosition {
+    north_m: Option<f64>,
+    east_m: Option<f64>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawVelocity {
+    #[serde(default)]
+    north_mps: f64,
+    #[serde(default)]
+    east_mps: f64,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawPlates {
+    ep1_m: Option<f64>,
+    ep2_m: Option<f64>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawSine {
+    mean_n: [f64; 4],
+    amplitude_n: [f64; 4],
+    freq_hz: f64,
+    #[serde(default)]
+    phase_rad: [f64; 4],
+}
+
+// ---------------------------------------------------------------------------------------
+
+/// Turns byte offsets of one source text into `origin:line:column` locations.
+pub(crate) struct Source<'a> {
+    origin: &'a str,
+    text: &'a str,
+}
+
+impl<'a> Source<'a> {
+    pub(crate) fn new(origin: &'a str, text: &'a str) -> Source<'a> {
+        Source { origin, text }
+    }
+
+    /// The 1-based line and column (in characters) of byte `offset`.
+    pub(crate) fn at(&self, offset: usize) -> Location {
+        let mut offset = offset.min(self.text.len());
+        while !self.text.is_char_boundary(offset) {
+            offset -= 1;
+        }
+        let before = &self.text[..offset];
+        let line = before.matches('\n').count() + 1;
+        let line_start = before.rfind('\n').map_or(0, |i| i + 1);
+        let column = before[line_start..].chars().count() + 1;
+        Location::at(self.origin, line, column)
+    }
+
+    fn span(&self, span: Range<usize>) -> Location {
+        self.at(span.start)
+    }
+
+    /// The source line holding `offset`, with a caret under its column, rustc style.
+    fn snippet(&self, offset: usize) -> String {
+        let at = self.at(offset);
+        let Some((line, column)) = at.line_col else {
+            return String::new();
+        };
+        let text = self.text.lines().nth(line - 1).unwrap_or("");
+        let gutter = line.to_string();
+        let pad = " ".repeat(gutter.len());
+        let lead: String = text
+            .chars()
+            .take(column - 1)
+            .map(|c| if c == '\t' { '\t' } else { ' ' })
+            .collect();
+        format!("\n{pad} |\n{gutter} | {text}\n{pad} | {lead}^")
+    }
+
+    fn error(&self, span: Range<usize>, message: impl Into<String>) -> ScenarioError {
+        let mut message = message.into();
+        message.push_str(&self.snippet(span.start));
+        ScenarioError::Invalid {
+            at: self.span(span),
+            message,
+        }
+    }
+}
+
+/// serde's wording for the types a scenario uses, in the file's terms.
+fn plain_types(message: &str) -> String {
+    message
+        .trim_end()
+        .replace("expected f64", "expected a number")
+        .replace("expected i64", "expected an integer")
+        .replace("a boolean", "true or false")
+}
+
+fn finite(src: &Source, v: &Spanned<f64>, what: &str) -> Result<f64, ScenarioError> {
+    let x = *v.get_ref();
+    if x.is_finite() {
+        Ok(x)
+    } else {
+        Err(src.error(v.span(), format!("{what} must be a finite number, got {x}")))
+    }
+}
+
+fn all_finite(
+    src: &Source,
+    span: Range<usize>,
+    what: &str,
+    xs: &[f64],
+) -> Result<(), ScenarioError> {
+    match xs.iter().find(|x| !x.is_finite()) {
+        Some(x) => Err(src.error(span, format!("{what} must be finite numbers, got {x}"))),
+        None => Ok(()),
+    }
+}
+
+impl Scenario {
+    /// Parses and checks a scenario written in TOML; `origin` names it in error messages
+    /// (`origin:line:column: what is wrong`).
+    pub fn from_toml_str(text: &str, origin: &str) -> Result<Scenario, ScenarioError> {
+        let src = Source::new(origin, text);
+        let raw: RawScenario = toml::from_str(text).map_err(|e| {
+            let message = plain_types(e.message());
+            match e.span() {
+                Some(span) => src.error(span, message),
+                None => ScenarioError::Invalid {
+                    at: Location::file(origin),
+                    message,
+                },
+            }
+        })?;
+
+        let duration_s = finite(&src, &raw.duration_s, "duration_s")?;
+        if duration_s <= 0.0 {
+            return Err(src.error(
+                raw.duration_s.span(),
+                format!("duration_s must be positive, got {duration_s}"),
+            ));
+        }
+        let output_rate_hz = match &raw.output_rate_hz {
+            None => DEFAULT_OUTPUT_RATE_HZ,
+            Some(v) => {
+                let hz = finite(&src, v, "output_rate_hz")?;
+                if hz <= 0.0 {
+                    return Err(src.error(
+                        v.span(),
+                        format!("output_rate_hz must be positive, got {hz}"),
+                    ));
+                }
+                hz
+            }
+        };
+
+        let mut params = Vec::with_capacity(raw.params.len());
+        for (key, value) in &raw.params {
+            params.push(param_override(&src, key, value)?);
+        }
+
+        let model = raw.model.as_ref().map(|m| *m.get_ref());
+        if let (Some(model), Some(p)) = (model, params.iter().find(|p| p.name == "SIM_MODEL")) {
+            let index = match model {
+                Variant::Paper => 0.0,
+                Variant::Multibody => 1.0,
+            };
+            if p.value.as_f64() != index {
+                return Err(ScenarioError::Invalid {
+                    at: p.at.clone(),
+                    message: format!(
+                        "SIM_MODEL = {} contradicts model = \"{}\"; give only one of them",
+                        p.value,
+                        model_name(model)
+                    ),
+                });
+            }
+        }
+
+        let start = match &raw.start {
+            None => Start {
+                altitude_m: 0.0,
+                north_m: 0.0,
+                east_m: 0.0,
+                yaw_rad: 0.0,
+                plates_m: [0.0; 2],
+                plates_at: Location::file(origin),
+            },
+            Some(s) => start(&src, s)?,
+        };
+
+        let mut events = Vec::with_capacity(raw.event.len());
+        let mut last_t = 0.0;
+        for ev in &raw.event {
+            let t_s = finite(&src, &ev.get_ref().t_s, "t_s")?;
+            let t_span = ev.get_ref().t_s.span();
+            if t_s < 0.0 {
+                return Err(src.error(t_span, format!("t_s must not be negative, got {t_s}")));
+            }
+            if t_s < last_t {
+                return Err(src.error(
+                    t_span,
+                    format!(
+                        "events must be in time order: t_s = {t_s} comes after an event at t_s = {last_t}"
+                    ),
+                ));
+            }
+            if t_s > duration_s {
+                return Err(src.error(
+                    t_span,
+                    format!(
+                        "t_s = {t_s} is past the end of the scenario (duration_s = {duration_s})"
+                    ),
+                ));
+            }
+            last_t = t_s;
+            events.push(event(&src, ev, t_s)?);
+        }
+
+        Ok(Scenario {
+            origin: origin.to_string(),
+            duration_s,
+            output_rate_hz,
+            model,
+            params,
+            start,
+            events,
+        })
+    }
+
+    /// `base` with this scenario's `[params]` and `model` applied, after checking every value
+    /// against the parameter declaration and every commanded thrust and plate position
+    /// against the resulting limits.
+    pub fn resolve_params(&self, base: &ParamSet) -> Result<ParamSet, ScenarioError> {
+        let mut p = base.clone();
+        for o in &self.params {
+            p.set_by_name(&o.name, o.value)
+                .map_err(|e| ScenarioError::Invalid {
+                    at: o.at.clone(),
+                    message: e.to_string(),
+                })?;
+        }
+        if let Some(model) = self.model {
+            p.model = match model {
+                Variant::Paper => 0,
+                Variant::Multibody => 1,
+            };
+        }
+        let rate = f64::from(p.rate_hz);
+        if self.output_rate_hz > rate {
+            return Err(ScenarioError::Invalid {
+                at: Location::file(&self.origin),
+                message: format!(
+                    "output_rate_hz = {} is faster than the simulation (SIM_RATE_HZ = {rate})",
+                    self.output_rate_hz
+                ),
+            });
+        }
+        let travel = p.plate_travel;
+        let plate_check = |at: &Location, r: f64| {
+            if r.abs() > travel {
+                Err(ScenarioError::Invalid {
+                    at: at.clone(),
+                    message: format!(
+                        "plate position {r} m is beyond the travel of ±{travel} m (SV_PLATE_TRAVEL)"
+                    ),
+                })
+            } else {
+                Ok(())
+            }
+        };
+        for r in self.start.plates_m {
+            plate_check(&self.start.plates_at, r)?;
+        }
+        let (lo, hi) = (p.thrust_min, p.thrust_max.max(p.thrust_min));
+        let thrust_check = |at: &Location, what: &str, motor: usize, t: f64| {
+            if t < lo || t > hi {
+                Err(ScenarioError::Invalid {
+                    at: at.clone(),
+                    message: format!(
+                        "{what} reaches {t} N on motor {} but a motor gives {lo} … {hi} N \
+                         (SV_THR_MIN … SV_THR_MAX; the plant would clamp it; widen the range in [params] to command it)",
+                        motor + 1
+                    ),
+                })
+            } else {
+                Ok(())
+            }
+        };
+        for ev in &self.events {
+            match &ev.action {
+                Action::Plates { ep1_m, ep2_m } => {
+                    for r in [ep1_m, ep2_m].into_iter().flatten() {
+                        plate_check(&ev.at, *r)?;
+                    }
+                }
+                Action::Thrusts(t) => {
+                    for (i, &t) in t.iter().enumerate() {
+                        thrust_check(&ev.at, "thrusts_n", i, t)?;
+                    }
+                }
+                Action::ThrustsSine {
+                    mean_n,
+                    amplitude_n,
+                    ..
+                } => {
+                    for i in 0..4 {
+                        let a = amplitude_n[i].abs();
+                        thrust_check(&ev.at, "thrusts_sine", i, mean_n[i] - a)?;
+                        thrust_check(&ev.at, "thrusts_sine", i, mean_n[i] + a)?;
+                    }
+                }
+                _ => {}
+            }
+        }
+        Ok(p)
+    }
+}
+
+fn model_name(v: Variant) -> &'static str {
+    match v {
+        Variant::Paper => "paper",
+        Variant::Multibody => "multibody",
+    }
+}
+
+fn param_override(
+    src: &Source,
+    key: &Spanned<String>,
+    value: &Spanned<toml::Value>,
+) -> Result<ParamOverride, ScenarioError> {
+    let name = key.get_ref();
+    if index_of(name).is_none() {
+        return Err(src.error(
+            key.span(),
+            format!("unknown parameter '{name}' in [params] (`svquad params` lists them all)"),
+        ));
+    }
+    let v = match value.get_ref() {
+        toml::Value::Integer(i) => match i32::try_from(*i) {
+            Ok(i) => ParamValue::Int(i),
+            Err(_) => ParamValue::Real(*i as f64),
+        },
+        toml::Value::Float(f) => ParamValue::Real(*f),
+        other => {
+            return Err(src.error(
+                value.span(),
+                format!("{name}: expected a number, found {}", other.type_str()),
+            ));
+        }
+    };
+    Ok(ParamOverride {
+        name: name.clone(),
+        value: v,
+        at: src.span(value.span()),
+    })
+}
+
+fn start(src: &Source, s: &Spanned<RawStart>) -> Result<Start, ScenarioError> {
+    let r = s.get_ref();
+    let opt = |v: &Option<Spanned<f64>>, what: &str| -> Result<f64, ScenarioError> {
+        v.as_ref().map_or(Ok(0.0), |v| finite(src, v, what))
+    };
+    let on_ground = r.on_ground.as_ref().map(|b| (*b.get_ref(), b.span()));
+    let altitude_m = match (&r.altitude_m, on_ground) {
+        (Some(a), None) => {
+            let alt = finite(src, a, "start.altitude_m")?;
+            if alt <= 0.0 {
+                return Err(src.error(
+                    a.span(),
+                    format!(
+                        "start.altitude_m must be above the ground, got {alt} (use on_ground = true to start on the ground)"
+                    ),
+                ));
+            }
+            alt
+        }
+        (None, Some((true, _))) => 0.0,
+        (Some(_), Some((_, span))) => {
+            return Err(src.error(
+                span,
+                "[start] takes either on_ground = true or altitude_m, not both",
+            ));
+        }
+        (None, Some((false, span))) => {
+            return Err(src.error(
+                span,
+                "on_ground = false needs an altitude: write altitude_m = … instead",
+            ));
+        }
+        (None, None) => {
+            return Err(src.error(
+                s.span(),
+                "[start] needs on_ground = true or altitude_m = … (hovering at that altitude)",
+            ));
+        }
+    };
+    let plates_at = r
+        .ep1_m
+        .as_ref()
+        .or(r.ep2_m.as_ref())
+        .map_or_else(|| src.span(s.span()), |v| src.span(v.span()));
+    Ok(Start {
+        altitude_m,
+        north_m: opt(&r.north_m, "start.north_m")?,
+        east_m: opt(&r.east_m, "start.east_m")?,
+        yaw_rad: opt(&r.yaw_rad, "start.yaw_rad")?,
+        plates_m: [opt(&r.ep1_m, "start.ep1_m")?, opt(&r.ep2_m, "start.ep2_m")?],
+        plates_at,
+    })
+}
+
+fn event(src: &Source, ev: &Spanned<RawEvent>, t_s: f64) -> Result<Event, ScenarioError> {
+    let e = ev.get_ref();
+    let present: [Option<Range<usize>>; 12] = [
+        e.attitude.as_ref().map(Spanned::span),
+        e.position.as_ref().map(Spanned::span),
+        e.velocity.as_ref().map(Spanned::span),
+        e.altitude_m.as_ref().map(Spanned::span),
+        e.climb_rate_mps.as_ref().map(Spanned::span),
+        e.yaw_rad.as_ref().map(Spanned::span),
+        e.yaw_rate_radps.as_ref().map(Spanned::span),
+        e.plates.as_ref().map(Spanned::span),
+        e.plate_mode.as_ref().map(Spanned::span),
+        e.thrusts_n.as_ref().map(Spanned::span),
+        e.thrusts_sine.as_ref().map(Spanned::span),
+        e.closed_loop.as_ref().map(Spanned::span),
+    ];
+    let mut given: Vec<(&str, Range<usize>)> = ACTION_KEYS
+        .iter()
+        .zip(present)
+        .filter_map(|(k, s)| s.map(|s| (*k, s)))
+        .collect();
+    // In the order written, so that "the second" is the second in the file.
+    given.sort_by_key(|(_, s)| s.start);
+    let span = match given.as_slice() {
+        [(_, span)] => span.clone(),
+        [] => {
+            return Err(src.error(
+                ev.span(),
+                format!(
+                    "event at t_s = {t_s} has no action; give one of: {}",
+                    ACTION_KEYS.join(", ")
+                ),
+            ));
+        }
+        [_, (second, span), ..] => {
+            let names: Vec<&str> = given.iter().map(|(k, _)| *k).collect();
+            return Err(src.error(
+                span.clone(),
+                format!(
+                    "event at t_s = {t_s} has {} actions ({}); give one per [[event]] \
+                     (several events may share a time), '{second}' is the second",
+                    names.len(),
+                    names.join(", ")
+                ),
+            ));
+        }
+    };
+    let f = |v: &Spanned<f64>, what: &str| finite(src, v, what);
+    let action = if let Some(a) = &e.attitude {
+        let a_ref = a.get_ref();
+        all_finite(
+            src,
+            a.span(),
+            "attitude",
+            &[a_ref.roll_rad, a_ref.pitch_rad],
+        )?;
+        Action::Attitude {
+            roll_rad: a_ref.roll_rad,
+            pitch_rad: a_ref.pitch_rad,
+        }
+    } else if let Some(p) = &e.position {
+        let r = p.get_ref();
+        let xs: Vec<f64> = [r.north_m, r.east_m].into_iter().flatten().collect();
+        all_finite(src, p.span(), "position", &xs)?;
+        Action::Position {
+            north_m: r.north_m,
+            east_m: r.east_m,
+        }
+    } else if let Some(v) = &e.velocity {
+        let r = v.get_ref();
+        all_finite(src, v.span(), "velocity", &[r.north_mps, r.east_mps])?;
+        Action::Velocity {
+            north_mps: r.north_mps,
+            east_mps: r.east_mps,
+        }
+    } else if let Some(v) = &e.altitude_m {
+        Action::Altitude(f(v, "altitude_m")?)
+    } else if let Some(v) = &e.climb_rate_mps {
+        Action::ClimbRate(f(v, "climb_rate_mps")?)
+    } else if let Some(v) = &e.yaw_rad {
+        Action::Yaw(f(v, "yaw_rad")?)
+    } else if let Some(v) = &e.yaw_rate_radps {
+        Action::YawRate(f(v, "yaw_rate_radps")?)
+    } else if let Some(p) = &e.plates {
+        let r = p.get_ref();
+        if r.ep1_m.is_none() && r.ep2_m.is_none() {
+            return Err(src.error(p.span(), "plates needs ep1_m, ep2_m or both"));
+        }
+        let xs: Vec<f64> = [r.ep1_m, r.ep2_m].into_iter().flatten().collect();
+        all_finite(src, p.span(), "plates", &xs)?;
+        Action::Plates {
+            ep1_m: r.ep1_m,
+            ep2_m: r.ep2_m,
+        }
+    } else if let Some(m) = &e.plate_mode {
+        Action::PlateMode(*m.get_ref())
+    } else if let Some(t) = &e.thrusts_n {
+        all_finite(src, t.span(), "thrusts_n", t.get_ref())?;
+        Action::Thrusts(*t.get_ref())
+    } else if let Some(s) = &e.thrusts_sine {
+        let r = s.get_ref();
+        all_finite(src, s.span(), "thrusts_sine.mean_n", &r.mean_n)?;
+        all_finite(src, s.span(), "thrusts_sine.amplitude_n", &r.amplitude_n)?;
+        all_finite(src, s.span(), "thrusts_sine.phase_rad", &r.phase_rad)?;
+        if !(r.freq_hz.is_finite() && r.freq_hz >= 0.0) {
+            return Err(src.error(
+                s.span(),
+                format!(
+                    "thrusts_sine.freq_hz must be a non-negative number, got {}",
+                    r.freq_hz
+                ),
+            ));
+        }
+        Action::ThrustsSine {
+            mean_n: r.mean_n,
+            amplitude_n: r.amplitude_n,
+            freq_hz: r.freq_hz,
+            phase_rad: r.phase_rad,
+        }
+    } else if let Some(c) = &e.closed_loop {
+        if !*c.get_ref() {
+            return Err(src.error(
+                c.span(),
+                "closed_loop = false means nothing: open the loop with thrusts_n or thrusts_sine",
+            ));
+        }
+        Action::ClosedLoop
+    } else {
+        // `given` has exactly one entry, so one branch above matched.
+        return Err(src.error(span, "unrecognised action"));
+    };
+    Ok(Event {
+        t_s,
+        action,
+        at: src.span(span),
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn locations_count_lines_and_characters_from_one() {
+        let src = Source::new("f", "ab\ncdé\nx");
+        assert_eq!(src.at(0), Location::at("f", 1, 1));
+        assert_eq!(src.at(4), Location::at("f", 2, 2));
+        assert_eq!(src.at(6), Location::at("f", 2, 3));
+        assert_eq!(src.at(8), Location::at("f", 3, 1));
+    }
+
+    #[test]
+    fn a_minimal_scenario_starts_on_the_ground_with_defaults() {
+        let s = Scenario::from_toml_str("duration_s = 2\n", "x").unwrap();
+        assert_eq!(s.duration_s, 2.0);
+        assert_eq!(s.output_rate_hz, DEFAULT_OUTPUT_RATE_HZ);
+        assert_eq!(s.start.altitude_m, 0.0);
+        assert!(s.events.is_empty());
+    }
+
+    #[test]
+    fn two_actions_in_one_event_are_rejected_at_the_second() {
+        let text = "duration_s = 5\n[start]\naltitude_m = 5\n[[event]]\nt_s = 1\nyaw_rad = 1\naltitude_m = 3\n";
+        let e = Scenario::from_toml_str(text, "x").unwrap_err().to_string();
+        assert!(e.starts_with("x:"), "{e}");
+        assert!(e.contains("2 actions"), "{e}");
+    }
+
+    #[test]
+    fn model_and_a_contradicting_sim_model_are_rejected() {
+        let text = "duration_s = 1\nmodel = \"paper\"\n[params]\nSIM_MODEL = 1\n";
+        let e = Scenario::from_toml_str(text, "x").unwrap_err().to_string();
+        assert!(e.starts_with("x:4:"), "{e}");
+    }
+
+    #[test]
+    fn thrust_beyond_the_motor_limit_names_the_limit() {
+        let text = "duration_s = 2\n[start]\naltitude_m = 5\n[[event]]\nt_s = 0\nthrusts_n = [13, 5, 5, 5]\n";
+        let s = Scenario::from_toml_str(text, "x").unwrap();
+        let e = s
+            .resolve_params(&ParamSet::default())
+            .unwrap_err()
+            .to_string();
+        assert!(e.starts_with("x:6:") && e.contains("SV_THR_MAX"), "{e}");
+        let text = text.replace(
+            "duration_s = 2\n",
+            "duration_s = 2\n[params]\nSV_THR_MAX = 15\n",
+        );
+        let s = Scenario::from_toml_str(&text, "x").unwrap();
+        assert_eq!(
+            s.resolve_params(&ParamSet::default()).unwrap().thrust_max,
+            15.0
+        );
+    }
+}

@@ -1,0 +1,318 @@
+//! The headless scenario runner: a TOML file of timed events flown as fast as the machine
+//! allows, written out as `trace.csv` and `plot.svg`.
+//!
+//! Built on [`crate::sim::FlightLoop`] and the parameter declaration; knows nothing of
+//! MAVLink, sockets or the autopilot's modes. The simulation itself ([`run`], [`simulate`])
+//! is deterministic and file-free; only [`run_file`] touches the disk and the wall clock.
+//! See `docs/scenario-format.md` for the file format.
+
+mod format;
+mod output;
+mod runner;
+
+pub use format::{Action, DEFAULT_OUTPUT_RATE_HZ, Event, ParamOverride, Scenario, Start};
+pub use output::{CsvSink, DECIMALS, PlotData, csv_header, push_fixed, push_row, render_svg};
+pub use runner::{COLUMNS, PROGRESS_EVERY_STEPS, Plan, Row, Trace, plan, run, simulate};
+
+use crate::params::{ParamFileError, ParamSet, parse_overlay};
+use std::fmt;
+use std::fs;
+use std::io::{self, BufWriter, IsTerminal};
+use std::path::{Path, PathBuf};
+use std::time::{Duration, Instant};
+
+/// Where in an input file something is: `origin`, or `origin:line:column`.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Location {
+    /// The file's name as given (or another origin name).
+    pub origin: String,
+    /// 1-based line and column (in characters), when known.
+    pub line_col: Option<(usize, usize)>,
+}
+
+impl Location {
+    /// A position inside `origin`.
+    pub fn at(origin: &str, line: usize, column: usize) -> Location {
+        Location {
+            origin: origin.to_string(),
+            line_col: Some((line, column)),
+        }
+    }
+
+    /// The file as a whole.
+    pub fn file(origin: &str) -> Location {
+        Location {
+            origin: origin.to_string(),
+            line_col: None,
+        }
+    }
+
+    /// The 1-based line, when known.
+    pub fn line(&self) -> Option<usize> {
+        self.line_col.map(|(l, _)| l)
+    }
+}
+
+impl fmt::Display for Location {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self.line_col {
+            Some((l, c)) => write!(f, "{}:{l}:{c}", self.origin),
+            None => write!(f, "{}", self.origin),
+        }
+    }
+}
+
+/// Why a scenario could not be run or its results not written.
+#[derive(Debug, thiserror::Error)]
+pub enum ScenarioError {
+    /// The scenario or the parameter file could not be read.
+    #[error("cannot read {path}: {source}")]
+    Read {
+        /// The file.
+        path: PathBuf,
+        /// The cause.
+        source: io::Error,
+    },
+    /// The scenario is not valid: bad syntax, unknown key, bad value, events out of order.
+    #[error("{at}: {message}")]
+    Invalid {
+        /// Where.
+        at: Location,
+        /// What is wrong.
+        message: String,
+    },
+    /// The `--params` overlay has a bad line.
+    #[error("{path}: {source}")]
+    ParamFile {
+        /// The overlay file.
+        path: PathBuf,
+        /// The bad line.
+        source: ParamFileError,
+    },
+    /// An output file could not be written (the existing outputs are left as they were).
+    #[error("cannot write {path}: {source}")]
+    Write {
+        /// The file.
+        path: PathBuf,
+        /// The cause.
+        source: io::Error,
+    },
+    /// The plot could not be drawn.
+    #[error("cannot draw the plot: {0}")]
+    Plot(String),
+}
+
+impl ScenarioError {
+    /// The location of an invalid-scenario error, if that is what this is.
+    pub fn location(&self) -> Option<&Location> {
+        match self {
+            ScenarioError::Invalid { at, .. } => Some(at),
+            _ => None,
+        }
+    }
+}
+
+/// What a run of [`run_file`] did.
+#[derive(Clone, Debug, PartialEq)]
+pub struct RunSummary {
+    /// Simulated time, s.
+    pub sim_duration_s: f64,
+    /// Simulation steps taken.
+    pub steps: u64,
+    /// Trace rows written.
+    pub rows: u64,
+    /// Wall-clock time of the whole run, outputs included, s.
+    pub wall_s: f64,
+    /// Simulated time per wall-clock time, outputs included.
+    pub real_time_factor: f64,
+    /// The trace written.
+    pub trace_csv: PathBuf,
+    /// The plot written.
+    pub plot_svg: PathBuf,
+}
+
+impl fmt::Display for RunSummary {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(
+            f,
+            "{:.3} s simulated in {} steps, {:.3} s wall ({:.0}x real time); wrote {} ({} rows) and {}",
+            self.sim_duration_s,
+            self.steps,
+            self.wall_s,
+            self.real_time_factor,
+            self.trace_csv.display(),
+            self.rows,
+            self.plot_svg.display()
+        )
+    }
+}
+
+/// The trace's file name inside the output folder.
+pub const TRACE_FILE: &str = "trace.csv";
+/// The plot's file name inside the output folder.
+pub const PLOT_FILE: &str = "plot.svg";
+
+/// Reads the scenario at `path`, overlays `params_overlay` (a `NAME VALUE` file) on the
+/// default parameters, runs it and writes `trace.csv` and `plot.svg` into `out_dir`
+/// (created if missing). Both files are written under temporary names and renamed at the
+/// end, so an error leaves the folder's existing files as they were. With `progress`, a
+/// progress bar is drawn on stderr when it is a terminal and the run takes a while.
+pub fn run_file(
+    path: &Path,
+    out_dir: &Path,
+    params_overlay: Option<&Path>,
+    progress: bool,
+) -> Result<RunSummary, ScenarioError> {
+    let wall = Instant::now();
+    let read = |p: &Path| {
+        fs::read_to_string(p).map_err(|source| ScenarioError::Read {
+            path: p.to_path_buf(),
+            source,
+        })
+    };
+    let text = read(path)?;
+    let scenario = Scenario::from_toml_str(&text, &path.display().to_string())?;
+    let base = match params_overlay {
+        None => ParamSet::default(),
+        Some(p) => parse_overlay(&read(p)?, &ParamSet::default()).map_err(|source| {
+            ScenarioError::ParamFile {
+                path: p.to_path_buf(),
+                source,
+            }
+        })?,
+    };
+    let params = scenario.resolve_params(&base)?;
+    let plan = plan(&scenario, &params);
+
+    fs::create_dir_all(out_dir).map_err(|source| ScenarioError::Write {
+        path: out_dir.to_path_buf(),
+        source,
+    })?;
+    let trace_path = out_dir.join(TRACE_FILE);
+    let plot_path = out_dir.join(PLOT_FILE);
+    let pid = std::process::id();
+    let tmp_trace = out_dir.join(format!(".{TRACE_FILE}.{pid}.tmp"));
+    let tmp_plot = out_dir.join(format!(".{PLOT_FILE}.{pid}.tmp"));
+
+    let result =
+        write_outputs(&scenario, &params, plan, &tmp_trace, &tmp_plot, progress).and_then(|()| {
+            rename(&tmp_trace, &trace_path)?;
+            rename(&tmp_plot, &plot_path)
+        });
+    if let Err(e) = result {
+        let _ = fs::remove_file(&tmp_trace);
+        let _ = fs::remove_file(&tmp_plot);
+        return Err(e);
+    }
+    let wall_s = wall.elapsed().as_secs_f64();
+    Ok(RunSummary {
+        sim_duration_s: plan.steps as f64 / f64::from(params.rate_hz),
+        steps: plan.steps,
+        rows: plan.rows,
+        wall_s,
+        real_time_factor: plan.steps as f64 / f64::from(params.rate_hz) / wall_s.max(1e-9),
+        trace_csv: trace_path,
+        plot_svg: plot_path,
+    })
+}
+
+fn rename(from: &Path, to: &Path) -> Result<(), ScenarioError> {
+    fs::rename(from, to).map_err(|source| ScenarioError::Write {
+        path: to.to_path_buf(),
+        source,
+    })
+}
+
+fn write_outputs(
+    scenario: &Scenario,
+    params: &ParamSet,
+    plan: Plan,
+    tmp_trace: &Path,
+    tmp_plot: &Path,
+    progress: bool,
+) -> Result<(), ScenarioError> {
+    let write_err = |path: &Path| {
+        let path = path.to_path_buf();
+        move |source| ScenarioError::Write { path, source }
+    };
+    let file = fs::File::create(tmp_trace).map_err(write_err(tmp_trace))?;
+    let mut csv =
+        CsvSink::new(BufWriter::with_capacity(1 << 16, file)).map_err(write_err(tmp_trace))?;
+    let mut plot = PlotData::new(plan.rows);
+    let mut bar = Progress::new(progress, plan.steps);
+    simulate(
+        scenario,
+        params,
+        |row: &Row| {
+            plot.push(row);
+            csv.row(row)
+        },
+        |done| bar.update(done),
+    )
+    .map_err(write_err(tmp_trace))?;
+    bar.finish();
+    csv.finish().map_err(write_err(tmp_trace))?;
+
+    let title = Path::new(&scenario.origin).file_name().map_or_else(
+        || scenario.origin.clone(),
+        |n| n.to_string_lossy().into_owned(),
+    );
+    let svg = render_svg(plot, &title).map_err(ScenarioError::Plot)?;
+    fs::write(tmp_plot, svg).map_err(write_err(tmp_plot))
+}
+
+/// A progress bar that appears only on a terminal, and only once the run has shown that
+/// it will take longer than [`Progress::SHOW_AFTER`].
+struct Progress {
+    enabled: bool,
+    total: u64,
+    started: Instant,
+    bar: Option<indicatif::ProgressBar>,
+}
+
+impl Progress {
+    const SHOW_AFTER: Duration = Duration::from_millis(500);
+
+    fn new(wanted: bool, total: u64) -> Progress {
+        Progress {
+            enabled: wanted && io::stderr().is_terminal(),
+            total,
+            started: Instant::now(),
+            bar: None,
+        }
+    }
+
+    fn update(&mut self, done: u64) {
+        if !self.enabled {
+            return;
+        }
+        if self.bar.is_none() {
+            let elapsed = self.started.elapsed();
+            let fraction = done as f64 / self.total.max(1) as f64;
+            // Show the bar once the projected total passes the threshold.
+            if fraction <= 0.0 || elapsed.as_secs_f64() / fraction < Self::SHOW_AFTER.as_secs_f64()
+            {
+                return;
+            }
+            let bar = indicatif::ProgressBar::with_draw_target(
+                Some(self.total),
+                indicatif::ProgressDrawTarget::stderr(),
+            );
+            if let Ok(style) = indicatif::ProgressStyle::with_template(
+                "{bar:40} {percent:>3}% simulated, eta {eta}",
+            ) {
+                bar.set_style(style);
+            }
+            self.bar = Some(bar);
+        }
+        if let Some(bar) = &self.bar {
+            bar.set_position(done);
+        }
+    }
+
+    fn finish(&mut self) {
+        if let Some(bar) = self.bar.take() {
+            bar.finish_and_clear();
+        }
+    }
+}

@@ -1,0 +1,442 @@
+//! The runner's output files: `trace.csv` (fixed, deterministic formatting) and `plot.svg`.
+//!
+//! The plot keeps a bounded number of points per series (the minimum and maximum of each
+//! time bucket, so oscillations keep their envelope), whatever the length of the run.
+//! Knows nothing of the simulation beyond [`Row`].
+
+use super::runner::{COLUMNS, Row};
+use plotters::prelude::*;
+use std::fmt::Write as _;
+use std::io::{self, Write};
+
+/// Decimal places of every real column.
+pub const DECIMALS: usize = 6;
+
+/// The CSV header line, newline included.
+pub fn csv_header() -> String {
+    let mut s = COLUMNS.join(",");
+    s.push('\n');
+    s
+}
+
+/// Appends `v` with [`DECIMALS`] places: the same bits always give the same text, and a
+/// value that rounds to zero is written `0.000000`, never `-0.000000`.
+pub fn push_fixed(out: &mut Vec<u8>, v: f64) {
+    const SCALE: f64 = 1e6;
+    if !v.is_finite() || v.abs() >= 9.0e12 {
+        // Out of the fast path's range: the standard formatter is as deterministic.
+        let mut s = String::new();
+        let _ = write!(s, "{v:.DECIMALS$}");
+        out.extend_from_slice(s.as_bytes());
+        return;
+    }
+    let scaled = (v * SCALE).round() as i64;
+    if scaled < 0 {
+        out.push(b'-');
+    }
+    let u = scaled.unsigned_abs();
+    let (int, frac) = (u / 1_000_000, u % 1_000_000);
+    let mut digits = [0u8; 20];
+    let mut n = 0;
+    let mut x = int;
+    loop {
+        digits[n] = b'0' + (x % 10) as u8;
+        n += 1;
+        x /= 10;
+        if x == 0 {
+            break;
+        }
+    }
+    out.extend(digits[..n].iter().rev());
+    out.push(b'.');
+    let mut f = [b'0'; DECIMALS];
+    let mut x = frac;
+    for d in f.iter_mut().rev() {
+        *d = b'0' + (x % 10) as u8;
+        x /= 10;
+    }
+    out.extend_from_slice(&f);
+}
+
+/// Appends one CSV line for `row` to `out`.
+pub fn push_row(out: &mut Vec<u8>, row: &Row) {
+    for (i, v) in row.values().iter().enumerate() {
+        if i > 0 {
+            out.push(b',');
+        }
+        push_fixed(out, *v);
+    }
+    out.extend_from_slice(if row.open_loop { b",1\n" } else { b",0\n" });
+}
+
+/// Streams rows into a CSV writer, flushing its line buffer in large blocks.
+pub struct CsvSink<W: Write> {
+    writer: W,
+    buf: Vec<u8>,
+}
+
+impl<W: Write> CsvSink<W> {
+    /// A sink that has written the header to `writer`.
+    pub fn new(mut writer: W) -> io::Result<CsvSink<W>> {
+        writer.write_all(csv_header().as_bytes())?;
+        Ok(CsvSink {
+            writer,
+            buf: Vec::with_capacity(1 << 16),
+        })
+    }
+
+    /// Writes one row.
+    pub fn row(&mut self, row: &Row) -> io::Result<()> {
+        push_row(&mut self.buf, row);
+        if self.buf.len() >= 1 << 16 {
+            self.writer.write_all(&self.buf)?;
+            self.buf.clear();
+        }
+        Ok(())
+    }
+
+    /// Writes what is buffered and returns the writer.
+    pub fn finish(mut self) -> io::Result<W> {
+        self.writer.write_all(&self.buf)?;
+        self.writer.flush()?;
+        Ok(self.writer)
+    }
+}
+
+/// One plotted quantity.
+struct Series {
+    label: &'static str,
+    color: RGBColor,
+    get: fn(&Row) -> f64,
+    /// Setpoints are dashed, so that they stay visible under the value that follows them.
+    dashed: bool,
+}
+
+/// A stacked panel of the plot.
+struct Panel {
+    title: &'static str,
+    y_label: &'static str,
+    series: &'static [Series],
+}
+
+const ORANGE: RGBColor = RGBColor(230, 140, 0);
+const GREY: RGBColor = RGBColor(120, 120, 120);
+
+static PANELS: [Panel; 4] = [
+    Panel {
+        title: "Position",
+        y_label: "m",
+        series: &[
+            Series {
+                label: "north",
+                color: RED,
+                get: |r| r.pos_ned_m[0],
+                dashed: false,
+            },
+            Series {
+                label: "east",
+                color: BLUE,
+                get: |r| r.pos_ned_m[1],
+                dashed: false,
+            },
+            Series {
+                label: "altitude",
+                color: GREEN,
+                get: |r| r.alt_m,
+                dashed: false,
+            },
+        ],
+    },
+    Panel {
+        title: "Attitude",
+        y_label: "rad",
+        series: &[
+            Series {
+                label: "roll",
+                color: RED,
+                get: |r| r.roll_rad,
+                dashed: false,
+            },
+            Series {
+                label: "pitch",
+                color: BLUE,
+                get: |r| r.pitch_rad,
+                dashed: false,
+            },
+            Series {
+                label: "yaw",
+                color: GREEN,
+                get: |r| r.yaw_rad,
+                dashed: false,
+            },
+            Series {
+                label: "roll setpoint",
+                color: ORANGE,
+                get: |r| r.attitude_sp_rad[0],
+                dashed: true,
+            },
+            Series {
+                label: "pitch setpoint",
+                color: CYAN,
+                get: |r| r.attitude_sp_rad[1],
+                dashed: true,
+            },
+        ],
+    },
+    Panel {
+        title: "Plates",
+        y_label: "m",
+        series: &[
+            Series {
+                label: "EP1",
+                color: RED,
+                get: |r| r.plates_m[0],
+                dashed: false,
+            },
+            Series {
+                label: "EP2",
+                color: BLUE,
+                get: |r| r.plates_m[1],
+                dashed: false,
+            },
+            Series {
+                label: "EP1 setpoint",
+                color: ORANGE,
+                get: |r| r.plates_sp_m[0],
+                dashed: true,
+            },
+            Series {
+                label: "EP2 setpoint",
+                color: CYAN,
+                get: |r| r.plates_sp_m[1],
+                dashed: true,
+            },
+        ],
+    },
+    Panel {
+        title: "Motor thrusts",
+        y_label: "N",
+        series: &[
+            Series {
+                label: "T1 front",
+                color: RED,
+                get: |r| r.thrust_n[0],
+                dashed: false,
+            },
+            Series {
+                label: "T2 right",
+                color: BLUE,
+                get: |r| r.thrust_n[1],
+                dashed: false,
+            },
+            Series {
+                label: "T3 rear",
+                color: GREEN,
+                get: |r| r.thrust_n[2],
+                dashed: false,
+            },
+            Series {
+                label: "T4 left",
+                color: GREY,
+                get: |r| r.thrust_n[3],
+                dashed: false,
+            },
+        ],
+    },
+];
+
+/// Points kept per series: twice this many at most (each bucket's minimum and maximum).
+pub const PLOT_BUCKETS: u64 = 1000;
+
+#[derive(Clone, Copy)]
+struct Extreme {
+    min: (u64, f64, f64),
+    max: (u64, f64, f64),
+}
+
+/// Collects the rows of a run into a bounded set of points per series, for [`render_svg`].
+pub struct PlotData {
+    bucket_rows: u64,
+    seen: u64,
+    current: Vec<Option<Extreme>>,
+    points: Vec<Vec<(f64, f64)>>,
+    t_end: f64,
+}
+
+impl PlotData {
+    /// Ready for a run of `total_rows` rows.
+    pub fn new(total_rows: u64) -> PlotData {
+        let n: usize = PANELS.iter().map(|p| p.series.len()).sum();
+        PlotData {
+            bucket_rows: total_rows.div_ceil(PLOT_BUCKETS).max(1),
+            seen: 0,
+            current: vec![None; n],
+            points: vec![Vec::new(); n],
+            t_end: 0.0,
+        }
+    }
+
+    /// Takes the next row of the run.
+    pub fn push(&mut self, row: &Row) {
+        let i = self.seen;
+        let series = PANELS.iter().flat_map(|p| p.series.iter());
+        for ((s, cur), pts) in series.zip(&mut self.current).zip(&mut self.points) {
+            let v = (s.get)(row);
+            if !v.is_finite() {
+                // A gap in the line (a setpoint nobody flies): close the bucket, mark once.
+                flush(cur, pts);
+                if pts.last().is_none_or(|p| p.1.is_finite()) {
+                    pts.push((row.t_s, f64::NAN));
+                }
+                continue;
+            }
+            let e = cur.get_or_insert(Extreme {
+                min: (i, row.t_s, v),
+                max: (i, row.t_s, v),
+            });
+            if v < e.min.2 {
+                e.min = (i, row.t_s, v);
+            }
+            if v > e.max.2 {
+                e.max = (i, row.t_s, v);
+            }
+            if (i + 1).is_multiple_of(self.bucket_rows) {
+                flush(cur, pts);
+            }
+        }
+        self.seen += 1;
+        self.t_end = row.t_s;
+    }
+
+    fn finish(&mut self) {
+        for (cur, pts) in self.current.iter_mut().zip(&mut self.points) {
+            flush(cur, pts);
+        }
+    }
+}
+
+fn flush(cur: &mut Option<Extreme>, pts: &mut Vec<(f64, f64)>) {
+    if let Some(e) = cur.take() {
+        let (a, b) = if e.min.0 <= e.max.0 {
+            (e.min, e.max)
+        } else {
+            (e.max, e.min)
+        };
+        pts.push((a.1, a.2));
+        if b.0 != a.0 {
+            pts.push((b.1, b.2));
+        }
+    }
+}
+
+/// Renders the stacked panels (position, attitude, plates, thrusts against time) as SVG.
+/// Text is emitted as SVG `<text>` elements that the viewer's fonts draw, so no font is
+/// needed here.
+pub fn render_svg(mut data: PlotData, title: &str) -> Result<String, String> {
+    data.finish();
+    let mut svg = String::new();
+    {
+        let root = SVGBackend::with_string(&mut svg, (1100, 1300)).into_drawing_area();
+        root.fill(&WHITE).map_err(|e| e.to_string())?;
+        let root = root
+            .titled(title, ("sans-serif", 22))
+            .map_err(|e| e.to_string())?;
+        let areas = root.split_evenly((PANELS.len(), 1));
+        let t_end = if data.t_end > 0.0 { data.t_end } else { 1.0 };
+        let mut first = 0;
+        for (panel, area) in PANELS.iter().zip(areas.iter()) {
+            let pts = &data.points[first..first + panel.series.len()];
+            first += panel.series.len();
+            let (lo, hi) = pts
+                .iter()
+                .flatten()
+                .filter(|p| p.1.is_finite())
+                .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), p| {
+                    (lo.min(p.1), hi.max(p.1))
+                });
+            let (lo, hi) = if lo.is_finite() { (lo, hi) } else { (0.0, 1.0) };
+            let pad = ((hi - lo) * 0.05).max(1e-3);
+            let mut chart = ChartBuilder::on(area)
+                .caption(panel.title, ("sans-serif", 18))
+                .margin(8)
+                .margin_right(30)
+                .x_label_area_size(36)
+                .y_label_area_size(70)
+                .build_cartesian_2d(0.0..t_end, (lo - pad)..(hi + pad))
+                .map_err(|e| e.to_string())?;
+            chart
+                .configure_mesh()
+                .x_desc("time (s)")
+                .y_desc(panel.y_label)
+                .light_line_style(WHITE.mix(0.0))
+                .draw()
+                .map_err(|e| e.to_string())?;
+            for (s, p) in panel.series.iter().zip(pts) {
+                let style = s.color.stroke_width(2);
+                // The legend entry, then the line in pieces between the gaps.
+                chart
+                    .draw_series(LineSeries::new(std::iter::empty(), style))
+                    .map_err(|e| e.to_string())?
+                    .label(s.label)
+                    .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], style));
+                for piece in p.split(|q| !q.1.is_finite()).filter(|q| !q.is_empty()) {
+                    let piece = piece.iter().copied();
+                    if s.dashed {
+                        chart.draw_series(DashedLineSeries::new(piece, 8, 5, style))
+                    } else {
+                        chart.draw_series(LineSeries::new(piece, style))
+                    }
+                    .map_err(|e| e.to_string())?;
+                }
+            }
+            chart
+                .configure_series_labels()
+                .position(SeriesLabelPosition::UpperLeft)
+                .background_style(WHITE.mix(0.8))
+                .border_style(BLACK)
+                .draw()
+                .map_err(|e| e.to_string())?;
+        }
+        root.present().map_err(|e| e.to_string())?;
+    }
+    Ok(svg)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn fixed(v: f64) -> String {
+        let mut b = Vec::new();
+        push_fixed(&mut b, v);
+        String::from_utf8(b).unwrap_or_default()
+    }
+
+    #[test]
+    fn fixed_format_rounds_to_six_places_without_negative_zero() {
+        assert_eq!(fixed(0.0), "0.000000");
+        assert_eq!(fixed(-0.0), "0.000000");
+        assert_eq!(fixed(-1e-9), "0.000000");
+        assert_eq!(fixed(1.5), "1.500000");
+        assert_eq!(fixed(-12.3456789), "-12.345679");
+        assert_eq!(fixed(123456.000001), "123456.000001");
+        assert_eq!(fixed(1e15), "1000000000000000.000000");
+        assert_eq!(fixed(f64::NAN), "NaN");
+    }
+
+    #[test]
+    fn the_plot_keeps_a_bounded_number_of_points_and_has_labels() {
+        let mut d = PlotData::new(100_000);
+        for i in 0..100_000u32 {
+            let t = f64::from(i) * 0.01;
+            d.push(&Row {
+                t_s: t,
+                roll_rad: (t * 7.0).sin(),
+                ..Row::default()
+            });
+        }
+        let svg = render_svg(d, "test").unwrap();
+        assert!(svg.contains("time (s)") && svg.contains("Attitude") && svg.contains("roll"));
+        assert!(svg.len() < 2_000_000, "{} bytes", svg.len());
+    }
+}

@@ -1,0 +1,529 @@
+//! The scenario runner: flies a [`Scenario`] on a [`FlightLoop`] and emits trace rows.
+//!
+//! Deterministic and file-free: simulated time only, no clock, no I/O. The inner loop does
+//! no allocation or formatting; rows are handed to a caller-supplied sink at the output rate.
+
+use super::ScenarioError;
+use super::format::{Action, Scenario};
+use crate::control::{Heading, Horizontal, PlateMode, PlateSetpoint, Setpoint, Vertical};
+use crate::params::ParamSet;
+use crate::sim::FlightLoop;
+use nalgebra::{Vector2, Vector3};
+use std::f64::consts::TAU;
+
+/// One row of the trace: the vehicle's state at `t_s` and what it was flying.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Row {
+    /// Simulated time, s.
+    pub t_s: f64,
+    /// Shell-centre position NED, m.
+    pub pos_ned_m: [f64; 3],
+    /// Velocity NED, m/s.
+    pub vel_ned_mps: [f64; 3],
+    /// Roll, rad.
+    pub roll_rad: f64,
+    /// Pitch, rad.
+    pub pitch_rad: f64,
+    /// Yaw, rad.
+    pub yaw_rad: f64,
+    /// Body rates p, q, r (FRD), rad/s.
+    pub omega_frd_radps: [f64; 3],
+    /// EP1 and EP2 positions, m.
+    pub plates_m: [f64; 2],
+    /// Actual thrust of motors 1..4, N.
+    pub thrust_n: [f64; 4],
+    /// COM in the body frame, x and y (FRD), m.
+    pub com_xy_m: [f64; 2],
+    /// Altitude above home (−d), m.
+    pub alt_m: f64,
+    /// Roll, pitch and yaw setpoints flown over the step that ended at `t_s`, rad; NaN
+    /// while the motors are open loop (nothing flies them).
+    pub attitude_sp_rad: [f64; 3],
+    /// Plate setpoints flown over that step, m.
+    pub plates_sp_m: [f64; 2],
+    /// Plate actuator forces over that step, N.
+    pub plate_force_n: [f64; 2],
+    /// The motors were commanded open loop over that step.
+    pub open_loop: bool,
+}
+
+/// The CSV header: the fixed leading columns, then the extra ones, in [`Row::values`] order
+/// followed by `open_loop`.
+pub const COLUMNS: [&str; 30] = [
+    "t_s",
+    "n_m",
+    "e_m",
+    "d_m",
+    "vn_mps",
+    "ve_mps",
+    "vd_mps",
+    "roll_rad",
+    "pitch_rad",
+    "yaw_rad",
+    "p_radps",
+    "q_radps",
+    "r_radps",
+    "ep1_m",
+    "ep2_m",
+    "t1_n",
+    "t2_n",
+    "t3_n",
+    "t4_n",
+    "com_x_m",
+    "com_y_m",
+    "alt_m",
+    "roll_sp_rad",
+    "pitch_sp_rad",
+    "yaw_sp_rad",
+    "ep1_sp_m",
+    "ep2_sp_m",
+    "ep1_force_n",
+    "ep2_force_n",
+    "open_loop",
+];
+
+impl Row {
+    /// The real-valued columns in [`COLUMNS`] order (everything but `open_loop`).
+    pub fn values(&self) -> [f64; 29] {
+        let [n, e, d] = self.pos_ned_m;
+        let [vn, ve, vd] = self.vel_ned_mps;
+        let [p, q, r] = self.omega_frd_radps;
+        let [t1, t2, t3, t4] = self.thrust_n;
+        let [rs, ps, ys] = self.attitude_sp_rad;
+        [
+            self.t_s,
+            n,
+            e,
+            d,
+            vn,
+            ve,
+            vd,
+            self.roll_rad,
+            self.pitch_rad,
+            self.yaw_rad,
+            p,
+            q,
+            r,
+            self.plates_m[0],
+            self.plates_m[1],
+            t1,
+            t2,
+            t3,
+            t4,
+            self.com_xy_m[0],
+            self.com_xy_m[1],
+            self.alt_m,
+            rs,
+            ps,
+            ys,
+            self.plates_sp_m[0],
+            self.plates_sp_m[1],
+            self.plate_force_n[0],
+            self.plate_force_n[1],
+        ]
+    }
+}
+
+/// A whole run kept in memory (for tests and small scenarios).
+#[derive(Clone, Debug)]
+pub struct Trace {
+    /// The rows at the output rate, first at t = 0, last at the end of the run.
+    pub rows: Vec<Row>,
+    /// Simulation steps taken.
+    pub steps: u64,
+    /// The fixed step, s.
+    pub dt_s: f64,
+    /// The parameters the run used (the base with the scenario's overrides).
+    pub params: ParamSet,
+}
+
+impl Trace {
+    /// The last row (the state at the end of the run).
+    pub fn last(&self) -> Option<&Row> {
+        self.rows.last()
+    }
+
+    /// The row nearest to time `t_s`.
+    pub fn at(&self, t_s: f64) -> Option<&Row> {
+        let i = self.rows.partition_point(|r| r.t_s < t_s);
+        match (
+            i.checked_sub(1).and_then(|j| self.rows.get(j)),
+            self.rows.get(i),
+        ) {
+            (Some(a), Some(b)) => Some(if t_s - a.t_s <= b.t_s - t_s { a } else { b }),
+            (a, b) => a.or(b),
+        }
+    }
+}
+
+/// The counts a run will produce, known before it starts.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Plan {
+    /// Simulation steps.
+    pub steps: u64,
+    /// Trace rows.
+    pub rows: u64,
+}
+
+/// The first step whose start time k·dt is at or after `t_s` (with a tolerance for the
+/// rounding of decimal times).
+fn step_at_or_after(t_s: f64, rate_hz: f64) -> u64 {
+    let x = t_s * rate_hz;
+    let nearest = x.round();
+    let k = if (x - nearest).abs() < 1e-6 {
+        nearest
+    } else {
+        x.ceil()
+    };
+    k.max(0.0) as u64
+}
+
+/// Produces the row schedule: row i at the first step at or after i / output_rate, plus the
+/// final step if the schedule does not land on it.
+struct RowClock {
+    rate_hz: f64,
+    output_hz: f64,
+    index: u64,
+    next_step: u64,
+}
+
+impl RowClock {
+    fn new(rate_hz: f64, output_hz: f64) -> RowClock {
+        RowClock {
+            rate_hz,
+            output_hz,
+            index: 0,
+            next_step: 0,
+        }
+    }
+
+    fn due(&mut self, step: u64) -> bool {
+        if step < self.next_step {
+            return false;
+        }
+        while self.next_step <= step {
+            self.index += 1;
+            self.next_step = step_at_or_after(self.index as f64 / self.output_hz, self.rate_hz);
+        }
+        true
+    }
+}
+
+/// How many steps and rows `scenario` gives with `params` (after its overrides).
+pub fn plan(scenario: &Scenario, params: &ParamSet) -> Plan {
+    let rate = f64::from(params.rate_hz);
+    let steps = step_at_or_after(scenario.duration_s, rate);
+    let mut clock = RowClock::new(rate, scenario.output_rate_hz);
+    let mut rows = 1; // the final state
+    let mut k = 0;
+    while k < steps {
+        if clock.due(k) {
+            rows += 1;
+        }
+        k = clock.next_step;
+    }
+    Plan { steps, rows }
+}
+
+/// Who drives the motors.
+#[derive(Clone, Copy, Debug)]
+enum Drive {
+    Closed,
+    Constant([f64; 4]),
+    Sine {
+        start_step: u64,
+        mean_n: [f64; 4],
+        amplitude_n: [f64; 4],
+        omega_radps: f64,
+        phase_rad: [f64; 4],
+    },
+}
+
+/// Runs `scenario` on `params` (the scenario's own overrides applied on top), keeping every
+/// row in memory.
+pub fn run(scenario: &Scenario, params: &ParamSet) -> Result<Trace, ScenarioError> {
+    let resolved = scenario.resolve_params(params)?;
+    let plan = plan(scenario, &resolved);
+    let mut rows = Vec::with_capacity(usize::try_from(plan.rows).unwrap_or(0));
+    let steps = simulate(
+        scenario,
+        &resolved,
+        |r: &Row| {
+            rows.push(*r);
+            Ok::<(), std::convert::Infallible>(())
+        },
+        |_| {},
+    )
+    .map_err(|e| match e {})?;
+    Ok(Trace {
+        rows,
+        steps,
+        dt_s: 1.0 / f64::from(resolved.rate_hz),
+        params: resolved,
+    })
+}
+
+/// How often (in steps) the progress callback is called.
+pub const PROGRESS_EVERY_STEPS: u64 = 1 << 14;
+
+/// Flies `scenario` with `params` already resolved (see [`Scenario::resolve_params`]),
+/// handing each row to `sink` and calling `progress(steps_done)` every
+/// [`PROGRESS_EVERY_STEPS`] steps. Stops at the sink's first error. Returns the steps taken.
+pub fn simulate<E>(
+    scenario: &Scenario,
+    params: &ParamSet,
+    mut sink: impl FnMut(&Row) -> Result<(), E>,
+    mut progress: impl FnMut(u64),
+) -> Result<u64, E> {
+    let rate = f64::from(params.rate_hz);
+    let steps = step_at_or_after(scenario.duration_s, rate);
+    let st = &scenario.start;
+
+    let mut fl = FlightLoop::new(params);
+    let start_pos = Vector3::new(st.north_m, st.east_m, -st.altitude_m);
+    fl.plant.place(start_pos, st.yaw_rad);
+    if st.plates_m != [0.0; 2] {
+        fl.plant.set_plates(Vector2::from(st.plates_m));
+    }
+
+    let mut sp = Setpoint::hold(start_pos, st.yaw_rad);
+    let mut target_ne = start_pos.xy();
+    let mut plates = PlateSetpoint {
+        mode: PlateMode::Manual,
+        pos_m: st.plates_m,
+    };
+    let mut drive = Drive::Closed;
+
+    let event_steps: Vec<u64> = scenario
+        .events
+        .iter()
+        .map(|e| step_at_or_after(e.t_s, rate))
+        .collect();
+    let mut next_event = 0;
+    let mut clock = RowClock::new(rate, scenario.output_rate_hz);
+    let mut last_open = false;
+
+    for k in 0..steps {
+        while next_event < scenario.events.len() && event_steps[next_event] <= k {
+            let action = &scenario.events[next_event].action;
+            apply(
+                action,
+                k,
+                &mut sp,
+                &mut target_ne,
+                &mut plates,
+                &mut drive,
+                &mut fl,
+            );
+            next_event += 1;
+        }
+        if clock.due(k) {
+            let out = if k == 0 {
+                // Nothing has been flown yet: show what the first step will fly.
+                let mut c = fl.controller.clone();
+                let m = crate::control::Measured::from(&fl.state());
+                c.update(&sp, &plates, &m, fl.dt_s())
+            } else {
+                *fl.last_output()
+            };
+            let open = if k == 0 { is_open(&drive) } else { last_open };
+            sink(&row(&fl, &out, open))?;
+        }
+        match drive {
+            Drive::Closed => {
+                fl.step(&sp, &plates);
+            }
+            Drive::Constant(t) => {
+                fl.step_open_loop(t, &sp, &plates);
+            }
+            Drive::Sine {
+                start_step,
+                mean_n,
+                amplitude_n,
+                omega_radps,
+                phase_rad,
+            } => {
+                let tau = (k - start_step) as f64 / rate;
+                let mut t = [0.0; 4];
+                for i in 0..4 {
+                    t[i] = mean_n[i] + amplitude_n[i] * (omega_radps * tau + phase_rad[i]).sin();
+                }
+                fl.step_open_loop(t, &sp, &plates);
+            }
+        }
+        last_open = is_open(&drive);
+        if (k + 1) % PROGRESS_EVERY_STEPS == 0 {
+            progress(k + 1);
+        }
+    }
+    // The final state is always written, whether or not the schedule lands on it; events
+    // at the very end change nothing a row could show.
+    let open = if steps == 0 {
+        is_open(&drive)
+    } else {
+        last_open
+    };
+    sink(&row(&fl, fl.last_output(), open))?;
+    progress(steps);
+    Ok(steps)
+}
+
+fn apply(
+    action: &Action,
+    k: u64,
+    sp: &mut Setpoint,
+    target_ne: &mut Vector2<f64>,
+    plates: &mut PlateSetpoint,
+    drive: &mut Drive,
+    fl: &mut FlightLoop,
+) {
+    match *action {
+        Action::Attitude {
+            roll_rad,
+            pitch_rad,
+        } => {
+            sp.horizontal = Horizontal::Attitude {
+                roll_rad,
+                pitch_rad,
+            };
+        }
+        Action::Position { north_m, east_m } => {
+            if let Some(n) = north_m {
+                target_ne.x = n;
+            }
+            if let Some(e) = east_m {
+                target_ne.y = e;
+            }
+            sp.horizontal = Horizontal::Position {
+                ne_m: *target_ne,
+                vel_ff_mps: Vector2::zeros(),
+            };
+        }
+        Action::Velocity {
+            north_mps,
+            east_mps,
+        } => {
+            sp.horizontal = Horizontal::Velocity {
+                ne_mps: Vector2::new(north_mps, east_mps),
+                accel_ff_mps2: Vector2::zeros(),
+            };
+        }
+        Action::Altitude(alt_m) => {
+            sp.vertical = Vertical::Altitude {
+                alt_m,
+                climb_ff_mps: 0.0,
+            };
+        }
+        Action::ClimbRate(rate) => sp.vertical = Vertical::ClimbRate(rate),
+        Action::Yaw(yaw) => sp.heading = Heading::Angle(yaw),
+        Action::YawRate(rate) => sp.heading = Heading::Rate(rate),
+        Action::Plates { ep1_m, ep2_m } => {
+            plates.mode = PlateMode::Manual;
+            if let Some(r) = ep1_m {
+                plates.pos_m[0] = r;
+            }
+            if let Some(r) = ep2_m {
+                plates.pos_m[1] = r;
+            }
+        }
+        Action::PlateMode(mode) => plates.mode = mode,
+        Action::Thrusts(t) => *drive = Drive::Constant(t),
+        Action::ThrustsSine {
+            mean_n,
+            amplitude_n,
+            freq_hz,
+            phase_rad,
+        } => {
+            *drive = Drive::Sine {
+                start_step: k,
+                mean_n,
+                amplitude_n,
+                omega_radps: TAU * freq_hz,
+                phase_rad,
+            };
+        }
+        Action::ClosedLoop => {
+            if !matches!(drive, Drive::Closed) {
+                // The integrators ran on errors the controller had no say over.
+                fl.controller.reset();
+            }
+            *drive = Drive::Closed;
+        }
+    }
+}
+
+fn is_open(drive: &Drive) -> bool {
+    !matches!(drive, Drive::Closed)
+}
+
+fn row(fl: &FlightLoop, out: &crate::control::ControlOutput, open_loop: bool) -> Row {
+    let s = fl.state();
+    let (roll, pitch, yaw) = s.euler();
+    Row {
+        t_s: s.time_s,
+        pos_ned_m: s.pos_ned.into(),
+        vel_ned_mps: s.vel_ned.into(),
+        roll_rad: roll,
+        pitch_rad: pitch,
+        yaw_rad: yaw,
+        omega_frd_radps: s.omega_frd.into(),
+        plates_m: s.plate_pos_m.into(),
+        thrust_n: s.thrust_n,
+        com_xy_m: [s.com_frd.x, s.com_frd.y],
+        alt_m: -s.pos_ned.z,
+        attitude_sp_rad: if open_loop {
+            [f64::NAN; 3]
+        } else {
+            out.attitude_sp_rad
+        },
+        plates_sp_m: out.plate_sp_m,
+        plate_force_n: out.plate_force_n,
+        open_loop,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn scenario(text: &str) -> Scenario {
+        Scenario::from_toml_str(text, "test").unwrap()
+    }
+
+    #[test]
+    fn rows_come_at_the_output_rate_and_include_both_ends() {
+        let s = scenario("duration_s = 1\noutput_rate_hz = 10\n[start]\naltitude_m = 5\n");
+        let t = run(&s, &ParamSet::default()).unwrap();
+        assert_eq!(t.steps, 1000);
+        assert_eq!(t.rows.len(), 11);
+        assert_eq!(plan(&s, &t.params).rows, 11);
+        assert!((t.rows[3].t_s - 0.3).abs() < 1e-9);
+        assert!((t.rows[10].t_s - 1.0).abs() < 1e-9);
+    }
+
+    #[test]
+    fn an_odd_duration_still_ends_with_the_final_state() {
+        let s = scenario("duration_s = 0.105\noutput_rate_hz = 20\n[start]\naltitude_m = 5\n");
+        let t = run(&s, &ParamSet::default()).unwrap();
+        assert_eq!(t.steps, 105);
+        let times: Vec<f64> = t.rows.iter().map(|r| r.t_s).collect();
+        assert_eq!(times.len(), 4, "{times:?}");
+        assert_eq!(plan(&s, &t.params).rows, 4);
+        assert!((times[3] - 0.105).abs() < 1e-9);
+    }
+
+    #[test]
+    fn a_hover_start_holds_its_altitude() {
+        let s = scenario("duration_s = 5\n[start]\naltitude_m = 10\nnorth_m = 3\n");
+        let t = run(&s, &ParamSet::default()).unwrap();
+        let last = t.last().unwrap();
+        assert!((last.alt_m - 10.0).abs() < 0.01 && (last.pos_ned_m[0] - 3.0).abs() < 0.01);
+    }
+
+    #[test]
+    fn events_fire_at_the_first_step_at_or_after_their_time() {
+        assert_eq!(step_at_or_after(1.0, 1000.0), 1000);
+        assert_eq!(step_at_or_after(0.1 + 0.2, 1000.0), 300);
+        assert_eq!(step_at_or_after(0.0005, 1000.0), 1);
+    }
+}

@@ -1,0 +1,478 @@
+//! The headless scenario runner, end to end: files in, `trace.csv` and `plot.svg` out, and
+//! the paper's qualitative results (its section 7) checked on the traces it produces.
+
+use std::fs;
+use std::path::{Path, PathBuf};
+use svquad::params::ParamSet;
+use svquad::scenario::{self, Row, Scenario, ScenarioError, Trace};
+
+fn paper_dir() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/paper")
+}
+
+fn paper_file(name: &str) -> PathBuf {
+    paper_dir().join(format!("{name}.toml"))
+}
+
+fn load(path: &Path) -> Scenario {
+    let text = fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    Scenario::from_toml_str(&text, &path.display().to_string()).unwrap_or_else(|e| panic!("{e}"))
+}
+
+/// Runs one of the paper scenarios through the library.
+fn paper(name: &str) -> Trace {
+    scenario::run(&load(&paper_file(name)), &ParamSet::default()).unwrap_or_else(|e| panic!("{e}"))
+}
+
+fn at(trace: &Trace, t_s: f64) -> Row {
+    *trace.at(t_s).expect("the trace has rows")
+}
+
+fn max_by(trace: &Trace, from_s: f64, f: impl Fn(&Row) -> f64) -> f64 {
+    trace
+        .rows
+        .iter()
+        .filter(|r| r.t_s >= from_s)
+        .map(f)
+        .fold(f64::NEG_INFINITY, f64::max)
+}
+
+fn min_by(trace: &Trace, from_s: f64, f: impl Fn(&Row) -> f64) -> f64 {
+    -max_by(trace, from_s, |r| -f(r))
+}
+
+// --- Files, determinism and errors --------------------------------------------------------
+
+#[test]
+fn the_same_scenario_twice_gives_byte_identical_outputs() {
+    let file = paper_file("roll_06_ep1_plus14");
+    let (a, b) = (tempfile::tempdir().unwrap(), tempfile::tempdir().unwrap());
+    let sa = scenario::run_file(&file, a.path(), None, false).unwrap();
+    let sb = scenario::run_file(&file, b.path(), None, false).unwrap();
+    assert_eq!((sa.steps, sa.rows), (sb.steps, sb.rows));
+    for name in [scenario::TRACE_FILE, scenario::PLOT_FILE] {
+        let (x, y) = (
+            fs::read(a.path().join(name)).unwrap(),
+            fs::read(b.path().join(name)).unwrap(),
+        );
+        assert!(!x.is_empty() && x == y, "{name} differs between two runs");
+    }
+}
+
+#[test]
+fn the_trace_has_the_documented_columns_and_the_plot_has_labelled_panels() {
+    let out = tempfile::tempdir().unwrap();
+    let nested = out.path().join("a/b");
+    let summary = scenario::run_file(&paper_file("ep1_step_10cm"), &nested, None, false).unwrap();
+    let csv = fs::read_to_string(&summary.trace_csv).unwrap();
+    let mut lines = csv.lines();
+    let header = lines.next().unwrap_or_default();
+    assert!(header.starts_with(
+        "t_s,n_m,e_m,d_m,vn_mps,ve_mps,vd_mps,roll_rad,pitch_rad,yaw_rad,p_radps,q_radps,r_radps,\
+         ep1_m,ep2_m,t1_n,t2_n,t3_n,t4_n,com_x_m,com_y_m,"
+    ));
+    let columns = header.split(',').count();
+    let rows: Vec<&str> = lines.collect();
+    assert_eq!(rows.len() as u64, summary.rows);
+    assert_eq!(rows.len(), 501, "10 s at 50 Hz, both ends included");
+    assert!(rows.iter().all(|r| r.split(',').count() == columns));
+    assert!(rows[0].starts_with("0.000000,"));
+    assert!(rows[500].starts_with("10.000000,"));
+    assert!(summary.real_time_factor > 1.0, "{summary}");
+
+    let svg = fs::read_to_string(&summary.plot_svg).unwrap();
+    for label in [
+        "Position",
+        "Attitude",
+        "Plates",
+        "Motor thrusts",
+        "time (s)",
+        "EP1",
+    ] {
+        assert!(svg.contains(label), "plot.svg lacks '{label}'");
+    }
+    // Nothing half-written is left behind.
+    let names: Vec<String> = fs::read_dir(&nested)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    assert_eq!(names.len(), 2, "{names:?}");
+}
+
+/// Writes `text` as a scenario, runs it into a folder holding earlier outputs, and returns
+/// the error after checking that the folder was left as it was.
+fn failing_run(text: &str, overlay: Option<&str>) -> (ScenarioError, String) {
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join("bad.toml");
+    fs::write(&file, text).unwrap();
+    let overlay_path = dir.path().join("overlay.params");
+    if let Some(o) = overlay {
+        fs::write(&overlay_path, o).unwrap();
+    }
+    let out = dir.path().join("out");
+    fs::create_dir(&out).unwrap();
+    fs::write(out.join("trace.csv"), "earlier trace").unwrap();
+    fs::write(out.join("plot.svg"), "earlier plot").unwrap();
+    let err = scenario::run_file(&file, &out, overlay.map(|_| overlay_path.as_path()), false)
+        .expect_err("the scenario should be rejected");
+    assert_eq!(
+        fs::read_to_string(out.join("trace.csv")).unwrap(),
+        "earlier trace"
+    );
+    assert_eq!(
+        fs::read_to_string(out.join("plot.svg")).unwrap(),
+        "earlier plot"
+    );
+    assert_eq!(fs::read_dir(&out).unwrap().count(), 2, "stray files in out");
+    (err, file.display().to_string())
+}
+
+fn assert_line(text: &str, line: usize, wanted: &[&str]) {
+    let (err, path) = failing_run(text, None);
+    let msg = err.to_string();
+    assert_eq!(
+        err.location().and_then(|l| l.line()),
+        Some(line),
+        "wrong line in: {msg}"
+    );
+    assert!(msg.starts_with(&format!("{path}:{line}:")), "{msg}");
+    for w in wanted {
+        assert!(msg.contains(w), "'{w}' missing from: {msg}");
+    }
+}
+
+const HEAD: &str = "duration_s = 10\nmodel = \"paper\"\n\n[start]\naltitude_m = 10\n";
+
+#[test]
+fn an_unknown_key_is_reported_at_its_line_with_the_expected_keys() {
+    let text = format!("{HEAD}\n[[event]]\nt_s = 1\naltitud_m = 3\n");
+    assert_line(&text, 9, &["altitud_m", "altitude_m"]);
+    assert_line("duration_s = 3\nduraton_s = 4\n", 2, &["duraton_s"]);
+    let text = format!("{HEAD}\n[[event]]\nt_s = 1\nattitude = {{ rol_rad = 0.2 }}\n");
+    assert_line(&text, 9, &["rol_rad", "roll_rad"]);
+}
+
+#[test]
+fn a_bad_value_is_reported_at_its_line() {
+    assert_line("duration_s = -5\n", 1, &["positive"]);
+    assert_line("\nduration_s = nan\n", 2, &["finite"]);
+    assert_line(
+        &format!("{HEAD}\n[[event]]\nt_s = 1\nplate_mode = \"sideways\"\n"),
+        9,
+        &["sideways", "assist"],
+    );
+    assert_line(
+        "duration_s = 2\nmodel = \"rigid\"\n",
+        2,
+        &["rigid", "multibody"],
+    );
+    assert_line(
+        &format!("{HEAD}\n[[event]]\nt_s = 1\nyaw_rad = \"north\"\n"),
+        9,
+        &["yaw_rad"],
+    );
+    // Parameters are checked against their declaration.
+    assert_line(
+        "duration_s = 2\n[params]\nSV_PLATE_TRAVEL = 7\n",
+        3,
+        &["SV_PLATE_TRAVEL", "outside"],
+    );
+    assert_line(
+        "duration_s = 2\n[params]\nSV_NO_SUCH = 7\n",
+        3,
+        &["SV_NO_SUCH"],
+    );
+    // A commanded thrust beyond the motor limit names the parameter that sets it.
+    assert_line(
+        &format!("{HEAD}\n[[event]]\nt_s = 1\nthrusts_n = [15, 15, 15, 15]\n"),
+        9,
+        &["SV_THR_MAX"],
+    );
+    assert_line(
+        &format!("{HEAD}\n[[event]]\nt_s = 1\nplates = {{ ep1_m = 0.3 }}\n"),
+        9,
+        &["travel"],
+    );
+}
+
+#[test]
+fn events_out_of_order_or_past_the_end_are_reported_at_their_line() {
+    let text =
+        format!("{HEAD}\n[[event]]\nt_s = 5\nyaw_rad = 1\n\n[[event]]\nt_s = 2\nyaw_rad = 0\n");
+    assert_line(&text, 12, &["time order"]);
+    let text = format!("{HEAD}\n[[event]]\nt_s = 12\nyaw_rad = 1\n");
+    assert_line(&text, 8, &["past the end"]);
+    let text = format!("{HEAD}\n[[event]]\nt_s = 1\nyaw_rad = 1\naltitude_m = 4\n");
+    assert_line(&text, 10, &["2 actions"]);
+}
+
+#[test]
+fn a_bad_parameter_overlay_names_its_file_and_line() {
+    let (err, _) = failing_run(HEAD, Some("SV_ALT_P 8\nSV_BOGUS 1\n"));
+    let msg = err.to_string();
+    assert!(matches!(err, ScenarioError::ParamFile { .. }), "{msg}");
+    assert!(
+        msg.contains("overlay.params: line 2") && msg.contains("SV_BOGUS"),
+        "{msg}"
+    );
+}
+
+#[test]
+fn a_missing_scenario_file_is_a_read_error() {
+    let out = tempfile::tempdir().unwrap();
+    let err = scenario::run_file(Path::new("no/such/file.toml"), out.path(), None, false)
+        .expect_err("no file");
+    assert!(matches!(err, ScenarioError::Read { .. }), "{err}");
+}
+
+#[test]
+fn every_paper_scenario_parses_and_runs() {
+    let mut names: Vec<PathBuf> = fs::read_dir(paper_dir())
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|x| x == "toml"))
+        .collect();
+    names.sort();
+    assert!(names.len() >= 15, "{names:?}");
+    for path in names {
+        let s = load(&path);
+        assert_eq!(
+            s.model,
+            Some(svquad::model::Variant::Paper),
+            "{}",
+            path.display()
+        );
+        let t = scenario::run(&s, &ParamSet::default()).unwrap_or_else(|e| panic!("{e}"));
+        let last = t.last().expect("rows");
+        assert!((last.t_s - s.duration_s).abs() < 1e-9, "{}", path.display());
+        assert!(
+            t.rows
+                .iter()
+                .all(|r| r.values()[..22].iter().all(|v| v.is_finite())),
+            "{}: non-finite state",
+            path.display()
+        );
+    }
+}
+
+#[test]
+fn the_binary_runs_a_scenario_and_reports_an_error_with_its_line() {
+    let out = tempfile::tempdir().unwrap();
+    let bin = env!("CARGO_BIN_EXE_svquad");
+    let ok = std::process::Command::new(bin)
+        .arg("scenario")
+        .arg(paper_file("ep2_step_05cm"))
+        .arg("--out")
+        .arg(out.path())
+        .output()
+        .unwrap();
+    assert!(
+        ok.status.success(),
+        "{}",
+        String::from_utf8_lossy(&ok.stderr)
+    );
+    assert!(out.path().join("trace.csv").is_file() && out.path().join("plot.svg").is_file());
+
+    let bad = out.path().join("bad.toml");
+    fs::write(&bad, "duration_s = 1\nbogus = 2\n").unwrap();
+    let err = std::process::Command::new(bin)
+        .arg("scenario")
+        .arg(&bad)
+        .arg("--out")
+        .arg(out.path().join("o2"))
+        .output()
+        .unwrap();
+    assert!(!err.status.success());
+    let stderr = String::from_utf8_lossy(&err.stderr);
+    assert!(stderr.contains("bad.toml:2:1"), "{stderr}");
+}
+
+// --- The paper's experiments (section 7) ---------------------------------------------------
+
+fn steady_roll(t: &Trace) -> f64 {
+    at(t, 9.0).roll_rad
+}
+
+#[test]
+fn an_ep1_step_gives_a_steady_roll_toward_the_plate_proportional_to_the_step() {
+    let traces: Vec<(f64, Trace)> = [(0.01, "01"), (0.05, "05"), (0.10, "10"), (0.15, "15")]
+        .into_iter()
+        .map(|(r, n)| (r, paper(&format!("ep1_step_{n}cm"))))
+        .collect();
+    let per_metre: Vec<f64> = traces.iter().map(|(r, t)| steady_roll(t) / r).collect();
+    let reference = per_metre[2];
+    for ((r, t), k) in traces.iter().zip(&per_metre) {
+        // The plate settles well inside a second.
+        let plate = at(t, 1.8).plates_m[0];
+        assert!(
+            (plate - r).abs() < 0.05 * r,
+            "{r} m: plate at {plate} 0.8 s after the step"
+        );
+        // Positive roll (right side down), steady over the last seconds.
+        let roll = steady_roll(t);
+        assert!(
+            roll > 0.0 && (at(t, 5.0).roll_rad - roll).abs() < 0.05 * roll,
+            "{r} m: roll {roll}"
+        );
+        assert!(
+            (k / reference - 1.0).abs() < 0.2,
+            "{r} m: {k} rad/m against {reference} for 10 cm"
+        );
+        // East, ever faster.
+        let (v4, v7, v10) = (
+            at(t, 4.0).vel_ned_mps[1],
+            at(t, 7.0).vel_ned_mps[1],
+            at(t, 10.0).vel_ned_mps[1],
+        );
+        assert!(0.0 < v4 && v4 < v7 && v7 < v10, "{r} m: ve {v4} {v7} {v10}");
+        assert!(at(t, 10.0).pos_ned_m[0].abs() < 1e-3, "{r} m: north drift");
+        // Yaw is unaffected.
+        let yaw = max_by(t, 0.0, |row| row.yaw_rad.abs());
+        assert!(yaw < 1e-3, "{r} m: yaw reached {yaw}");
+    }
+}
+
+#[test]
+fn an_ep2_step_pitches_the_nose_down_and_drifts_north() {
+    for (r, n) in [(0.01, "01"), (0.05, "05"), (0.10, "10"), (0.15, "15")] {
+        let t = paper(&format!("ep2_step_{n}cm"));
+        let pitch = at(&t, 9.0).pitch_rad;
+        assert!(
+            pitch < 0.0 && (pitch / r + 1.06).abs() < 0.2,
+            "{r} m: pitch {pitch}"
+        );
+        assert!(at(&t, 9.0).roll_rad.abs() < 1e-6);
+        let (v4, v10) = (at(&t, 4.0).vel_ned_mps[0], at(&t, 10.0).vel_ned_mps[0]);
+        assert!(0.0 < v4 && v4 < v10, "{r} m: vn {v4} {v10}");
+        assert!(at(&t, 10.0).pos_ned_m[1].abs() < 1e-3);
+        assert!(max_by(&t, 0.0, |row| row.yaw_rad.abs()) < 1e-3);
+    }
+}
+
+#[test]
+fn both_plates_roll_and_pitch_together_and_drift_diagonally() {
+    let t = paper("both_plates_10cm");
+    let end = at(&t, 10.0);
+    assert!(end.roll_rad > 0.08 && end.pitch_rad < -0.08, "{end:?}");
+    let (n5, e5) = (at(&t, 5.0).pos_ned_m[0], at(&t, 5.0).pos_ned_m[1]);
+    let (n10, e10) = (end.pos_ned_m[0], end.pos_ned_m[1]);
+    assert!(
+        n10 > n5 && n5 > 0.5 && e10 > e5 && e5 > 0.5,
+        "n {n5} {n10}, e {e5} {e10}"
+    );
+    assert!(
+        (n10 / e10 - 1.0).abs() < 0.05,
+        "not diagonal: n {n10} e {e10}"
+    );
+}
+
+#[test]
+fn moving_ep1_toward_a_turn_rolls_further_and_covers_more_ground() {
+    let toward = paper("roll_06_ep1_plus14");
+    let away = paper("roll_06_ep1_minus14");
+    // Before the plates move both runs are the same, at the setpoint.
+    assert!((at(&toward, 3.9).roll_rad - 0.6).abs() < 0.01);
+    assert_eq!(at(&toward, 3.9), at(&away, 3.9));
+    let grown = min_by(&toward, 6.0, |r| r.roll_rad);
+    let shrunk = max_by(&away, 6.0, |r| r.roll_rad);
+    assert!(grown > 0.7, "roll toward the turn {grown}");
+    assert!(shrunk < 0.55, "roll away from the turn {shrunk}");
+    let (d_toward, d_away) = (at(&toward, 10.0).pos_ned_m[1], at(&away, 10.0).pos_ned_m[1]);
+    assert!(
+        d_toward > d_away * 1.2,
+        "east by 10 s: {d_toward} against {d_away}"
+    );
+}
+
+/// The first time the east position is within `tol` of `target` and stays there.
+fn settled_at(t: &Trace, target: f64, tol: f64) -> Option<f64> {
+    let last_out = t
+        .rows
+        .iter()
+        .rposition(|r| (r.pos_ned_m[1] - target).abs() >= tol)?;
+    t.rows.get(last_out + 1).map(|r| r.t_s)
+}
+
+fn first_within(t: &Trace, target: f64, tol: f64) -> Option<f64> {
+    t.rows
+        .iter()
+        .find(|r| (r.pos_ned_m[1] - target).abs() < tol)
+        .map(|r| r.t_s)
+}
+
+#[test]
+fn plate_assist_tilts_further_and_arrives_sooner_on_a_long_position_step() {
+    let with = paper("position_step_assist");
+    let without = paper("position_step_no_assist");
+    let tilt = |t: &Trace| max_by(t, 0.0, |r| r.roll_rad.abs());
+    assert!(
+        tilt(&with) > 0.7 && tilt(&without) < 0.61,
+        "{} {}",
+        tilt(&with),
+        tilt(&without)
+    );
+
+    let (first_with, first_without) = (
+        first_within(&with, 300.0, 1.0).expect("assist reaches the target"),
+        first_within(&without, 300.0, 1.0).expect("no-assist reaches the target"),
+    );
+    assert!(
+        first_with + 1.0 < first_without,
+        "first arrival {first_with} against {first_without}"
+    );
+    let (settled_with, settled_without) = (
+        settled_at(&with, 300.0, 1.0).expect("assist settles"),
+        settled_at(&without, 300.0, 1.0).expect("no-assist settles"),
+    );
+    assert!(
+        settled_with + 3.0 < settled_without,
+        "settled within 1 m at {settled_with} against {settled_without}"
+    );
+    // Stable: both end at rest on the target, well before the end of the run.
+    for t in [&with, &without] {
+        assert!(settled_at(t, 300.0, 1.0).is_some_and(|s| s < 70.0));
+        let end = at(t, 80.0);
+        assert!((end.pos_ned_m[1] - 300.0).abs() < 0.5 && end.vel_ned_mps[1].abs() < 0.05);
+        assert!((end.alt_m - 10.0).abs() < 0.1);
+    }
+}
+
+#[test]
+fn open_loop_thrust_above_hover_climbs_and_below_sinks() {
+    let up = paper("open_loop_above_hover");
+    let down = paper("open_loop_below_hover");
+    let start = at(&up, 1.0).alt_m;
+    assert!(at(&up, 10.0).alt_m > start + 20.0 && at(&up, 10.0).vel_ned_mps[2] < -5.0);
+    assert!(at(&down, 10.0).alt_m < start - 20.0 && at(&down, 10.0).vel_ned_mps[2] > 5.0);
+    for t in [&up, &down] {
+        let tilt = max_by(t, 0.0, |r| r.roll_rad.abs().max(r.pitch_rad.abs()));
+        assert!(tilt < 1e-9, "equal thrusts tilted the vehicle by {tilt}");
+        assert!(at(t, 5.0).open_loop && !at(t, 0.5).open_loop);
+    }
+}
+
+#[test]
+fn open_loop_thrust_oscillating_from_zero_to_fifteen_newtons_climbs_in_ripples() {
+    let t = paper("open_loop_oscillating");
+    assert_eq!(t.params.thrust_max, 15.0);
+    let (lo, hi) = (
+        min_by(&t, 1.1, |r| r.thrust_n[0]),
+        max_by(&t, 1.1, |r| r.thrust_n[0]),
+    );
+    assert!(lo < 0.05 && hi > 14.95, "thrust swings {lo} … {hi}");
+    assert!(at(&t, 10.0).alt_m > 100.0);
+    // The climb rate ripples: it falls while the motors are near zero.
+    let climb = |s: f64| -at(&t, s).vel_ned_mps[2];
+    assert!(climb(8.75) < climb(8.5), "{} {}", climb(8.5), climb(8.75));
+}
+
+#[test]
+fn a_sine_on_motors_one_and_two_rolls_pitches_and_drifts() {
+    let t = paper("open_loop_sine_motors_1_2");
+    let roll = max_by(&t, 1.0, |r| r.roll_rad.abs());
+    let pitch = max_by(&t, 1.0, |r| r.pitch_rad.abs());
+    assert!(roll > 0.2 && pitch > 0.2, "roll {roll} pitch {pitch}");
+    let end = at(&t, 10.0);
+    assert!(end.pos_ned_m[0].hypot(end.pos_ned_m[1]) > 20.0, "{end:?}");
+    assert!(at(&t, 1.0).pos_ned_m[0].abs() < 1e-6);
+}
