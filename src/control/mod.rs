@@ -15,7 +15,7 @@ pub use pid::{Gains, Pid};
 pub use plates::{PlateMode, PlateSetpoint};
 
 use crate::model::PlantState;
-use nalgebra::{Vector2, Vector3};
+use nalgebra::{UnitQuaternion, Vector2, Vector3};
 use std::f64::consts::PI;
 
 /// What the horizontal channel is asked to do.
@@ -118,6 +118,9 @@ pub struct Measured {
     pub vel_ned: Vector3<f64>,
     /// Roll, pitch, yaw, rad.
     pub euler_rad: Vector3<f64>,
+    /// cos(roll)·cos(pitch): the vertical component of the body z axis (for the hover
+    /// feed-forward), taken from the attitude without trigonometry.
+    pub tilt_cos: f64,
     /// Body rates FRD, rad/s.
     pub omega_frd: Vector3<f64>,
     /// Plate positions, m.
@@ -126,17 +129,40 @@ pub struct Measured {
     pub plate_vel_mps: Vector2<f64>,
 }
 
+impl Measured {
+    /// The measurement of a vehicle at `pos_ned`/`vel_ned` with `attitude`, body rates and plates.
+    pub fn new(
+        pos_ned: Vector3<f64>,
+        vel_ned: Vector3<f64>,
+        attitude: &UnitQuaternion<f64>,
+        omega_frd: Vector3<f64>,
+        plate_pos_m: Vector2<f64>,
+        plate_vel_mps: Vector2<f64>,
+    ) -> Measured {
+        let (r, p, y) = attitude.euler_angles();
+        let (i, j) = (attitude.i, attitude.j);
+        Measured {
+            pos_ned,
+            vel_ned,
+            euler_rad: Vector3::new(r, p, y),
+            tilt_cos: 1.0 - 2.0 * (i * i + j * j),
+            omega_frd,
+            plate_pos_m,
+            plate_vel_mps,
+        }
+    }
+}
+
 impl From<&PlantState> for Measured {
     fn from(s: &PlantState) -> Measured {
-        let (r, p, y) = s.euler();
-        Measured {
-            pos_ned: s.pos_ned,
-            vel_ned: s.vel_ned,
-            euler_rad: Vector3::new(r, p, y),
-            omega_frd: s.omega_frd,
-            plate_pos_m: s.plate_pos_m,
-            plate_vel_mps: s.plate_vel_mps,
-        }
+        Measured::new(
+            s.pos_ned,
+            s.vel_ned,
+            &s.attitude,
+            s.omega_frd,
+            s.plate_pos_m,
+            s.plate_vel_mps,
+        )
     }
 }
 
@@ -293,7 +319,7 @@ impl Controller {
         };
 
         // Vertical: per-motor collective thrust U1.
-        let collective = self.collective(sp, m, roll, pitch, dt_s);
+        let collective = self.collective(sp, m, dt_s);
 
         // Attitude loop (D on the measured body rates).
         let u2 = self
@@ -404,9 +430,9 @@ impl Controller {
     }
 
     /// U1 = m·g / (4·cosφ·cosθ) + the altitude channel's correction, N per motor.
-    fn collective(&mut self, sp: &Setpoint, m: &Measured, roll: f64, pitch: f64, dt_s: f64) -> f64 {
+    fn collective(&mut self, sp: &Setpoint, m: &Measured, dt_s: f64) -> f64 {
         let hover = self.cfg.mass_kg * self.cfg.gravity_mps2 / 4.0;
-        let tilt = (roll.cos() * pitch.cos()).max(0.5);
+        let tilt = m.tilt_cos.max(0.5);
         let feed = hover / tilt;
         let alt = -m.pos_ned.z;
         let climb = -m.vel_ned.z;

@@ -55,21 +55,42 @@ fn mass_matrix(af: &Airframe, r: Vector2<f64>) -> M8 {
     mm
 }
 
-/// Replaces plate `k`'s row and column by r̈ₖ = 0 (plate locked at a stop, or massless).
-fn lock(mm: &mut M8, h: &mut V8, k: usize) {
-    let i = 6 + k;
-    mm.row_mut(i).fill(0.0);
-    mm.column_mut(i).fill(0.0);
-    mm[(i, i)] = 1.0;
-    h[i] = 0.0;
-}
-
-fn solve(mm: M8, h: V8) -> V8 {
-    // M is symmetric positive definite for positive masses and inertias.
-    match mm.cholesky() {
-        Some(ch) => ch.solve(&h),
-        None => mm.lu().solve(&h).unwrap_or_else(V8::zeros),
+/// Solves M(r)·a = h for the generalised accelerations by eliminating the plates (their rows
+/// are scalar) and then the shell's translation (diagonal after that), leaving a 3×3
+/// symmetric positive-definite system for ω̇. A `locked` plate has r̈ = 0 and its row dropped
+/// (the stop or a zero mass carries its force).
+fn solve_reduced(af: &Airframe, r: Vector2<f64>, h: &V8, locked: [bool; 2]) -> V8 {
+    let m = af.total_mass_kg();
+    let s = skew(&(af.com_frd(r) * m));
+    let mut d = Vector3::new(m, m, m);
+    let mut f = Vector3::new(h[0], h[1], h[2]);
+    for k in 0..2 {
+        if !locked[k] {
+            let e = axis(k);
+            d -= e * af.mass_plate_kg[k];
+            f -= e * h[6 + k];
+        }
     }
+    let d_inv = Matrix3::from_diagonal(&d.map(|v| 1.0 / v));
+    let tau = Vector3::new(h[3], h[4], h[5]);
+    let a_rot = af.inertia_about_shell(r) + s * d_inv * s;
+    let rhs = tau - s * d_inv * f;
+    let omega_dot = match a_rot.cholesky() {
+        Some(ch) => ch.solve(&rhs),
+        None => a_rot
+            .try_inverse()
+            .map_or_else(Vector3::zeros, |inv| inv * rhs),
+    };
+    let u = d_inv * (f + s * omega_dot);
+    let mut a = V8::zeros();
+    a.fixed_rows_mut::<3>(0).copy_from(&u);
+    a.fixed_rows_mut::<3>(3).copy_from(&omega_dot);
+    for k in 0..2 {
+        if !locked[k] {
+            a[6 + k] = h[6 + k] / af.mass_plate_kg[k] - axis(k).dot(&u);
+        }
+    }
+    a
 }
 
 /// ẋ for the multibody model.
@@ -109,24 +130,20 @@ pub(crate) fn derivative(af: &Airframe, opts: &ModelOptions, x: &X, u: &Inputs) 
     h.fixed_rows_mut::<3>(0).copy_from(&f_lin);
     h.fixed_rows_mut::<3>(3).copy_from(&tau);
 
-    let mut mm = mass_matrix(af, r);
-    for k in 0..2 {
-        if af.mass_plate_kg[k] <= 0.0 {
-            lock(&mut mm, &mut h, k);
-        }
-    }
-    let mut a = solve(mm, h);
+    // Massless plates carry no dynamics of their own.
+    let mut locked = [af.mass_plate_kg[0] <= 0.0, af.mass_plate_kg[1] <= 0.0];
+    let mut a = solve_reduced(af, r, &h, locked);
     // A plate at a stop, pushed outward, is held there by the stop.
-    let mut locked = false;
+    let mut relock = false;
     for k in 0..2 {
         let at_stop = r[k].abs() >= af.plate_travel_m && rdot[k] * r[k] >= 0.0;
-        if at_stop && a[6 + k] * r[k] > 0.0 {
-            lock(&mut mm, &mut h, k);
-            locked = true;
+        if !locked[k] && at_stop && a[6 + k] * r[k] > 0.0 {
+            locked[k] = true;
+            relock = true;
         }
     }
-    if locked {
-        a = solve(mm, h);
+    if relock {
+        a = solve_reduced(af, r, &h, locked);
     }
 
     let accel_ned = q * Vector3::new(a[0], a[1], a[2]);
@@ -173,4 +190,39 @@ pub(crate) fn keep_com(af: &Airframe, x: &mut X, k: usize, delta_m: f64) {
     let shift_body = -axis(k) * (af.mass_plate_kg[k] * delta_m / af.total_mass_kg());
     let pos = x.pos() + x.attitude() * shift_body;
     x.set_pos(&pos);
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_reduced_solve_equals_the_full_mass_matrix_solve() {
+        let af = Airframe::default();
+        let r = Vector2::new(0.11, -0.07);
+        let h = V8::from_column_slice(&[0.3, -1.2, -18.0, 0.02, -0.05, 0.01, 0.4, -0.2]);
+        let full = mass_matrix(&af, r)
+            .cholesky()
+            .map(|c| c.solve(&h))
+            .unwrap_or_else(V8::zeros);
+        let reduced = solve_reduced(&af, r, &h, [false, false]);
+        assert!(
+            (full - reduced).norm() < 1e-12 * full.norm(),
+            "{full} vs {reduced}"
+        );
+        // Locking EP2 is the full system with EP2's row and column replaced by r̈₂ = 0.
+        let mut mm = mass_matrix(&af, r);
+        let mut h2 = h;
+        mm.row_mut(7).fill(0.0);
+        mm.column_mut(7).fill(0.0);
+        mm[(7, 7)] = 1.0;
+        h2[7] = 0.0;
+        let full = mm
+            .cholesky()
+            .map(|c| c.solve(&h2))
+            .unwrap_or_else(V8::zeros);
+        let reduced = solve_reduced(&af, r, &h, [false, true]);
+        assert!((full - reduced).norm() < 1e-12 * full.norm());
+        assert_eq!(reduced[7], 0.0);
+    }
 }

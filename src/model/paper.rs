@@ -11,34 +11,38 @@ use nalgebra::{Vector2, Vector3};
 
 /// ẋ for the paper's model.
 pub(crate) fn derivative(af: &Airframe, opts: &ModelOptions, x: &X, u: &Inputs) -> X {
-    let q = x.attitude();
+    let q = x.quat_raw();
     let vel = x.vel();
     let omega = x.omega();
     let r = x.plate_pos();
     let m = af.total_mass_kg();
 
-    let thrust_body = Vector3::new(0.0, 0.0, -forces::total_thrust(&u.thrust_n));
-    let accel = Vector3::new(0.0, 0.0, af.gravity_mps2)
-        + q * thrust_body / m
-        + forces::drag_accel(opts, &vel, &u.wind_ned);
+    // Body z axis in the world, from the stored quaternion without renormalising it
+    // (dividing by |q|² makes the rotation exact for any non-zero q).
+    let (w, i, j, k) = (q.w, q.i, q.j, q.k);
+    let n2 = w * w + i * i + j * j + k * k;
+    let z_world = Vector3::new(
+        2.0 * (i * k + w * j),
+        2.0 * (j * k - w * i),
+        w * w - i * i - j * j + k * k,
+    ) / n2;
+    let thrust = forces::total_thrust(&u.thrust_n);
+    let mut accel = Vector3::new(0.0, 0.0, af.gravity_mps2) - z_world * (thrust / m);
+    if opts.drag_lin_per_s != 0.0 {
+        accel += forces::drag_accel(opts, &vel, &u.wind_ned);
+    }
 
     let com = af.com_frd(r);
-    let tau = forces::rotor_torque(af, &u.thrust_n, &com)
-        + forces::gyroscopic_torque(af, opts, &u.thrust_n, &omega);
+    let mut tau = forces::rotor_torque(af, &u.thrust_n, &com);
+    if opts.rotor_inertia != 0.0 {
+        tau += forces::gyroscopic_torque(af, opts, &u.thrust_n, &omega);
+    }
     let inertia = af.inertia_paper(r);
     let i_omega = inertia.component_mul(&omega);
     let omega_dot = (tau - omega.cross(&i_omega)).component_div(&inertia);
 
     let plate_acc = plate_accel(af, x, u.plate_force_n);
-    X::derivative(
-        vel,
-        accel,
-        x.quat_raw(),
-        omega,
-        omega_dot,
-        x.plate_vel(),
-        plate_acc,
-    )
+    X::derivative(vel, accel, q, omega, omega_dot, x.plate_vel(), plate_acc)
 }
 
 /// r̈ = U/w, except that a plate held at a stop by a force pushing outward stays put.

@@ -63,9 +63,22 @@ impl FlightLoop {
         &self.last
     }
 
+    /// What the controller measures: the plant's truth, read straight from its state.
+    fn measure(&self) -> Measured {
+        let x = self.plant.raw();
+        Measured::new(
+            x.pos(),
+            x.vel(),
+            &x.attitude(),
+            x.omega(),
+            x.plate_pos(),
+            x.plate_vel(),
+        )
+    }
+
     /// One closed-loop step: the controller flies `sp` and `plates`, then the plant moves.
     pub fn step(&mut self, sp: &Setpoint, plates: &PlateSetpoint) -> &ControlOutput {
-        let measured = Measured::from(&self.plant.state());
+        let measured = self.measure();
         let dt = self.plant.dt_s();
         self.last = self.controller.update(sp, plates, &measured, dt);
         self.plant.step(&PlantInput {

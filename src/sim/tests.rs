@@ -194,6 +194,7 @@ fn the_paper_profile_is_the_pure_cascade() {
             pos_ned: pos,
             vel_ned: vel,
             euler_rad: euler,
+            tilt_cos: euler.x.cos() * euler.y.cos(),
             omega_frd: Vector3::new(0.2, -0.3, 0.1),
             plate_pos_m: Vector2::zeros(),
             plate_vel_mps: Vector2::zeros(),
