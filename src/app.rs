@@ -4,9 +4,10 @@
 
 use crate::mavlink::{Node, NodeConfig};
 use crate::params::{ParamSet, parse_overlay};
-use crate::sim::runner::{Pace, Runner, VehicleLinks};
-use crate::transport::{self, InboundSink, Stats, UdpRole};
+use crate::sim::runner::{Pace, Runner, Vehicle};
+use crate::transport::{self, InboundSink, LinkSender, Stats, UdpRole};
 use crate::vehicle::geo::GeoPoint;
+use anyhow::Context as _;
 use std::net::SocketAddr;
 use std::path::PathBuf;
 use std::sync::Arc;
@@ -25,13 +26,17 @@ pub enum LinkSpec {
     TcpServer(SocketAddr),
 }
 
-/// Everything needed to start a vehicle, validated.
+/// Everything needed to start the vehicles, validated.
 #[derive(Clone, Debug)]
 pub struct RunConfig {
-    /// System id.
+    /// System id of the first vehicle.
     pub sysid: u8,
-    /// Links to open.
+    /// Links of the first vehicle (the others' are shifted by 10·i ports unless shared).
     pub links: Vec<LinkSpec>,
+    /// Number of vehicles.
+    pub count: usize,
+    /// All vehicles share the first vehicle's links (traffic routed by system id).
+    pub shared_links: bool,
     /// Local address of the UDP client links.
     pub bind: SocketAddr,
     /// Pacing.
@@ -42,6 +47,16 @@ pub struct RunConfig {
     pub home_yaw_rad: f64,
     /// Parameters.
     pub params: ParamSet,
+    /// Telemetry log to write.
+    pub tlog: Option<PathBuf>,
+    /// Simulation time after which to stop, s.
+    pub duration_s: Option<f64>,
+    /// The state directory given with `--state-dir` (None: the default per instance).
+    pub state_dir: Option<PathBuf>,
+    /// Delete the saved parameters before starting.
+    pub wipe: bool,
+    /// Plans loaded with `--mission`, and the file they came from.
+    pub mission: Option<(PathBuf, crate::missions::PlanSet)>,
 }
 
 /// Why the settings are not usable.
@@ -71,6 +86,20 @@ pub enum ConfigError {
         /// Why.
         source: std::io::Error,
     },
+    /// A bad duration.
+    #[error("--duration: {0} is not a positive number of seconds")]
+    Duration(f64),
+    /// Too many vehicles for the links.
+    #[error("--count {count}: {why}")]
+    Count {
+        /// What was asked.
+        count: usize,
+        /// Why it cannot be done.
+        why: &'static str,
+    },
+    /// The mission file could not be read or parsed.
+    #[error("--mission {0}")]
+    Mission(crate::missions::LoadError),
     /// The parameter file has a bad line.
     #[error("--params {path}: {source}")]
     ParamsLine {
@@ -170,19 +199,146 @@ impl RunConfig {
             links.push(LinkSpec::UdpServer(addr("--udp", u)?));
         }
         let (home, yaw) = parse_home(&a.home)?;
+        let count = a.count;
+        if count == 0 {
+            return Err(ConfigError::Count {
+                count,
+                why: "at least one vehicle",
+            });
+        }
+        if a.shared_links && usize::from(a.instance) + count > 254 {
+            return Err(ConfigError::Count {
+                count,
+                why: "vehicles sharing links need distinct system ids 1…254",
+            });
+        }
+        if !a.shared_links && 10 * (usize::from(a.instance) + count) > 40_000 {
+            return Err(ConfigError::Count {
+                count,
+                why: "the shifted ports would run past 65535; use --shared-links",
+            });
+        }
         Ok(RunConfig {
             sysid: 1 + a.instance,
             links,
+            count,
+            shared_links: a.shared_links,
             bind: addr("--bind", &a.bind)?,
             pace: parse_pace(&a.speedup)?,
             home,
             home_yaw_rad: yaw,
             params: load_params(a.params.as_ref())?,
+            tlog: a.tlog.clone(),
+            state_dir: a.state_dir.clone(),
+            wipe: a.wipe,
+            mission: match &a.mission {
+                Some(path) => Some((
+                    path.clone(),
+                    crate::missions::load(path).map_err(ConfigError::Mission)?,
+                )),
+                None => None,
+            },
+            duration_s: match a.duration {
+                Some(d) if d.is_finite() && d > 0.0 => Some(d),
+                Some(d) => return Err(ConfigError::Duration(d)),
+                None => None,
+            },
         })
     }
 }
 
-/// Binds every link, prints where each listens, and runs the vehicle until the process ends.
+/// The address `a` with its port moved by `by` (port 0 stays 0: any free port).
+fn shifted(a: SocketAddr, by: u16) -> SocketAddr {
+    let mut a = a;
+    if a.port() != 0 {
+        a.set_port(a.port() + by);
+    }
+    a
+}
+
+impl RunConfig {
+    /// The links of vehicle `i` (its own, shifted by 10·i ports).
+    fn links_of(&self, i: usize) -> Vec<LinkSpec> {
+        let by = 10 * i as u16;
+        self.links
+            .iter()
+            .map(|l| match *l {
+                LinkSpec::UdpClient(a) => LinkSpec::UdpClient(shifted(a, by)),
+                LinkSpec::UdpServer(a) => LinkSpec::UdpServer(shifted(a, by)),
+                LinkSpec::TcpServer(a) => LinkSpec::TcpServer(shifted(a, by)),
+            })
+            .collect()
+    }
+
+    /// The state directory of vehicle `i`: `--state-dir` itself for a single vehicle, its
+    /// `instance-K` subdirectories with `--count`, else the default of instance K = N+i.
+    pub fn state_dir_of(&self, i: usize) -> Result<PathBuf, crate::params::StoreError> {
+        let instance = usize::from(self.sysid) - 1 + i;
+        match &self.state_dir {
+            Some(d) if self.count == 1 => Ok(d.clone()),
+            Some(d) => Ok(d.join(format!("instance-{instance}"))),
+            None => crate::params::default_state_dir(instance),
+        }
+    }
+
+    /// Vehicle `i`'s node: its saved parameters on top of the defaults and `--params`, the
+    /// state directory that keeps them (locked while it runs), and the `--mission` plans.
+    /// A state file that cannot be read is an error and is left as it is.
+    fn node_of(&self, i: usize, unix_start_us: u64) -> anyhow::Result<Node> {
+        let dir = self.state_dir_of(i)?;
+        let store = crate::params::StateDir::open(&dir, self.wipe)?;
+        tracing::info!(
+            "state directory {}: {} saved parameter(s)",
+            dir.display(),
+            store.saved().len()
+        );
+        let mut node = Node::new(NodeConfig {
+            sysid: self.sysid_of(i),
+            params: store.overlay(&self.params),
+            home: self.home,
+            home_yaw_rad: self.home_yaw_rad,
+            unix_start_us,
+        });
+        node.attach_param_store(Box::new(store), self.params.clone());
+        if let Some((path, plans)) = &self.mission
+            && let Err(e) = node.load_plans(plans)
+        {
+            anyhow::bail!("--mission {}: {e}", path.display());
+        }
+        Ok(node)
+    }
+
+    /// System id of vehicle `i`: 1+N+i, wrapping within 1…254 when links are not shared
+    /// (each vehicle then has links of its own, so ids need only be unique per link).
+    fn sysid_of(&self, i: usize) -> u8 {
+        (((usize::from(self.sysid) - 1 + i) % 254) + 1) as u8
+    }
+}
+
+async fn open_link(
+    spec: &LinkSpec,
+    bind: SocketAddr,
+    index: usize,
+    sink: &InboundSink,
+) -> std::io::Result<(LinkSender, String)> {
+    Ok(match *spec {
+        LinkSpec::UdpClient(peer) => {
+            let (l, s) =
+                transport::spawn_udp(bind, UdpRole::Client(peer), index, sink.clone()).await?;
+            (s, format!("svquad: sending udp {peer} from {l}"))
+        }
+        LinkSpec::UdpServer(at) => {
+            let (l, s) = transport::spawn_udp(at, UdpRole::Server, index, sink.clone()).await?;
+            (s, format!("svquad: listening udp {l}"))
+        }
+        LinkSpec::TcpServer(at) => {
+            let (l, s) = transport::spawn_tcp(at, index, sink.clone()).await?;
+            (s, format!("svquad: listening tcp {l}"))
+        }
+    })
+}
+
+/// Binds every link, prints where each listens, and runs the vehicles until SIGINT or SIGTERM.
 pub fn run(cfg: RunConfig) -> anyhow::Result<()> {
     let rt = tokio::runtime::Builder::new_multi_thread()
         .worker_threads(1)
@@ -190,47 +346,38 @@ pub fn run(cfg: RunConfig) -> anyhow::Result<()> {
         .build()?;
     let stats = Arc::new(Stats::default());
     let (tx, rx) = std::sync::mpsc::sync_channel(INBOUND_QUEUE);
-    let sink = InboundSink::new(tx, stats.clone());
+    let sink = InboundSink::new(tx, stats.clone(), cfg.tlog.is_some());
+    let transport_stats = stats.clone();
     let unix_start_us = std::time::SystemTime::now()
         .duration_since(std::time::UNIX_EPOCH)
         .map_or(0, |d| d.as_micros() as u64);
-    let mut node = Node::new(NodeConfig {
-        sysid: cfg.sysid,
-        params: cfg.params.clone(),
-        home: cfg.home,
-        home_yaw_rad: cfg.home_yaw_rad,
-        unix_start_us,
-    });
-    let mut senders = Vec::new();
+    let mut transports: Vec<LinkSender> = Vec::new();
+    let mut vehicles = Vec::new();
     let mut lines = Vec::new();
+    // State directories first: a bad one stops the start before any socket opens.
+    let nodes = (0..cfg.count)
+        .map(|i| cfg.node_of(i, unix_start_us))
+        .collect::<anyhow::Result<Vec<Node>>>()?;
     rt.block_on(async {
-        for spec in &cfg.links {
-            let link = node.add_link();
-            let (local, sender, line) = match spec {
-                LinkSpec::UdpClient(peer) => {
-                    let (l, s) = transport::spawn_udp(
-                        cfg.bind,
-                        UdpRole::Client(*peer),
-                        0,
-                        link,
-                        sink.clone(),
-                    )
-                    .await?;
-                    (l, s, format!("svquad: sending udp {peer} from {l}"))
+        for (i, mut node) in nodes.into_iter().enumerate() {
+            let mut ids = Vec::new();
+            if cfg.shared_links && i > 0 {
+                // The same transports as vehicle 0.
+                ids = (0..cfg.links.len()).collect();
+                for _ in &ids {
+                    node.add_link();
                 }
-                LinkSpec::UdpServer(at) => {
-                    let (l, s) =
-                        transport::spawn_udp(*at, UdpRole::Server, 0, link, sink.clone()).await?;
-                    (l, s, format!("svquad: listening udp {l}"))
+            } else {
+                for spec in cfg.links_of(i) {
+                    let index = transports.len();
+                    let (sender, line) = open_link(&spec, cfg.bind, index, &sink).await?;
+                    transports.push(sender);
+                    node.add_link();
+                    ids.push(index);
+                    lines.push(line);
                 }
-                LinkSpec::TcpServer(at) => {
-                    let (l, s) = transport::spawn_tcp(*at, 0, link, sink.clone()).await?;
-                    (l, s, format!("svquad: listening tcp {l}"))
-                }
-            };
-            let _ = local;
-            senders.push(sender);
-            lines.push(line);
+            }
+            vehicles.push(Vehicle::new(node, ids));
         }
         Ok::<(), std::io::Error>(())
     })?;
@@ -238,17 +385,50 @@ pub fn run(cfg: RunConfig) -> anyhow::Result<()> {
     for l in &lines {
         println!("{l}");
     }
-    tracing::info!("system id {}, {} link(s)", cfg.sysid, lines.len());
+    tracing::info!(
+        "{} vehicle(s) from system id {}, {} link(s)",
+        cfg.count,
+        cfg.sysid,
+        transports.len()
+    );
     println!("svquad: ready");
     use std::io::Write as _;
     let _ = std::io::stdout().flush();
-    let runner = Runner::new(vec![node], vec![VehicleLinks::new(senders)], rx, cfg.pace);
+    let mut runner = Runner::new(vehicles, transports, rx, cfg.pace);
+    if let Some(path) = &cfg.tlog {
+        let log = crate::sim::tlog::Tlog::create(path)
+            .with_context(|| format!("--tlog {}", path.display()))?;
+        runner = runner.with_tlog(log, unix_start_us);
+    }
+    if let Some(d) = cfg.duration_s {
+        runner = runner.until(d);
+    }
+    let stop = runner.stop_flag();
+    let (done_tx, done_rx) = tokio::sync::oneshot::channel();
     let sim = std::thread::Builder::new()
         .name("sim".into())
-        .spawn(move || runner.run())?;
+        .spawn(move || {
+            let stats = runner.run();
+            let _ = done_tx.send(());
+            stats
+        })?;
     rt.block_on(async {
-        let _ = tokio::signal::ctrl_c().await;
-    });
-    drop(sim);
+        let mut term = tokio::signal::unix::signal(tokio::signal::unix::SignalKind::terminate())?;
+        tokio::select! {
+            _ = tokio::signal::ctrl_c() => {}
+            _ = term.recv() => {}
+            _ = done_rx => {}
+        }
+        Ok::<(), std::io::Error>(())
+    })?;
+    stop.store(true, std::sync::atomic::Ordering::Relaxed);
+    if let Ok(stats) = sim.join() {
+        use std::sync::atomic::Ordering::Relaxed;
+        println!(
+            "svquad: {stats}; dropped: {} inbound frames, {} telemetry batches",
+            transport_stats.inbound_dropped.load(Relaxed),
+            transport_stats.telemetry_dropped.load(Relaxed)
+        );
+    }
     Ok(())
 }

@@ -16,6 +16,8 @@ pub struct Cli {
 }
 
 /// The subcommands.
+// Parsed once at start; the size of the run flags does not matter.
+#[allow(clippy::large_enum_variant)]
 #[derive(Debug, Subcommand)]
 pub enum Command {
     /// Start the simulated vehicle and its MAVLink links (the default).
@@ -33,6 +35,18 @@ pub enum Command {
     },
     /// Print the default parameter file (the declaration, as `params/default.params` holds it).
     Params,
+    /// Measure speed: one vehicle per model variant, a headless scenario, fleets of vehicles.
+    Bench {
+        /// Simulated seconds for each single-vehicle figure.
+        #[arg(long, default_value_t = 600.0)]
+        seconds: f64,
+        /// Fleet sizes to measure (complete vehicles with telemetry, no sockets).
+        #[arg(long, value_delimiter = ',', default_value = "10,100,1000")]
+        fleets: Vec<usize>,
+        /// Simulated seconds for each fleet figure.
+        #[arg(long, default_value_t = 10.0)]
+        fleet_seconds: f64,
+    },
 }
 
 /// Flags of the vehicle run.
@@ -70,4 +84,29 @@ pub struct RunArgs {
     /// Parameter file (NAME VALUE lines) overlaid on the defaults.
     #[arg(long)]
     pub params: Option<PathBuf>,
+    /// Number of vehicles: system ids 1+N…, each with its own links at +10·i ports.
+    #[arg(long, default_value_t = 1)]
+    pub count: usize,
+    /// With --count: all vehicles share one set of links, traffic routed by system id (≤ 254).
+    #[arg(long)]
+    pub shared_links: bool,
+    /// Stop after this much simulation time, s, and print what was done (for benchmarks and
+    /// scripted runs); without it svquad runs until SIGINT or SIGTERM.
+    #[arg(long, value_name = "SECONDS")]
+    pub duration: Option<f64>,
+    /// Record every frame in and out to this telemetry log (.tlog).
+    #[arg(long, value_name = "FILE")]
+    pub tlog: Option<PathBuf>,
+    /// Where the parameters a user sets persist between runs (with --count: one
+    /// `instance-K` subdirectory per vehicle) [default: $XDG_STATE_HOME/svquad/instance-N, else
+    /// ~/.local/state/svquad/instance-N].
+    #[arg(long, value_name = "DIR")]
+    pub state_dir: Option<PathBuf>,
+    /// Start fresh: delete the saved parameters in the state directory first.
+    #[arg(long)]
+    pub wipe: bool,
+    /// Mission file to load at start: a QGC `.plan` (mission, geofence, rally points) or a
+    /// `QGC WPL 110` waypoint file.
+    #[arg(long, value_name = "FILE")]
+    pub mission: Option<PathBuf>,
 }

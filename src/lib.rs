@@ -4,9 +4,11 @@
 //! parameters ([`params`]) — and the headless scenario runner ([`scenario`]).
 
 pub mod app;
+pub mod bench;
 pub mod cli;
 pub mod control;
 pub mod mavlink;
+pub mod missions;
 pub mod model;
 pub mod params;
 pub mod scenario;

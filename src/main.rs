@@ -24,6 +24,19 @@ fn main() -> Result<()> {
             println!("{summary}");
             Ok(())
         }
+        Some(Command::Bench {
+            seconds,
+            fleets,
+            fleet_seconds,
+        }) => {
+            let cfg = svquad::bench::BenchConfig {
+                seconds,
+                fleets,
+                fleet_seconds,
+            };
+            print!("{}", svquad::bench::run(&cfg)?);
+            Ok(())
+        }
         Some(Command::Run(args)) => svquad::app::run(svquad::app::RunConfig::from_args(&args)?),
         None => svquad::app::run(svquad::app::RunConfig::from_args(&cli.run)?),
     }

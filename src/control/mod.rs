@@ -183,6 +183,9 @@ pub struct ControlOutput {
 
 /// Wraps an angle to (−π, π].
 pub fn wrap_pi(a: f64) -> f64 {
+    if a > -PI && a <= PI {
+        return a;
+    }
     let w = (a + PI).rem_euclid(2.0 * PI) - PI;
     if w <= -PI { w + 2.0 * PI } else { w }
 }

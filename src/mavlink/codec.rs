@@ -1,19 +1,21 @@
 //! Bytes to frames and frames to bytes.
 //!
 //! Inbound bytes are CRC-checked and framed by mavlink-core, then decoded against the svquad
-//! dialect. COMMAND_LONG and COMMAND_INT whose command id (or frame) the dialect does not know
-//! cannot be decoded into typed messages, but must still be answered, so their few fixed
-//! fields are read from the payload directly. Outbound messages are MAVLink 2 frames.
+//! dialect. COMMAND_LONG, COMMAND_INT and MISSION_ITEM_INT whose command id (or frame) the
+//! dialect does not know cannot be decoded into typed messages, but must still be answered, so
+//! their few fixed fields are read from the payload directly. Outbound messages are MAVLink 2
+//! frames.
 
 use super::dialect::mavlink_core::{
     self, MAVLinkMessageRaw, MavHeader, MavlinkReader, MavlinkVersion, Message,
     error::MessageReadError,
 };
 use super::dialect::num_traits::FromPrimitive;
-use super::dialect::{MavCmd, MavMessage, MavResult};
+use super::dialect::{MavCmd, MavFrame, MavMessage, MavResult};
 use std::io::Read;
 
 /// Message ids read directly from the payload when typed decoding fails.
+const MISSION_ITEM_INT_ID: u32 = 73;
 const COMMAND_INT_ID: u32 = 75;
 const COMMAND_LONG_ID: u32 = 76;
 const COMMAND_ACK_ID: u32 = 77;
@@ -45,6 +47,27 @@ pub enum Frame {
         /// True when the dialect knows the command id (so the fault is another field).
         known_command: bool,
     },
+    /// A MISSION_ITEM_INT that could not be decoded (unknown command id, frame or mission type).
+    UndecodableMissionItem {
+        /// Sender and sequence.
+        header: MavHeader,
+        /// The item's sequence number.
+        seq: u16,
+        /// The raw command id.
+        command: u16,
+        /// The raw frame.
+        frame: u8,
+        /// The raw mission type.
+        mission_type: u8,
+        /// Addressed system.
+        target_system: u8,
+        /// Addressed component.
+        target_component: u8,
+        /// True when the dialect knows the command id.
+        known_command: bool,
+        /// True when the dialect knows the frame.
+        known_frame: bool,
+    },
     /// A CRC-valid frame of a known message whose payload does not decode.
     Malformed {
         /// Message id.
@@ -75,6 +98,7 @@ impl Read for Feed {
 /// Frames MAVLink from a byte stream that arrives in arbitrary pieces.
 pub struct Decoder {
     reader: MavlinkReader<Feed>,
+    last_raw: Vec<u8>,
 }
 
 impl Default for Decoder {
@@ -88,7 +112,13 @@ impl Decoder {
     pub fn new() -> Decoder {
         Decoder {
             reader: MavlinkReader::with_capacity(4096, Feed::default()),
+            last_raw: Vec::new(),
         }
+    }
+
+    /// The bytes of the frame `next_frame` returned last (for telemetry logs).
+    pub fn last_raw(&self) -> &[u8] {
+        &self.last_raw
     }
 
     /// Appends received bytes.
@@ -101,7 +131,14 @@ impl Decoder {
     pub fn next_frame(&mut self) -> Option<Frame> {
         loop {
             match self.reader.read_any_raw_message::<MavMessage>() {
-                Ok(raw) => return Some(decode(&raw)),
+                Ok(raw) => {
+                    self.last_raw.clear();
+                    self.last_raw.extend_from_slice(match &raw {
+                        MAVLinkMessageRaw::V1(m) => m.raw_bytes(),
+                        MAVLinkMessageRaw::V2(m) => m.raw_bytes(),
+                    });
+                    return Some(decode(&raw));
+                }
                 Err(MessageReadError::Io(_)) => return None,
                 // The framer reports unparseable candidates; keep looking.
                 Err(MessageReadError::Parse(_)) => continue,
@@ -136,6 +173,25 @@ fn decode(raw: &MAVLinkMessageRaw) -> Frame {
                 target_system: p[30],
                 target_component: p[31],
                 known_command: MavCmd::from_u16(command).is_some(),
+            }
+        }
+        Err(_) if id == MISSION_ITEM_INT_ID => {
+            // Wire order: param1..4, x, y, z (28 bytes), seq u16, command u16, target_system,
+            // target_component, frame, current, autocontinue, mission_type (extension).
+            let mut p = [0u8; 38];
+            let n = raw.payload().len().min(p.len());
+            p[..n].copy_from_slice(&raw.payload()[..n]);
+            let command = u16::from_le_bytes([p[30], p[31]]);
+            Frame::UndecodableMissionItem {
+                header,
+                seq: u16::from_le_bytes([p[28], p[29]]),
+                command,
+                frame: p[34],
+                mission_type: p[37],
+                target_system: p[32],
+                target_component: p[33],
+                known_command: MavCmd::from_u16(command).is_some(),
+                known_frame: MavFrame::from_u8(p[34]).is_some(),
             }
         }
         Err(_) => Frame::Malformed { msg_id: id },
@@ -288,5 +344,70 @@ mod tests {
             }
             other => panic!("{other:?}"),
         }
+    }
+
+    /// A MISSION_ITEM_INT frame with its command and frame bytes replaced (CRC recomputed).
+    fn mission_item_with(command: u16, frame: u8) -> Vec<u8> {
+        use crate::mavlink::dialect::{MISSION_ITEM_INT_DATA, MavFrame, MavMissionType};
+        let item = MavMessage::MISSION_ITEM_INT(MISSION_ITEM_INT_DATA {
+            param1: 1.0,
+            param2: 2.0,
+            param3: 3.0,
+            param4: 4.0,
+            x: 5,
+            y: 6,
+            z: 7.0,
+            seq: 9,
+            command: MavCmd::MAV_CMD_NAV_WAYPOINT,
+            target_system: 1,
+            target_component: 1,
+            frame: MavFrame::MAV_FRAME_GLOBAL_RELATIVE_ALT,
+            current: 0,
+            autocontinue: 1,
+            mission_type: MavMissionType::MAV_MISSION_TYPE_FENCE,
+        });
+        let mut b = Vec::new();
+        encode(&mut b, header(), &item);
+        let len = usize::from(b[1]);
+        b[10 + 30..10 + 32].copy_from_slice(&command.to_le_bytes());
+        b[10 + 34] = frame;
+        let crc = mavlink_core::calculate_crc(
+            &b[1..10 + len],
+            MavMessage::extra_crc(MISSION_ITEM_INT_ID),
+        );
+        b[10 + len..10 + len + 2].copy_from_slice(&crc.to_le_bytes());
+        b
+    }
+
+    #[test]
+    fn a_mission_item_with_an_unknown_command_or_frame_is_still_read() {
+        let mut d = Decoder::new();
+        d.push(&mission_item_with(60_000, 3));
+        match d.next_frame() {
+            Some(Frame::UndecodableMissionItem {
+                seq,
+                command,
+                frame,
+                mission_type,
+                target_system,
+                known_command,
+                known_frame,
+                ..
+            }) => {
+                assert_eq!((seq, command, frame, mission_type), (9, 60_000, 3, 1));
+                assert_eq!(target_system, 1);
+                assert!(!known_command && known_frame);
+            }
+            other => panic!("{other:?}"),
+        }
+        d.push(&mission_item_with(16, 99));
+        assert!(matches!(
+            d.next_frame(),
+            Some(Frame::UndecodableMissionItem {
+                known_command: true,
+                known_frame: false,
+                ..
+            })
+        ));
     }
 }

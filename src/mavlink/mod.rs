@@ -20,12 +20,15 @@ mod param;
 mod plates;
 pub mod telemetry;
 
-use crate::params::ParamSet;
+use crate::missions::PlanSet;
+use crate::params::{ParamSet, ParamStore};
 use crate::vehicle::{Autopilot, LandedState, geo::GeoPoint};
 use codec::Frame;
 use dialect::mavlink_core::{MavHeader, Message};
 use dialect::*;
 use telemetry::{MissionSummary, Schedule};
+
+pub use mission::{ItemError, PlanError};
 
 /// Index of a link of this node (one per socket or server).
 pub type LinkId = usize;
@@ -123,14 +126,15 @@ pub const COMPID: u8 = 1;
 impl Node {
     /// A node for a vehicle set up by `cfg`, with no links yet.
     pub fn new(cfg: NodeConfig) -> Node {
+        let params = param::Service::new(cfg.params.clone());
         let ap = Autopilot::new(cfg.params, cfg.home, cfg.home_yaw_rad);
         Node {
             sysid: cfg.sysid,
             last_landed: ap.landed_state(),
+            params,
             ap,
             links: Vec::new(),
             out: Vec::new(),
-            params: param::Service::default(),
             mission: mission::Service::default(),
             unix_start_us: cfg.unix_start_us,
             counters: Counters::default(),
@@ -193,7 +197,7 @@ impl Node {
     }
 
     fn mission_summary(&self) -> MissionSummary {
-        let mut s = self.mission.summary();
+        let mut s = self.mission.summary(&self.ap);
         s.unix_start_us = self.unix_start_us;
         s
     }
@@ -236,6 +240,34 @@ impl Node {
                     },
                     reliable: true,
                 });
+            }
+            Frame::UndecodableMissionItem {
+                header,
+                seq,
+                command,
+                frame,
+                mission_type,
+                target_system,
+                target_component,
+                known_command,
+                ..
+            } => {
+                if !self.for_us(target_system, target_component) {
+                    self.counters.not_for_us += 1;
+                    return;
+                }
+                let from = (header.system_id as u8, header.component_id);
+                self.mission.undecodable_item(
+                    &mut self.ap,
+                    seq,
+                    command,
+                    frame,
+                    mission_type,
+                    known_command,
+                    from,
+                    link,
+                );
+                self.flush_mission();
             }
             Frame::Malformed { .. } => self.counters.malformed += 1,
         }
@@ -335,10 +367,8 @@ impl Node {
                 self.flush_events();
             }
             other => {
-                if let Some(replies) = self.mission.handle(&mut self.ap, &other, from) {
-                    for m in replies {
-                        self.send(Dest::Link(link), m);
-                    }
+                if self.mission.handle(&mut self.ap, &other, from, link) {
+                    self.flush_mission();
                 }
             }
         }
@@ -411,9 +441,30 @@ impl Node {
         }
     }
 
+    /// Moves what the mission service queued into the outbox (and the events it raised).
+    fn flush_mission(&mut self) {
+        for (dest, m) in self.mission.take_outbox() {
+            self.send(dest, m);
+        }
+        self.flush_events();
+    }
+
     /// Applies a parameter set (e.g. loaded from storage) as if set one by one.
     pub fn set_params(&mut self, params: ParamSet) {
         self.ap.set_params(params);
+    }
+
+    /// Makes parameter sets persist in `store`; `base` (defaults and `--params`) is what a
+    /// PREFLIGHT_STORAGE reset returns to and what saved values are loaded on top of.
+    pub fn attach_param_store(&mut self, store: Box<dyn ParamStore>, base: ParamSet) {
+        self.params = param::Service::with_store(store, base);
+    }
+
+    /// Stores mission, fence and rally plans (e.g. from `--mission`), checked as an upload.
+    pub fn load_plans(&mut self, plans: &PlanSet) -> Result<(), mission::PlanError> {
+        let r = self.mission.load_plans(&mut self.ap, plans);
+        self.flush_mission();
+        r
     }
 
     /// One fixed step: the autopilot and plant move, then the services queue what is due.
@@ -430,8 +481,8 @@ impl Node {
                 self.send(Dest::All, m);
             }
         }
-        for m in self.mission.take_outbox() {
-            self.send(Dest::All, m);
+        for (dest, m) in self.mission.take_outbox() {
+            self.send(dest, m);
         }
         for i in 0..self.links.len() {
             let mut due = Vec::new();

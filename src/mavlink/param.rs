@@ -1,11 +1,13 @@
 //! The parameter microservice (protocol v1): list, read by name or index, set with echo, and
 //! PARAM_ERROR for what cannot be done. REAL32 and INT32 only, INT32 encoded byte-wise into
-//! the float field as PX4 does.
+//! the float field as PX4 does. An accepted set is saved to the [`ParamStore`] before it takes
+//! effect and is echoed; one that cannot be saved is refused like an invalid one.
+//! MAV_CMD_PREFLIGHT_STORAGE reads, writes or resets the store.
 
 use super::command::Context;
 use super::dialect::*;
-use crate::params::{DEFS, ParamSet, ParamType, ParamValue, index_of};
-use crate::vehicle::Autopilot;
+use crate::params::{DEFS, ParamSet, ParamStore, ParamType, ParamValue, index_of};
+use crate::vehicle::{Autopilot, Severity};
 
 /// Parameters sent per step while a list download runs on a link.
 const LIST_PER_STEP: usize = 4;
@@ -35,18 +37,26 @@ impl ListStream {
     }
 }
 
-/// The parameter service's own state (storage lives here once configured).
-#[derive(Default)]
+/// The parameter service's own state: where sets persist, and what they are saved over.
 pub struct Service {
     store: Option<Box<dyn ParamStore>>,
+    /// Defaults with the `--params` overlays: what a reset returns to.
+    base: ParamSet,
 }
 
-/// Where parameter values persist between runs.
-pub trait ParamStore: Send {
-    /// Saves the values that differ from the defaults.
-    fn save(&mut self, params: &ParamSet) -> Result<(), String>;
-    /// Loads the saved values on top of `base`.
-    fn load(&mut self, base: &ParamSet) -> Result<ParamSet, String>;
+impl Service {
+    /// A service without persistence; a reset returns to `base`.
+    pub fn new(base: ParamSet) -> Service {
+        Service { store: None, base }
+    }
+
+    /// A service that saves every accepted set to `store`.
+    pub fn with_store(store: Box<dyn ParamStore>, base: ParamSet) -> Service {
+        Service {
+            store: Some(store),
+            base,
+        }
+    }
 }
 
 fn name_bytes(name: &str) -> CharArray16 {
@@ -160,14 +170,20 @@ impl Service {
             return refuse(MavParamError::MAV_PARAM_ERROR_TYPE_MISMATCH, ap);
         };
         let mut next = ap.params().clone();
-        if next.set(index, value).is_err() {
-            return refuse(MavParamError::MAV_PARAM_ERROR_VALUE_OUT_OF_RANGE, ap);
-        }
+        let typed = match next.set(index, value) {
+            Ok(v) => v,
+            Err(_) => return refuse(MavParamError::MAV_PARAM_ERROR_VALUE_OUT_OF_RANGE, ap),
+        };
+        // Saved first: a value the vehicle could not keep is not taken at all.
         if let Some(store) = self.store.as_mut()
-            && let Err(e) = store.save(&next)
+            && let Err(e) = store.set(index, typed)
         {
-            tracing::warn!("parameters not saved: {e}");
-            return refuse(MavParamError::MAV_PARAM_ERROR_READ_FAIL, ap);
+            tracing::warn!("{name} not saved: {e}");
+            ap.notify(
+                Severity::Error,
+                format!("{name} not set: cannot save it ({e})"),
+            );
+            return refuse(MavParamError::MAV_PARAM_ERROR_PERMISSION_DENIED, ap);
         }
         ap.set_params(next);
         (
@@ -177,37 +193,221 @@ impl Service {
     }
 }
 
-/// MAV_CMD_PREFLIGHT_STORAGE: param1 0 = load, 1 = save, 2 = reset to defaults.
+/// Takes `next` as the parameters in force and returns PARAM_VALUE for each that changed.
+fn apply(ap: &mut Autopilot, next: ParamSet) -> Vec<MavMessage> {
+    let changed: Vec<usize> = (0..DEFS.len())
+        .filter(|i| ap.params().get(*i) != next.get(*i))
+        .collect();
+    ap.set_params(next);
+    changed
+        .into_iter()
+        .filter_map(|i| value_message(ap.params(), i))
+        .collect()
+}
+
+/// MAV_CMD_PREFLIGHT_STORAGE param1: 0 = read the saved values again, 1 = save the values in
+/// force (those that differ from the defaults and `--params`), 2 or 4 = reset to the defaults
+/// and `--params` and forget what was saved. The parameters that change are sent again.
 pub fn storage_command(ctx: &mut Context<'_>, action: f32) -> (MavResult, Vec<MavMessage>) {
-    let result = match action {
-        2.0 => {
-            let defaults = ParamSet::default();
-            match ctx.params.store.as_mut().map(|s| s.save(&defaults)) {
-                Some(Err(e)) => {
-                    tracing::warn!("parameter reset not saved: {e}");
-                    MavResult::MAV_RESULT_FAILED
-                }
-                _ => {
-                    ctx.ap.set_params(defaults);
-                    MavResult::MAV_RESULT_ACCEPTED
-                }
-            }
-        }
-        a if a == 0.0 || a == 1.0 => match ctx.params.store.as_mut() {
-            None => MavResult::MAV_RESULT_FAILED,
-            Some(store) if a == 1.0 => match store.save(ctx.ap.params()) {
-                Ok(()) => MavResult::MAV_RESULT_ACCEPTED,
-                Err(_) => MavResult::MAV_RESULT_FAILED,
-            },
-            Some(store) => match store.load(&ParamSet::default()) {
-                Ok(p) => {
-                    ctx.ap.set_params(p);
-                    MavResult::MAV_RESULT_ACCEPTED
-                }
-                Err(_) => MavResult::MAV_RESULT_FAILED,
-            },
-        },
-        _ => MavResult::MAV_RESULT_DENIED,
+    let svc = &mut *ctx.params;
+    let failed = |ap: &mut Autopilot, what: &str, e: &dyn std::fmt::Display| {
+        ap.notify(Severity::Error, format!("Parameter {what} failed: {e}"));
+        (MavResult::MAV_RESULT_FAILED, Vec::new())
     };
-    (result, Vec::new())
+    match action {
+        0.0 => match svc.store.as_mut().map(|s| s.load(&svc.base)) {
+            None => failed(ctx.ap, "load", &"no storage"),
+            Some(Err(e)) => failed(ctx.ap, "load", &e),
+            Some(Ok(p)) => (MavResult::MAV_RESULT_ACCEPTED, apply(ctx.ap, p)),
+        },
+        1.0 => match svc
+            .store
+            .as_mut()
+            .map(|s| s.save_all(ctx.ap.params(), &svc.base))
+        {
+            None => failed(ctx.ap, "save", &"no storage"),
+            Some(Err(e)) => failed(ctx.ap, "save", &e),
+            Some(Ok(())) => (MavResult::MAV_RESULT_ACCEPTED, Vec::new()),
+        },
+        2.0 | 4.0 => match svc.store.as_mut().map(|s| s.reset()) {
+            Some(Err(e)) => failed(ctx.ap, "reset", &e),
+            _ => {
+                let base = svc.base.clone();
+                (MavResult::MAV_RESULT_ACCEPTED, apply(ctx.ap, base))
+            }
+        },
+        3.0 => (MavResult::MAV_RESULT_UNSUPPORTED, Vec::new()),
+        _ => (MavResult::MAV_RESULT_DENIED, Vec::new()),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::super::codec::Frame;
+    use super::super::{Node, NodeConfig, Outgoing};
+    use super::*;
+    use crate::params::MemoryStore;
+    use crate::vehicle::geo::GeoPoint;
+    use mavlink_core::{MavHeader, MavlinkVersion};
+
+    fn node_with(store: Option<MemoryStore>, base: ParamSet) -> Node {
+        let mut n = Node::new(NodeConfig {
+            sysid: 1,
+            params: base.clone(),
+            home: GeoPoint {
+                lat_deg: 47.397742,
+                lon_deg: 8.545594,
+                alt_amsl_m: 488.0,
+            },
+            home_yaw_rad: 0.0,
+            unix_start_us: 0,
+        });
+        n.add_link();
+        if let Some(s) = store {
+            n.attach_param_store(Box::new(s), base);
+        }
+        n
+    }
+
+    fn send(n: &mut Node, msg: MavMessage) -> Vec<MavMessage> {
+        n.handle(
+            0,
+            Frame::Message {
+                header: MavHeader {
+                    system_id: 255,
+                    component_id: 190,
+                    sequence: 0,
+                },
+                version: MavlinkVersion::V2,
+                msg,
+            },
+        );
+        n.drain()
+            .filter_map(|q| match q.item {
+                Outgoing::Msg(m) => Some(m),
+                Outgoing::RawAck { .. } => None,
+            })
+            .collect()
+    }
+
+    fn set(name: &str, value: f32) -> MavMessage {
+        MavMessage::PARAM_SET(PARAM_SET_DATA {
+            param_value: value,
+            target_system: 1,
+            target_component: 1,
+            param_id: name_bytes(name),
+            param_type: MavParamType::MAV_PARAM_TYPE_REAL32,
+        })
+    }
+
+    fn storage(action: f32) -> MavMessage {
+        MavMessage::COMMAND_LONG(COMMAND_LONG_DATA {
+            param1: action,
+            param2: 0.0,
+            param3: 0.0,
+            param4: 0.0,
+            param5: 0.0,
+            param6: 0.0,
+            param7: 0.0,
+            command: MavCmd::MAV_CMD_PREFLIGHT_STORAGE,
+            target_system: 1,
+            target_component: 1,
+            confirmation: 0,
+        })
+    }
+
+    fn values(msgs: &[MavMessage], name: &str) -> Vec<f32> {
+        msgs.iter()
+            .filter_map(|m| match m {
+                MavMessage::PARAM_VALUE(v) if name_of(&v.param_id) == name => Some(v.param_value),
+                _ => None,
+            })
+            .collect()
+    }
+
+    fn ack(msgs: &[MavMessage]) -> Option<MavResult> {
+        msgs.iter().find_map(|m| match m {
+            MavMessage::COMMAND_ACK(a) => Some(a.result),
+            _ => None,
+        })
+    }
+
+    #[test]
+    fn an_accepted_set_is_saved_then_echoed() {
+        let store = MemoryStore::default();
+        let mut n = node_with(Some(store.clone()), ParamSet::default());
+        let got = send(&mut n, set("SV_ALT_P", 8.0));
+        assert_eq!(values(&got, "SV_ALT_P"), vec![8.0]);
+        assert_eq!(store.saved(), vec![("SV_ALT_P", ParamValue::Real(8.0))]);
+        assert_eq!(n.autopilot().params().alt_p, 8.0);
+    }
+
+    #[test]
+    fn a_set_that_cannot_be_saved_is_refused_and_changes_nothing() {
+        let store = MemoryStore::default();
+        store.set_failing(true);
+        let mut n = node_with(Some(store.clone()), ParamSet::default());
+        let got = send(&mut n, set("SV_ALT_P", 8.0));
+        assert!(got.iter().any(|m| matches!(m, MavMessage::PARAM_ERROR(_))));
+        assert_eq!(values(&got, "SV_ALT_P"), vec![10.1f32]);
+        assert!(got.iter().any(|m| matches!(m, MavMessage::STATUSTEXT(_))));
+        assert_eq!(n.autopilot().params().alt_p, 10.1);
+        assert!(store.saved().is_empty());
+    }
+
+    #[test]
+    fn storage_reset_returns_to_the_base_and_sends_what_changed() {
+        let store = MemoryStore::default();
+        let base = ParamSet {
+            alt_p: 12.0, // a --params overlay
+            ..ParamSet::default()
+        };
+        let mut n = node_with(Some(store.clone()), base);
+        send(&mut n, set("SV_ALT_P", 9.0));
+        send(&mut n, set("SV_YAW_P", 3.0));
+        let got = send(&mut n, storage(2.0));
+        assert_eq!(ack(&got), Some(MavResult::MAV_RESULT_ACCEPTED));
+        assert_eq!(values(&got, "SV_ALT_P"), vec![12.0]);
+        assert_eq!(values(&got, "SV_YAW_P"), vec![4.2f32]);
+        assert!(
+            values(&got, "SV_ROLL_P").is_empty(),
+            "unchanged ones are not re-sent"
+        );
+        assert!(store.saved().is_empty());
+        // Write saves what differs from the base; read loads it back.
+        send(&mut n, set("SV_ROLL_P", 6.0));
+        assert_eq!(
+            ack(&send(&mut n, storage(1.0))),
+            Some(MavResult::MAV_RESULT_ACCEPTED)
+        );
+        assert_eq!(store.saved(), vec![("SV_ROLL_P", ParamValue::Real(6.0))]);
+        assert_eq!(
+            ack(&send(&mut n, storage(0.0))),
+            Some(MavResult::MAV_RESULT_ACCEPTED)
+        );
+        assert_eq!(n.autopilot().params().roll_p, 6.0);
+    }
+
+    #[test]
+    fn storage_without_a_store_cannot_read_or_write_but_can_reset() {
+        let mut n = node_with(None, ParamSet::default());
+        assert_eq!(
+            ack(&send(&mut n, storage(0.0))),
+            Some(MavResult::MAV_RESULT_FAILED)
+        );
+        assert_eq!(
+            ack(&send(&mut n, storage(1.0))),
+            Some(MavResult::MAV_RESULT_FAILED)
+        );
+        send(&mut n, set("SV_ALT_P", 9.0));
+        assert_eq!(
+            ack(&send(&mut n, storage(2.0))),
+            Some(MavResult::MAV_RESULT_ACCEPTED)
+        );
+        assert_eq!(n.autopilot().params().alt_p, 10.1);
+        assert_eq!(
+            ack(&send(&mut n, storage(7.0))),
+            Some(MavResult::MAV_RESULT_DENIED)
+        );
+    }
 }

@@ -252,7 +252,10 @@ fn build(id: u32, ap: &Autopilot, mission: &MissionSummary) -> Option<MavMessage
         1 => MavMessage::SYS_STATUS(SYS_STATUS_DATA {
             onboard_control_sensors_present: sensors(),
             onboard_control_sensors_enabled: sensors(),
-            onboard_control_sensors_health: sensors(),
+            // GEOFENCE healthy (not breached) although no fence is "present": MAVProxy's fence
+            // module starts out "healthy" and announces "fence breach" on the first SYS_STATUS
+            // that lacks this health bit (mavproxy_fence.py handle_sys_status).
+            onboard_control_sensors_health: sensors() | MavSysStatusSensor::MAV_SYS_STATUS_GEOFENCE,
             load: 100,
             voltage_battery: (bat.voltage_v() * 1000.0).round() as u16,
             current_battery: (bat.current_a() * 100.0).round() as i16,

@@ -1,1 +1,256 @@
-//! The node as a client sees it, without sockets.
+//! The node as a client sees it, without sockets: frames in, queued messages out.
+
+use super::*;
+use crate::mavlink::codec::{Decoder, encode_raw_command_ack};
+
+fn node() -> Node {
+    let mut n = Node::new(NodeConfig {
+        sysid: 1,
+        params: ParamSet::default(),
+        home: GeoPoint {
+            lat_deg: 47.397742,
+            lon_deg: 8.545594,
+            alt_amsl_m: 488.0,
+        },
+        home_yaw_rad: 0.0,
+        unix_start_us: 0,
+    });
+    n.add_link();
+    n
+}
+
+fn gcs() -> MavHeader {
+    MavHeader {
+        system_id: 255,
+        component_id: 190,
+        sequence: 0,
+    }
+}
+
+fn send(n: &mut Node, msg: MavMessage) {
+    n.handle(
+        0,
+        Frame::Message {
+            header: gcs(),
+            version: dialect::mavlink_core::MavlinkVersion::V2,
+            msg,
+        },
+    );
+}
+
+fn command(cmd: MavCmd, p: [f32; 7], target: (u8, u8)) -> MavMessage {
+    MavMessage::COMMAND_LONG(COMMAND_LONG_DATA {
+        param1: p[0],
+        param2: p[1],
+        param3: p[2],
+        param4: p[3],
+        param5: p[4],
+        param6: p[5],
+        param7: p[6],
+        command: cmd,
+        target_system: target.0,
+        target_component: target.1,
+        confirmation: 0,
+    })
+}
+
+fn acks(n: &mut Node) -> Vec<COMMAND_ACK_DATA> {
+    n.drain()
+        .filter_map(|q| match q.item {
+            Outgoing::Msg(MavMessage::COMMAND_ACK(a)) => Some(a),
+            _ => None,
+        })
+        .collect()
+}
+
+#[test]
+fn every_command_gets_exactly_one_ack_addressed_to_its_sender() {
+    let mut n = node();
+    let cases = [
+        (
+            MavCmd::MAV_CMD_COMPONENT_ARM_DISARM,
+            [1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+        ),
+        (
+            MavCmd::MAV_CMD_REQUEST_MESSAGE,
+            [148.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+        ),
+        (
+            MavCmd::MAV_CMD_SET_MESSAGE_INTERVAL,
+            [30.0, 1e5, 0.0, 0.0, 0.0, 0.0, 0.0],
+        ),
+        (
+            MavCmd::MAV_CMD_DO_SET_PLATES,
+            [0.05, f32::NAN, f32::NAN, 0.0, 0.0, 0.0, 0.0],
+        ),
+        (
+            MavCmd::MAV_CMD_DO_SET_PLATES,
+            [0.5, f32::NAN, f32::NAN, 0.0, 0.0, 0.0, 0.0],
+        ),
+        (
+            MavCmd::MAV_CMD_NAV_TAKEOFF,
+            [0.0, 0.0, 0.0, f32::NAN, f32::NAN, f32::NAN, f32::NAN],
+        ),
+        (
+            MavCmd::MAV_CMD_DO_SET_SERVO,
+            [1.0, 1500.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+        ),
+    ];
+    for (cmd, p) in cases {
+        send(&mut n, command(cmd, p, (1, 1)));
+        let a = acks(&mut n);
+        assert_eq!(a.len(), 1, "{cmd:?}");
+        assert_eq!(a[0].command, cmd);
+        assert_eq!((a[0].target_system, a[0].target_component), (255, 190));
+    }
+    // The servo command is not something this vehicle does.
+    send(
+        &mut n,
+        command(MavCmd::MAV_CMD_DO_SET_SERVO, [0.0; 7], (1, 0)),
+    );
+    assert_eq!(acks(&mut n)[0].result, MavResult::MAV_RESULT_UNSUPPORTED);
+    // Plates beyond their travel are refused.
+    send(
+        &mut n,
+        command(
+            MavCmd::MAV_CMD_DO_SET_PLATES,
+            [0.5, 0.0, f32::NAN, 0.0, 0.0, 0.0, 0.0],
+            (1, 1),
+        ),
+    );
+    assert_eq!(acks(&mut n)[0].result, MavResult::MAV_RESULT_DENIED);
+}
+
+#[test]
+fn commands_for_another_system_or_component_are_ignored() {
+    let mut n = node();
+    for target in [(2, 1), (1, 2), (7, 0)] {
+        send(
+            &mut n,
+            command(
+                MavCmd::MAV_CMD_COMPONENT_ARM_DISARM,
+                [1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+                target,
+            ),
+        );
+        assert!(acks(&mut n).is_empty(), "{target:?}");
+    }
+    assert!(!n.autopilot().armed());
+    assert_eq!(n.counters().not_for_us, 3);
+}
+
+#[test]
+fn an_unknown_command_id_is_answered_unsupported_on_the_wire() {
+    let mut n = node();
+    n.handle(
+        0,
+        Frame::UndecodableCommand {
+            header: gcs(),
+            command: 65000,
+            target_system: 1,
+            target_component: 1,
+            known_command: false,
+        },
+    );
+    let out: Vec<Queued> = n.drain().collect();
+    assert_eq!(out.len(), 1);
+    let Outgoing::RawAck {
+        command, result, ..
+    } = out[0].item
+    else {
+        panic!("{:?}", out[0]);
+    };
+    assert_eq!(
+        (command, result),
+        (65000, MavResult::MAV_RESULT_UNSUPPORTED)
+    );
+    // And the bytes it becomes carry that id.
+    let mut bytes = Vec::new();
+    encode_raw_command_ack(&mut bytes, n.header(), command, result, 255, 190);
+    assert_eq!(u16::from_le_bytes([bytes[10], bytes[11]]), 65000);
+    let mut d = Decoder::new();
+    d.push(&bytes);
+    assert!(d.next_frame().is_some(), "the raw ack passes its CRC");
+}
+
+#[test]
+fn a_param_set_of_the_wrong_type_or_range_changes_nothing_and_says_why() {
+    let mut n = node();
+    let set = |name: &str, value: f32, ty: MavParamType| {
+        let mut id = [0u8; 16];
+        id[..name.len()].copy_from_slice(name.as_bytes());
+        MavMessage::PARAM_SET(PARAM_SET_DATA {
+            param_value: value,
+            target_system: 1,
+            target_component: 1,
+            param_id: id.into(),
+            param_type: ty,
+        })
+    };
+    let before = n.autopilot().params().clone();
+    send(
+        &mut n,
+        set("SV_ALT_P", 3.0, MavParamType::MAV_PARAM_TYPE_INT32),
+    );
+    send(
+        &mut n,
+        set("SV_PLATE_TRAVEL", 9.0, MavParamType::MAV_PARAM_TYPE_REAL32),
+    );
+    send(
+        &mut n,
+        set("NO_SUCH_PARAM", 1.0, MavParamType::MAV_PARAM_TYPE_REAL32),
+    );
+    let out: Vec<MavMessage> = n
+        .drain()
+        .filter_map(|q| match q.item {
+            Outgoing::Msg(m) => Some(m),
+            Outgoing::RawAck { .. } => None,
+        })
+        .collect();
+    let errors: Vec<MavParamError> = out
+        .iter()
+        .filter_map(|m| match m {
+            MavMessage::PARAM_ERROR(e) => Some(e.error),
+            _ => None,
+        })
+        .collect();
+    assert_eq!(
+        errors,
+        [
+            MavParamError::MAV_PARAM_ERROR_TYPE_MISMATCH,
+            MavParamError::MAV_PARAM_ERROR_VALUE_OUT_OF_RANGE,
+            MavParamError::MAV_PARAM_ERROR_DOES_NOT_EXIST
+        ]
+    );
+    // The two known parameters had their unchanged value echoed.
+    let echoed = out
+        .iter()
+        .filter(|m| matches!(m, MavMessage::PARAM_VALUE(_)))
+        .count();
+    assert_eq!(echoed, 2);
+    assert_eq!(n.autopilot().params(), &before);
+    // A good set takes effect and is echoed.
+    send(
+        &mut n,
+        set("SV_ALT_P", 9.0, MavParamType::MAV_PARAM_TYPE_REAL32),
+    );
+    assert_eq!(n.autopilot().params().alt_p, 9.0);
+}
+
+#[test]
+fn telemetry_streams_at_its_default_rates_from_the_first_step() {
+    let mut n = node();
+    let mut counts = std::collections::HashMap::new();
+    // Steps end at 1 ms … 1.999 s: streams are due at 0, then every interval.
+    for _ in 0..1999 {
+        n.step();
+        for q in n.drain() {
+            if let Outgoing::Msg(m) = q.item {
+                *counts.entry(m.message_id()).or_insert(0) += 1;
+            }
+        }
+    }
+    assert_eq!(counts[&0], 2, "HEARTBEAT at 1 Hz, the first at t = 0");
+    assert_eq!(counts[&30], 100, "ATTITUDE at 50 Hz");
+    assert_eq!(counts[&53100], 20, "PLATE_STATUS at 10 Hz");
+}

@@ -190,6 +190,8 @@ impl Plant {
             thrust_n: self.thrust_n,
             plate_force_n: force,
             wind_ned: wind,
+            total_thrust_n: forces::total_thrust(&self.thrust_n),
+            rotor_torque_o: forces::rotor_torque(af, &self.thrust_n, &Vector3::zeros()),
         };
         let deriv = |x: &X| -> X {
             match self.variant {

@@ -109,12 +109,15 @@ pub(crate) fn derivative(af: &Airframe, opts: &ModelOptions, x: &X, u: &Inputs) 
     ];
 
     // External force and its moment about O.
-    let drag_body = q.inverse() * forces::drag_accel(opts, &vel, &u.wind_ned) * m;
-    let force = g_body * m + Vector3::new(0.0, 0.0, -forces::total_thrust(&u.thrust_n)) + drag_body;
+    let mut force = g_body * m + Vector3::new(0.0, 0.0, -u.total_thrust_n);
+    if opts.drag_lin_per_s != 0.0 {
+        force += q.inverse() * forces::drag_accel(opts, &vel, &u.wind_ned) * m;
+    }
     let mc = af.com_frd(r) * m;
-    let tau_o = forces::rotor_torque(af, &u.thrust_n, &Vector3::zeros())
-        + mc.cross(&g_body)
-        + forces::gyroscopic_torque(af, opts, &u.thrust_n, &omega);
+    let mut tau_o = u.rotor_torque_o + mc.cross(&g_body);
+    if opts.rotor_inertia != 0.0 {
+        tau_o += forces::gyroscopic_torque(af, opts, &u.thrust_n, &omega);
+    }
 
     // Velocity-dependent terms.
     let mut h = V8::zeros();

@@ -26,14 +26,15 @@ pub(crate) fn derivative(af: &Airframe, opts: &ModelOptions, x: &X, u: &Inputs) 
         2.0 * (j * k - w * i),
         w * w - i * i - j * j + k * k,
     ) / n2;
-    let thrust = forces::total_thrust(&u.thrust_n);
+    let thrust = u.total_thrust_n;
     let mut accel = Vector3::new(0.0, 0.0, af.gravity_mps2) - z_world * (thrust / m);
     if opts.drag_lin_per_s != 0.0 {
         accel += forces::drag_accel(opts, &vel, &u.wind_ned);
     }
 
+    // Thrust torques about the shifted COM c: τ_O − c × (0, 0, −T) = τ_O + (T·c_y, −T·c_x, 0).
     let com = af.com_frd(r);
-    let mut tau = forces::rotor_torque(af, &u.thrust_n, &com);
+    let mut tau = u.rotor_torque_o + Vector3::new(thrust * com.y, -thrust * com.x, 0.0);
     if opts.rotor_inertia != 0.0 {
         tau += forces::gyroscopic_torque(af, opts, &u.thrust_n, &omega);
     }

@@ -17,6 +17,11 @@ pub(crate) struct Inputs {
     pub thrust_n: [f64; 4],
     pub plate_force_n: [f64; 2],
     pub wind_ned: Vector3<f64>,
+    /// Total thrust, N.
+    pub total_thrust_n: f64,
+    /// Torque of the thrusts and propeller reactions about the shell centre, FRD, N·m; the
+    /// torque about any body point c follows as this − c × (0, 0, −T).
+    pub rotor_torque_o: Vector3<f64>,
 }
 
 impl X {

@@ -320,3 +320,79 @@ fn same_seed_same_gusts() {
     opts.seed = 7;
     assert_ne!(a, mk(&opts));
 }
+
+#[test]
+fn motor_lag_is_a_first_order_response_with_its_time_constant() {
+    let opts = ModelOptions {
+        motor_tau_s: 0.05,
+        ..ModelOptions::default()
+    };
+    let mut p = Plant::new(Airframe::default(), opts, Variant::Paper, 1e-3);
+    p.place(Vector3::new(0.0, 0.0, -50.0), 0.0);
+    let h = p.airframe().hover_thrust_n();
+    let input = PlantInput {
+        thrust_cmd_n: [h + 1.0; 4],
+        plate_force_n: [0.0; 2],
+    };
+    run(&mut p, &input, 0.05);
+    // After one time constant: 1 − e⁻¹ of the step.
+    let t = p.state().thrust_n[0] - h;
+    assert!((t - (1.0 - (-1.0f64).exp())).abs() < 1e-9, "{t}");
+}
+
+#[test]
+fn with_drag_the_wind_carries_the_vehicle_toward_the_wind_speed() {
+    for v in VARIANTS {
+        let opts = ModelOptions {
+            drag_lin_per_s: 0.5,
+            wind_ned: Vector3::new(0.0, 3.0, 0.0),
+            ..ModelOptions::default()
+        };
+        // Free plates would slide under the drag's push (multibody) and tip the vehicle over;
+        // here they are fixed to the shell (massless) so that only the drag acts.
+        let af = Airframe {
+            mass_plate_kg: [0.0; 2],
+            ..Airframe::default()
+        };
+        let mut p = Plant::new(af, opts, v, 1e-3);
+        p.place(Vector3::new(0.0, 0.0, -50.0), 0.0);
+        let input = hover_input(&p);
+        run(&mut p, &input, 20.0);
+        let s = p.state();
+        // Level hover: the only horizontal force is drag on the air-relative velocity.
+        assert!((s.vel_ned.y - 3.0).abs() < 0.01, "{v:?} {}", s.vel_ned.y);
+        assert!((s.pos_ned.z + 50.0).abs() < 1e-6);
+        assert!(s.vel_ned.x.abs() < 1e-9);
+    }
+}
+
+#[test]
+fn the_rotor_gyroscopic_term_couples_roll_rate_into_pitch() {
+    let opts = ModelOptions {
+        rotor_inertia: 6e-5,
+        ..ModelOptions::default()
+    };
+    let h = Airframe::default().hover_thrust_n();
+    // Clockwise rotors (1, 3) faster than counter-clockwise ones: net rotor momentum along +z
+    // (yaw torques balanced by the arms being equal is not needed for this sign check).
+    let mut p = Plant::new(Airframe::default(), opts.clone(), Variant::Paper, 1e-3);
+    p.place(Vector3::new(0.0, 0.0, -50.0), 0.0);
+    let mut off = Plant::new(
+        Airframe::default(),
+        ModelOptions::default(),
+        Variant::Paper,
+        1e-3,
+    );
+    off.place(Vector3::new(0.0, 0.0, -50.0), 0.0);
+    let input = PlantInput {
+        thrust_cmd_n: [h + 0.5, h - 0.5, h + 0.5, h - 0.5 + 0.01],
+        plate_force_n: [0.0; 2],
+    };
+    run(&mut p, &input, 0.5);
+    run(&mut off, &input, 0.5);
+    let (a, b) = (p.state(), off.state());
+    assert!(
+        (a.omega_frd - b.omega_frd).norm() > 1e-6,
+        "the term must change the motion"
+    );
+}

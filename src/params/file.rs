@@ -19,6 +19,16 @@ pub struct ParamFileError {
 /// Applies every `NAME VALUE` line of `text` on top of `base`, or changes nothing on error.
 pub fn parse_overlay(text: &str, base: &ParamSet) -> Result<ParamSet, ParamFileError> {
     let mut out = base.clone();
+    for (index, value) in parse_entries(text)? {
+        // Already checked against the declaration: cannot fail.
+        let _ = out.set(index, value);
+    }
+    Ok(out)
+}
+
+/// Every `NAME VALUE` line of `text` as (index in [`DEFS`], checked value), in file order.
+pub fn parse_entries(text: &str) -> Result<Vec<(usize, ParamValue)>, ParamFileError> {
+    let mut out = Vec::new();
     for (i, raw) in text.lines().enumerate() {
         let line = i + 1;
         let content = raw.split('#').next().unwrap_or("").trim();
@@ -40,11 +50,13 @@ pub fn parse_overlay(text: &str, base: &ParamSet) -> Result<ParamSet, ParamFileE
             line,
             reason: format!("{name}: '{value}' is not a number"),
         })?;
-        out.set(index, parsed)
+        let typed = DEFS[index]
+            .validate(parsed)
             .map_err(|e: ParamError| ParamFileError {
                 line,
                 reason: e.to_string(),
             })?;
+        out.push((index, typed));
     }
     Ok(out)
 }

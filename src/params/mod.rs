@@ -2,12 +2,15 @@
 //!
 //! Everything else — the files in `params/`, the MAVLink parameter table, the typed
 //! [`ParamSet`] that the simulator reads — comes from the one table in [`table`].
+//! The values a user sets persist in a state directory ([`StateDir`]).
 //! This module knows nothing of MAVLink or of the simulation.
 
 mod file;
+mod store;
 mod table;
 
-pub use file::{ParamFileError, defaults_file_text, parse_overlay};
+pub use file::{ParamFileError, defaults_file_text, parse_entries, parse_overlay};
+pub use store::{MemoryStore, ParamStore, STATE_FILE, StateDir, StoreError, default_state_dir};
 pub use table::{DEFS, ParamSet};
 
 use std::fmt;

@@ -157,4 +157,7 @@ declare_params! {
 
     // --- Plates at start ---
     plate_mode "SV_PLATE_MODE": i32 = 0, [0, 2], "", "Plate mode at start: 0 manual, 1 assist, 2 locked.";
+
+    // --- Geofence (PX4 names and meanings; the zones come from the fence plan) ---
+    gf_action "GF_ACTION": i32 = 3, [0, 5], "", "Geofence breach action when flying: 0 none, 1 warning, 2 hold, 3 return, 4 terminate (disarm), 5 land.";
 }

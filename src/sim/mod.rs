@@ -4,6 +4,7 @@
 //! runner and the MAVLink autopilot drive a [`FlightLoop`].
 
 pub mod runner;
+pub mod tlog;
 
 use crate::control::{
     ControlOutput, Controller, ControllerConfig, Measured, PlateSetpoint, Setpoint,

@@ -2,10 +2,16 @@
 //! (or as fast as possible), feeding inbound frames in and outbound frames out.
 //!
 //! The wall clock is read here, for pacing only; the vehicles see simulation time alone.
+//! A transport link may serve one vehicle or several (a shared link carries every vehicle's
+//! traffic, and inbound frames go to the vehicles they are addressed to).
 
-use crate::mavlink::codec::{encode, encode_raw_command_ack};
+use super::tlog::Tlog;
+use crate::mavlink::codec::{Frame, encode, encode_raw_command_ack};
+use crate::mavlink::dialect::mavlink_core::Message;
 use crate::mavlink::{Dest, Node, Outgoing};
 use crate::transport::{Inbound, LinkSender};
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc::{Receiver, RecvTimeoutError};
 use std::time::{Duration, Instant};
 
@@ -22,51 +28,139 @@ pub enum Pace {
 const MAX_BATCH: usize = 200;
 /// If the simulation falls this far behind its schedule, it stops trying to catch up.
 const MAX_LAG_S: f64 = 0.5;
+/// With many vehicles, telemetry is sent in batches this far apart in simulation time (s), so
+/// that each link gets a few large datagrams instead of one per stream message.
+const MANY_VEHICLES_BATCH_S: f64 = 0.01;
+/// From this many vehicles on, telemetry is batched.
+const MANY_VEHICLES: usize = 10;
 
-/// The links of one vehicle, as the simulation thread sees them.
-pub struct VehicleLinks {
-    /// One sender per link, in the vehicle's link-id order.
-    pub links: Vec<LinkSender>,
+/// A vehicle and the transport links its own links are carried on.
+pub struct Vehicle {
+    /// The vehicle.
+    pub node: Node,
+    /// For each of the node's links (by its link id), the transport link index.
+    pub links: Vec<usize>,
     seq: Vec<u8>,
 }
 
-impl VehicleLinks {
-    /// The links of a vehicle.
-    pub fn new(links: Vec<LinkSender>) -> VehicleLinks {
+impl Vehicle {
+    /// A vehicle whose link `i` travels on transport link `links[i]`.
+    pub fn new(node: Node, links: Vec<usize>) -> Vehicle {
         let seq = vec![0; links.len()];
-        VehicleLinks { links, seq }
+        Vehicle { node, links, seq }
     }
 }
 
-/// The running simulation: vehicles, their links, and the inbound queue.
+/// The running simulation: vehicles, transport links, and the inbound queue.
 pub struct Runner {
-    nodes: Vec<Node>,
-    links: Vec<VehicleLinks>,
+    vehicles: Vec<Vehicle>,
+    transports: Vec<LinkSender>,
+    /// For each transport link: (vehicle index, the vehicle's own link id) it serves.
+    served: Vec<Vec<(usize, usize)>>,
     inbound: Receiver<Inbound>,
     pace: Pace,
     steps: u64,
     dt_s: f64,
+    tlog: Option<Tlog>,
+    unix_start_us: u64,
+    stop: Arc<AtomicBool>,
+    tel: Vec<Vec<u8>>,
+    rel: Vec<Vec<u8>>,
+    /// Steps between two telemetry sends (1 = every step).
+    tel_every: u64,
+    /// Simulation time at which to stop, s.
+    until_s: Option<f64>,
+    frames_out: u64,
+}
+
+/// What a run did, for the closing summary.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RunStats {
+    /// Vehicles simulated.
+    pub vehicles: usize,
+    /// Simulation time reached, s.
+    pub sim_s: f64,
+    /// Wall time taken, s.
+    pub wall_s: f64,
+    /// Frames sent (over every link).
+    pub frames_out: u64,
+}
+
+impl std::fmt::Display for RunStats {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "simulated {:.1} s for {} vehicle(s) in {:.2} s wall (speed-up {:.2}), {} frames sent ({:.0} per second of simulation)",
+            self.sim_s,
+            self.vehicles,
+            self.wall_s,
+            self.sim_s / self.wall_s.max(1e-9),
+            self.frames_out,
+            self.frames_out as f64 / self.sim_s.max(1e-9)
+        )
+    }
 }
 
 impl Runner {
-    /// A runner for `nodes` (all with the same step) with their links.
+    /// A runner for `vehicles` (all with the same step) over `transports`.
     pub fn new(
-        nodes: Vec<Node>,
-        links: Vec<VehicleLinks>,
+        vehicles: Vec<Vehicle>,
+        transports: Vec<LinkSender>,
         inbound: Receiver<Inbound>,
         pace: Pace,
     ) -> Runner {
-        let dt_s = nodes
+        let dt_s = vehicles
             .first()
-            .map_or(1e-3, |n| n.autopilot().flight().dt_s());
+            .map_or(1e-3, |v| v.node.autopilot().flight().dt_s());
+        let mut served = vec![Vec::new(); transports.len()];
+        for (vi, v) in vehicles.iter().enumerate() {
+            for (local, &t) in v.links.iter().enumerate() {
+                if let Some(s) = served.get_mut(t) {
+                    s.push((vi, local));
+                }
+            }
+        }
+        let n = transports.len();
+        let tel_every = if vehicles.len() >= MANY_VEHICLES {
+            ((MANY_VEHICLES_BATCH_S / dt_s).round() as u64).max(1)
+        } else {
+            1
+        };
         Runner {
-            nodes,
-            links,
+            vehicles,
+            transports,
+            served,
             inbound,
             pace,
             steps: 0,
             dt_s,
+            tlog: None,
+            unix_start_us: 0,
+            stop: Arc::new(AtomicBool::new(false)),
+            tel: vec![Vec::new(); n],
+            rel: vec![Vec::new(); n],
+            tel_every,
+            until_s: None,
+            frames_out: 0,
         }
+    }
+
+    /// Stops once simulation time reaches `seconds`.
+    pub fn until(mut self, seconds: f64) -> Runner {
+        self.until_s = Some(seconds);
+        self
+    }
+
+    /// Records every frame in and out to `tlog`, stamped `unix_start_us` + simulation time.
+    pub fn with_tlog(mut self, tlog: Tlog, unix_start_us: u64) -> Runner {
+        self.tlog = Some(tlog);
+        self.unix_start_us = unix_start_us;
+        self
+    }
+
+    /// A flag that makes [`Runner::run`] return (after flushing) when set.
+    pub fn stop_flag(&self) -> Arc<AtomicBool> {
+        self.stop.clone()
     }
 
     /// Simulation time, s.
@@ -74,30 +168,62 @@ impl Runner {
         self.steps as f64 * self.dt_s
     }
 
+    fn stamp_us(&self) -> u64 {
+        self.unix_start_us + (self.sim_time_s() * 1e6).round() as u64
+    }
+
+    /// Hands an inbound frame to the vehicles of its link that it is addressed to.
     fn handle(&mut self, ev: Inbound) {
-        if let Some(node) = self.nodes.get_mut(ev.node) {
-            node.handle(ev.link, ev.frame);
+        let stamp = self.stamp_us();
+        if let (Some(t), Some(raw)) = (self.tlog.as_mut(), ev.raw.as_deref()) {
+            t.record(stamp, raw);
+        }
+        let Some(served) = self.served.get(ev.link) else {
+            return;
+        };
+        let target = match &ev.frame {
+            Frame::Message { msg, .. } => msg.target_system_id().unwrap_or(0),
+            Frame::UndecodableCommand { target_system, .. }
+            | Frame::UndecodableMissionItem { target_system, .. } => *target_system,
+            Frame::Malformed { .. } => 0,
+        };
+        let mut last = None;
+        for &(vi, local) in served {
+            let addressed = target == 0 || target == self.vehicles[vi].node.sysid();
+            if addressed && let Some(prev) = last.replace((vi, local)) {
+                self.vehicles[prev.0].node.handle(prev.1, ev.frame.clone());
+            }
+        }
+        // The last (usually the only) recipient takes the frame without a copy.
+        if let Some((vi, local)) = last {
+            self.vehicles[vi].node.handle(local, ev.frame);
         }
     }
 
-    /// Encodes and sends what every vehicle has queued, one batch per link and kind.
+    /// Encodes what every vehicle has queued and sends it, one batch per transport link and kind.
     fn flush(&mut self) {
-        for (node, vl) in self.nodes.iter_mut().zip(self.links.iter_mut()) {
-            let n = vl.links.len();
-            let mut tel: Vec<Vec<u8>> = vec![Vec::new(); n];
-            let mut rel: Vec<Vec<u8>> = vec![Vec::new(); n];
-            let header = node.header();
-            for q in node.drain() {
-                let targets = match q.dest {
+        let stamp = self.stamp_us();
+        for v in &mut self.vehicles {
+            let n = v.links.len();
+            let header = v.node.header();
+            for q in v.node.drain() {
+                let locals = match q.dest {
                     Dest::All => 0..n,
                     Dest::Link(l) if l < n => l..l + 1,
                     Dest::Link(_) => continue,
                 };
-                for l in targets {
+                for l in locals {
+                    let t = v.links[l];
                     let mut h = header;
-                    h.sequence = vl.seq[l];
-                    vl.seq[l] = vl.seq[l].wrapping_add(1);
-                    let buf = if q.reliable { &mut rel[l] } else { &mut tel[l] };
+                    h.sequence = v.seq[l];
+                    v.seq[l] = v.seq[l].wrapping_add(1);
+                    let buf = if q.reliable {
+                        &mut self.rel[t]
+                    } else {
+                        &mut self.tel[t]
+                    };
+                    let start = buf.len();
+                    self.frames_out += 1;
                     match &q.item {
                         Outgoing::Msg(m) => encode(buf, h, m),
                         Outgoing::RawAck {
@@ -114,29 +240,37 @@ impl Runner {
                             *target_component,
                         ),
                     }
+                    if let Some(log) = self.tlog.as_mut() {
+                        log.record(stamp, &buf[start..]);
+                    }
                 }
             }
-            for (l, link) in vl.links.iter().enumerate() {
-                link.send(std::mem::take(&mut rel[l]), true);
-                link.send(std::mem::take(&mut tel[l]), false);
+        }
+        let send_telemetry = self.steps.is_multiple_of(self.tel_every);
+        for (t, link) in self.transports.iter().enumerate() {
+            link.send(std::mem::take(&mut self.rel[t]), true);
+            if send_telemetry {
+                link.send(std::mem::take(&mut self.tel[t]), false);
             }
         }
     }
 
     fn step_all(&mut self) {
-        for n in &mut self.nodes {
-            n.step();
+        for v in &mut self.vehicles {
+            v.node.step();
         }
         self.steps += 1;
     }
 
-    /// Runs until the inbound queue closes (every link task has ended).
-    pub fn run(mut self) {
+    /// Runs until the stop flag is set, the duration is reached or the inbound queue closes;
+    /// flushes the log and says what was done.
+    pub fn run(mut self) -> RunStats {
+        let started = Instant::now();
         let mut wall0 = Instant::now();
         let mut sim0 = self.sim_time_s();
         let mut last_report = Instant::now();
         let mut report_sim = self.sim_time_s();
-        loop {
+        while !self.stop.load(Ordering::Relaxed) {
             // Inbound first, so replies go out before the next steps.
             while let Ok(ev) = self.inbound.try_recv() {
                 self.handle(ev);
@@ -144,16 +278,22 @@ impl Runner {
             self.flush();
 
             let now = Instant::now();
-            let target = match self.pace {
+            let mut target = match self.pace {
                 Pace::Max => f64::INFINITY,
                 Pace::Speedup(f) => sim0 + now.duration_since(wall0).as_secs_f64() * f,
             };
-            if target - self.sim_time_s() > MAX_LAG_S {
-                // Too far behind to catch up smoothly: run on from here.
-                if let Pace::Speedup(f) = self.pace {
-                    sim0 = self.sim_time_s();
-                    wall0 = now - Duration::from_secs_f64(MAX_LAG_S / f);
+            if let Some(end) = self.until_s {
+                if self.sim_time_s() + 0.5 * self.dt_s >= end {
+                    break;
                 }
+                target = target.min(end);
+            }
+            if let Pace::Speedup(f) = self.pace
+                && target - self.sim_time_s() > MAX_LAG_S
+            {
+                // Too far behind to catch up smoothly: run on from here.
+                sim0 = self.sim_time_s();
+                wall0 = now - Duration::from_secs_f64(MAX_LAG_S / f);
             }
             let mut batch = 0;
             while self.sim_time_s() + 0.5 * self.dt_s < target && batch < MAX_BATCH {
@@ -164,6 +304,9 @@ impl Runner {
                 }
             }
             self.flush();
+            if let Some(t) = self.tlog.as_mut() {
+                t.flush();
+            }
 
             if last_report.elapsed() >= Duration::from_secs(10) {
                 let wall = last_report.elapsed().as_secs_f64();
@@ -181,26 +324,47 @@ impl Runner {
             let wait = match self.pace {
                 Pace::Max => Duration::ZERO,
                 Pace::Speedup(f) => {
-                    let next_wall = wall0
-                        + Duration::from_secs_f64(
-                            (self.sim_time_s() + self.dt_s - sim0).max(0.0) / f,
-                        );
-                    next_wall.saturating_duration_since(Instant::now())
+                    let ahead = (self.sim_time_s() + self.dt_s - sim0).max(0.0) / f;
+                    (wall0 + Duration::from_secs_f64(ahead))
+                        .saturating_duration_since(Instant::now())
                 }
             };
-            if wait.is_zero() {
+            let got = if wait.is_zero() {
                 match self.inbound.try_recv() {
-                    Ok(ev) => self.handle(ev),
-                    Err(std::sync::mpsc::TryRecvError::Empty) => {}
-                    Err(std::sync::mpsc::TryRecvError::Disconnected) => return,
+                    Ok(ev) => Some(ev),
+                    Err(std::sync::mpsc::TryRecvError::Empty) => None,
+                    Err(std::sync::mpsc::TryRecvError::Disconnected) => break,
                 }
             } else {
-                match self.inbound.recv_timeout(wait) {
-                    Ok(ev) => self.handle(ev),
-                    Err(RecvTimeoutError::Timeout) => {}
-                    Err(RecvTimeoutError::Disconnected) => return,
+                match self
+                    .inbound
+                    .recv_timeout(wait.min(Duration::from_millis(50)))
+                {
+                    Ok(ev) => Some(ev),
+                    Err(RecvTimeoutError::Timeout) => None,
+                    Err(RecvTimeoutError::Disconnected) => break,
                 }
+            };
+            if let Some(ev) = got {
+                self.handle(ev);
             }
         }
+        self.steps_done_flush();
+        RunStats {
+            vehicles: self.vehicles.len(),
+            sim_s: self.sim_time_s(),
+            wall_s: started.elapsed().as_secs_f64(),
+            frames_out: self.frames_out,
+        }
+    }
+
+    /// Sends everything still queued and closes the log.
+    fn steps_done_flush(&mut self) {
+        let every = self.tel_every;
+        self.tel_every = 1;
+        self.flush();
+        self.tel_every = every;
+        // Dropping the log flushes and closes it.
+        self.tlog = None;
     }
 }

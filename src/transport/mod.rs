@@ -6,7 +6,6 @@
 //! link is congested) and replies (never dropped). Every link sends to every peer that spoke
 //! to it recently, plus its configured peer.
 
-use crate::mavlink::LinkId;
 use crate::mavlink::codec::{Decoder, Frame};
 use std::collections::HashMap;
 use std::net::SocketAddr;
@@ -27,15 +26,15 @@ const TCP_WRITE_TIMEOUT: Duration = Duration::from_secs(2);
 /// Telemetry batches queued per link before new ones are dropped.
 const TELEMETRY_QUEUE: usize = 64;
 
-/// A frame that arrived on a link of a vehicle.
+/// A frame that arrived on a link.
 #[derive(Debug)]
 pub struct Inbound {
-    /// Index of the vehicle.
-    pub node: usize,
-    /// The vehicle's link.
-    pub link: LinkId,
+    /// The link (its index in the order the links were opened).
+    pub link: usize,
     /// The frame.
     pub frame: Frame,
+    /// Its bytes on the wire, kept only when a telemetry log is being written.
+    pub raw: Option<Vec<u8>>,
 }
 
 /// Counts shared between the link tasks and the simulation.
@@ -100,21 +99,27 @@ fn channels(stats: &Arc<Stats>) -> (LinkSender, Outbound) {
 pub struct InboundSink {
     tx: SyncSender<Inbound>,
     stats: Arc<Stats>,
+    keep_raw: bool,
 }
 
 impl InboundSink {
-    /// A sink feeding `tx`.
-    pub fn new(tx: SyncSender<Inbound>, stats: Arc<Stats>) -> InboundSink {
-        InboundSink { tx, stats }
+    /// A sink feeding `tx`; `keep_raw` passes each frame's bytes along (for `--tlog`).
+    pub fn new(tx: SyncSender<Inbound>, stats: Arc<Stats>, keep_raw: bool) -> InboundSink {
+        InboundSink {
+            tx,
+            stats,
+            keep_raw,
+        }
     }
 
-    fn deliver(&self, node: usize, link: LinkId, decoder: &mut Decoder, bytes: &[u8]) {
+    fn deliver(&self, link: usize, decoder: &mut Decoder, bytes: &[u8]) {
         self.stats
             .bytes_in
             .fetch_add(bytes.len() as u64, Ordering::Relaxed);
         decoder.push(bytes);
         while let Some(frame) = decoder.next_frame() {
-            if let Err(TrySendError::Full(_)) = self.tx.try_send(Inbound { node, link, frame }) {
+            let raw = self.keep_raw.then(|| decoder.last_raw().to_vec());
+            if let Err(TrySendError::Full(_)) = self.tx.try_send(Inbound { link, frame, raw }) {
                 self.stats.inbound_dropped.fetch_add(1, Ordering::Relaxed);
             }
         }
@@ -134,22 +139,20 @@ pub enum UdpRole {
 pub async fn spawn_udp(
     bind: SocketAddr,
     role: UdpRole,
-    node: usize,
-    link: LinkId,
+    link: usize,
     sink: InboundSink,
 ) -> std::io::Result<(SocketAddr, LinkSender)> {
     let sock = UdpSocket::bind(bind).await?;
     let local = sock.local_addr()?;
     let (sender, out) = channels(&sink.stats);
-    tokio::spawn(udp_task(sock, role, node, link, sink, out));
+    tokio::spawn(udp_task(sock, role, link, sink, out));
     Ok((local, sender))
 }
 
 async fn udp_task(
     sock: UdpSocket,
     role: UdpRole,
-    node: usize,
-    link: LinkId,
+    link: usize,
     sink: InboundSink,
     mut out: Outbound,
 ) {
@@ -197,7 +200,7 @@ async fn udp_task(
                 peers.insert(from, Instant::now());
                 // A datagram holds whole frames: a fresh decoder per datagram keeps a bad
                 // datagram from holding back the next one.
-                sink.deliver(node, link, &mut Decoder::new(), &buf[..n]);
+                sink.deliver(link, &mut Decoder::new(), &buf[..n]);
             }
             b = out.telemetry.recv() => match b {
                 Some(b) => send_all(&b, &peers, &sock),
@@ -242,24 +245,17 @@ fn frame_len(b: &[u8]) -> usize {
 /// Binds a TCP server at `bind` and starts it; returns the bound address and the sender.
 pub async fn spawn_tcp(
     bind: SocketAddr,
-    node: usize,
-    link: LinkId,
+    link: usize,
     sink: InboundSink,
 ) -> std::io::Result<(SocketAddr, LinkSender)> {
     let listener = TcpListener::bind(bind).await?;
     let local = listener.local_addr()?;
     let (sender, out) = channels(&sink.stats);
-    tokio::spawn(tcp_task(listener, node, link, sink, out));
+    tokio::spawn(tcp_task(listener, link, sink, out));
     Ok((local, sender))
 }
 
-async fn tcp_task(
-    listener: TcpListener,
-    node: usize,
-    link: LinkId,
-    sink: InboundSink,
-    mut out: Outbound,
-) {
+async fn tcp_task(listener: TcpListener, link: usize, sink: InboundSink, mut out: Outbound) {
     let mut conns: Vec<mpsc::Sender<Arc<[u8]>>> = Vec::new();
     let fan_out = |b: Arc<[u8]>, conns: &mut Vec<mpsc::Sender<Arc<[u8]>>>, reliable: bool| {
         conns.retain(|c| match c.try_send(b.clone()) {
@@ -284,7 +280,7 @@ async fn tcp_task(
                 let _ = stream.set_nodelay(true);
                 let (tx, rx) = mpsc::channel(1024);
                 conns.push(tx);
-                tokio::spawn(tcp_conn(stream, node, link, sink.clone(), rx));
+                tokio::spawn(tcp_conn(stream, link, sink.clone(), rx));
             }
             b = out.telemetry.recv() => match b {
                 Some(b) => fan_out(b, &mut conns, false),
@@ -296,8 +292,7 @@ async fn tcp_task(
 
 async fn tcp_conn(
     stream: tokio::net::TcpStream,
-    node: usize,
-    link: LinkId,
+    link: usize,
     sink: InboundSink,
     mut rx: mpsc::Receiver<Arc<[u8]>>,
 ) {
@@ -308,7 +303,7 @@ async fn tcp_conn(
         loop {
             match rd.read(&mut buf).await {
                 Ok(0) | Err(_) => return,
-                Ok(n) => sink.deliver(node, link, &mut decoder, &buf[..n]),
+                Ok(n) => sink.deliver(link, &mut decoder, &buf[..n]),
             }
         }
     });

@@ -1,11 +1,14 @@
-//! The autopilot: arming, modes, takeoff, land, return, hold, offboard, sticks and failsafes.
+//! The autopilot: arming, modes, takeoff, land, return, hold, offboard, sticks, failsafes,
+//! missions ([`mission`]) and the geofence ([`fence`]).
 //!
 //! Speaks domain types ([`Command`], [`FlightMode`], [`OffboardSetpoint`]) and never MAVLink
 //! enums. Owns the [`FlightLoop`] and turns the current mode into the controller's setpoint
 //! each fixed step. Every timer runs on simulation time, so a speed-up changes nothing.
 
 mod battery;
+pub mod fence;
 pub mod geo;
+pub mod mission;
 mod types;
 
 pub use battery::Battery;
@@ -15,7 +18,9 @@ use crate::control::{Heading, Horizontal, PlateMode, PlateSetpoint, Setpoint, Ve
 use crate::model::PlantState;
 use crate::params::ParamSet;
 use crate::sim::FlightLoop;
+use fence::{Fence, FenceZone};
 use geo::{GeoPoint, LocalFrame};
+use mission::{Effect, Executor, Guidance, Mission, Progress, RallyPoint, Situation};
 use nalgebra::{Vector2, Vector3};
 
 /// Altitude above which a vehicle that has left the ground counts as flying, m.
@@ -103,6 +108,16 @@ pub struct Autopilot {
     battery: Battery,
     events: Vec<StatusEvent>,
     last_ctrl: [f64; 4],
+    /// The mission and how far it has got.
+    mission: Executor,
+    /// What the mission asks for this step (AUTO.MISSION only).
+    guidance: Option<Guidance>,
+    /// Mission items reached since the last look.
+    mission_reached: Vec<u16>,
+    fence: Fence,
+    /// Latched while the vehicle is outside the fence, so the breach action fires once.
+    fence_breached: bool,
+    rally: Vec<RallyPoint>,
 }
 
 impl Autopilot {
@@ -152,6 +167,12 @@ impl Autopilot {
             battery,
             events: Vec::new(),
             last_ctrl: [0.0; 4],
+            mission: Executor::default(),
+            guidance: None,
+            mission_reached: Vec::new(),
+            fence: Fence::default(),
+            fence_breached: false,
+            rally: Vec::new(),
         }
     }
 
@@ -247,6 +268,173 @@ impl Autopilot {
             severity,
             text: text.into(),
         });
+    }
+
+    /// Tells the users something (a STATUSTEXT), from a service acting for the vehicle.
+    pub fn notify(&mut self, severity: Severity, text: impl Into<String>) {
+        self.say(severity, text);
+    }
+
+    // ----- Missions, geofence and rally points -----
+
+    /// The mission, its current item and how far it has got.
+    pub fn mission(&self) -> &Executor {
+        &self.mission
+    }
+
+    /// The mission's state as MISSION_CURRENT reports it.
+    pub fn mission_state(&self) -> MissionState {
+        match self.mission.progress() {
+            Progress::NoMission => MissionState::NoMission,
+            Progress::NotStarted => MissionState::NotStarted,
+            Progress::Complete => MissionState::Complete,
+            Progress::Started if self.mode == FlightMode::Auto(AutoMode::Mission) => {
+                MissionState::Active
+            }
+            Progress::Started => MissionState::Paused,
+        }
+    }
+
+    /// Replaces the mission, starting at item `current`. In AUTO.MISSION the new mission is
+    /// flown at once from where the vehicle is; an empty one there switches to AUTO.LOITER.
+    pub fn set_mission(&mut self, mission: Mission, current: u16) {
+        let empty = mission.is_empty();
+        self.mission = Executor::new(mission, current);
+        self.guidance = None;
+        if self.mode == FlightMode::Auto(AutoMode::Mission) && empty {
+            self.say(Severity::Info, "Mission cleared, holding");
+            self.enter_mode(FlightMode::Auto(AutoMode::Loiter));
+        }
+    }
+
+    /// Replaces the geofence (an empty list removes it).
+    pub fn set_fence(&mut self, zones: &[FenceZone]) {
+        self.fence = Fence::new(zones, &self.frame);
+        self.fence_breached = false;
+    }
+
+    /// Replaces the rally points (stored only: RTL returns home).
+    pub fn set_rally(&mut self, points: Vec<RallyPoint>) {
+        self.rally = points;
+    }
+
+    /// The rally points.
+    pub fn rally(&self) -> &[RallyPoint] {
+        &self.rally
+    }
+
+    /// Takes the indices of the mission items reached since the last call, in order.
+    pub fn take_mission_reached(&mut self) -> Vec<u16> {
+        std::mem::take(&mut self.mission_reached)
+    }
+
+    fn start_mission(&mut self, first: Option<u16>) -> Outcome {
+        if self.mission.mission().is_empty() {
+            return self.deny("Mission start denied: no mission".into());
+        }
+        if let Some(seq) = first
+            && let Err(e) = self.mission.set_current(seq)
+        {
+            return self.deny(format!("Mission start denied: {e}"));
+        }
+        if !self.armed {
+            if let Outcome::Denied(why) = self.set_mode(FlightMode::Auto(AutoMode::Mission)) {
+                return Outcome::Denied(why);
+            }
+            return self.arm(false);
+        }
+        self.set_mode(FlightMode::Auto(AutoMode::Mission))
+    }
+
+    fn set_mission_current(&mut self, seq: u16, reset_jumps: bool) -> Outcome {
+        match self.mission.set_current(seq) {
+            Ok(()) => {
+                if reset_jumps {
+                    self.mission.reset_jumps();
+                }
+                self.guidance = None;
+                Outcome::Accepted
+            }
+            Err(e) => self.deny(format!("Set mission item denied: {e}")),
+        }
+    }
+
+    /// Runs the mission one step (AUTO.MISSION, armed) and applies what it did.
+    fn mission_step(&mut self, dt_s: f64) {
+        if self.mode != FlightMode::Auto(AutoMode::Mission) || !self.armed {
+            self.guidance = None;
+            return;
+        }
+        let s = self.state();
+        let situation = Situation {
+            pos_ned: s.pos_ned,
+            yaw_rad: s.euler().2,
+            landed: self.landed,
+            frame: self.frame,
+            home: self.home,
+            nav_acc_rad_m: self.params.nav_acc_rad,
+            takeoff_alt_m: self.params.takeoff_alt,
+            cruise_mps: self.cruise_speed(),
+            dt_s,
+        };
+        let g = self.mission.update(&situation);
+        for e in self.mission.take_effects() {
+            match e {
+                Effect::Reached(seq) => self.mission_reached.push(seq),
+                Effect::SetPlates { ep1_m, ep2_m, mode } => {
+                    // A refusal is told to the user; the mission goes on.
+                    self.set_plates(ep1_m, ep2_m, mode);
+                }
+                Effect::Warn(text) => self.say(Severity::Warning, text),
+            }
+        }
+        match g {
+            Guidance::ReturnToLaunch => {
+                self.guidance = None;
+                self.say(Severity::Info, "Mission: returning to launch");
+                self.enter_mode(FlightMode::Auto(AutoMode::Rtl));
+            }
+            Guidance::Land { ne_m, yaw_rad } => {
+                self.land_ne = ne_m;
+                self.target.yaw_rad = yaw_rad;
+                self.guidance = Some(g);
+            }
+            _ => self.guidance = Some(g),
+        }
+    }
+
+    /// The geofence on simulation time: the breach action fires once per excursion.
+    fn geofence(&mut self) {
+        if self.fence.is_empty() || !self.armed || self.landed {
+            return;
+        }
+        let inside = self.fence.allows(self.state().pos_ned.xy());
+        if inside || self.fence_breached {
+            self.fence_breached = !inside;
+            return;
+        }
+        self.fence_breached = true;
+        let mode = match self.params.gf_action {
+            0 => return,
+            1 => {
+                self.say(Severity::Warning, "Geofence breached");
+                return;
+            }
+            2 => FlightMode::Auto(AutoMode::Loiter),
+            4 => {
+                self.say(Severity::Critical, "Geofence breached, flight terminated");
+                self.do_disarm("Disarmed: flight termination");
+                return;
+            }
+            5 => FlightMode::Auto(AutoMode::Land),
+            _ => FlightMode::Auto(AutoMode::Rtl),
+        };
+        self.say(
+            Severity::Critical,
+            format!("Geofence breached, {}", mode.name()),
+        );
+        // Entered even when already in that mode: a hold holds here, not at an old target.
+        self.enter_mode(mode);
     }
 
     // ----- Parameters -----
@@ -352,10 +540,18 @@ impl Autopilot {
                 if self.mode == FlightMode::Auto(AutoMode::Loiter) {
                     self.target.speed_mps = speed_mps;
                 }
+                // In a mission the command overrides the mission's own speed changes.
+                if self.mode == FlightMode::Auto(AutoMode::Mission) {
+                    self.mission.set_speed(speed_mps);
+                }
                 Outcome::Accepted
             }
             Command::SetHome { use_current, point } => self.set_home(use_current, point),
             Command::SetPlates { ep1_m, ep2_m, mode } => self.set_plates(ep1_m, ep2_m, mode),
+            Command::StartMission { first } => self.start_mission(first),
+            Command::SetMissionCurrent { seq, reset_jumps } => {
+                self.set_mission_current(seq, reset_jumps)
+            }
         }
     }
 
@@ -387,8 +583,14 @@ impl Autopilot {
             if self.mode == FlightMode::Offboard && !self.offboard_fresh() {
                 return self.deny("Arming denied: no offboard setpoints".into());
             }
-            if self.mode == FlightMode::Auto(AutoMode::Mission) {
-                return self.deny("Arming denied: no mission to fly".into());
+            if self.mode == FlightMode::Auto(AutoMode::Mission)
+                && !self.mission.can_start_on_ground()
+            {
+                return self.deny(if self.mission.mission().is_empty() {
+                    "Arming denied: no mission to fly".into()
+                } else {
+                    "Arming denied: the mission has nothing left to fly".into()
+                });
             }
             if self.battery.remaining() <= 0.05 {
                 return self.deny("Arming denied: battery empty".into());
@@ -403,7 +605,8 @@ impl Autopilot {
         }
         self.say(Severity::Info, "Armed");
         if self.mode == FlightMode::Auto(AutoMode::Takeoff) && self.landed {
-            self.start_takeoff(self.params.takeoff_alt);
+            // The altitude of a takeoff command sent before arming, or MIS_TAKEOFF_ALT.
+            self.start_takeoff(self.takeoff_alt_m);
         }
         Outcome::Accepted
     }
@@ -423,12 +626,13 @@ impl Autopilot {
         self.armed = false;
         self.flight.controller.reset();
         self.say(Severity::Info, why.to_string());
+        // A mission flown to the end and landed starts over next time (as PX4).
+        if self.landed && self.mission.progress() == Progress::Complete {
+            self.mission.rewind();
+        }
     }
 
     fn takeoff(&mut self, alt_amsl_m: Option<f64>, yaw_rad: Option<f64>) -> Outcome {
-        if !self.armed {
-            return self.deny("Takeoff denied: disarmed".into());
-        }
         let rel = match alt_amsl_m {
             Some(a) if a.is_finite() => a - self.home.alt_amsl_m,
             Some(_) => return self.deny("Takeoff denied: altitude is not a number".into()),
@@ -441,6 +645,17 @@ impl Autopilot {
         }
         if let Some(y) = yaw_rad {
             self.target.yaw_rad = wrap_pi(y);
+        }
+        if !self.armed {
+            if !self.landed {
+                return self.deny("Takeoff denied: disarmed in the air".into());
+            }
+            // As PX4 (and QGroundControl, which arms only after this is accepted): the vehicle
+            // waits in AUTO.TAKEOFF and climbs to this altitude as soon as it is armed.
+            self.takeoff_alt_m = rel;
+            self.mode = FlightMode::Auto(AutoMode::Takeoff);
+            self.say(Severity::Info, format!("Takeoff to {rel:.1} m once armed"));
+            return Outcome::Accepted;
         }
         self.start_takeoff(rel);
         Outcome::Accepted
@@ -466,7 +681,13 @@ impl Autopilot {
                 return self.deny("Mode AUTO.READY cannot be selected".into());
             }
             FlightMode::Auto(AutoMode::Mission) => {
-                return self.deny("Mission mode denied: no mission".into());
+                if self.mission.mission().is_empty() {
+                    return self.deny("Mission mode denied: no mission".into());
+                }
+                if self.armed && self.landed && !self.mission.can_start_on_ground() {
+                    return self
+                        .deny("Mission mode denied: the mission has nothing left to fly".into());
+                }
             }
             FlightMode::Offboard if !self.offboard_fresh() => {
                 let text = "Switching to OFFBOARD rejected: no offboard setpoints".to_string();
@@ -500,6 +721,8 @@ impl Autopilot {
                     self.start_takeoff(alt);
                     return;
                 }
+                // Disarmed on the ground: arming will climb to MIS_TAKEOFF_ALT.
+                self.takeoff_alt_m = self.params.takeoff_alt;
             }
             FlightMode::Auto(AutoMode::Loiter) | FlightMode::PosCtl | FlightMode::AltCtl => {
                 self.target = here;
@@ -526,6 +749,12 @@ impl Autopilot {
                 if let Some(o) = self.offboard.as_mut() {
                     o.anchor = here;
                 }
+            }
+            FlightMode::Auto(AutoMode::Mission) => {
+                // Resume: the current item is flown again from here (hold times restart).
+                self.target = here;
+                self.mission.resume();
+                self.guidance = None;
             }
             _ => {
                 self.target = here;
@@ -624,6 +853,8 @@ impl Autopilot {
     pub fn step(&mut self) {
         let dt = self.flight.dt_s();
         self.failsafes();
+        self.geofence();
+        self.mission_step(dt);
         let sp = self.setpoint();
         let controlling = self.armed && (!self.landed || self.wants_to_climb(&sp));
         if controlling {
@@ -677,6 +908,11 @@ impl Autopilot {
             match self.mode {
                 FlightMode::Auto(AutoMode::Takeoff) => LandedState::Takeoff,
                 FlightMode::Auto(AutoMode::Land) => LandedState::Landing,
+                FlightMode::Auto(AutoMode::Mission) => match self.guidance {
+                    Some(Guidance::Climb { .. }) => LandedState::Takeoff,
+                    Some(Guidance::Land { .. }) => LandedState::Landing,
+                    _ => LandedState::InAir,
+                },
                 FlightMode::Auto(AutoMode::Rtl) if self.rtl_phase == RtlPhase::Land => {
                     LandedState::Landing
                 }
@@ -808,7 +1044,23 @@ impl Autopilot {
                 ..hold(&t)
             },
             FlightMode::Auto(AutoMode::Loiter) | FlightMode::Auto(AutoMode::Ready) => hold(&t),
-            FlightMode::Auto(AutoMode::Mission) => hold(&t),
+            FlightMode::Auto(AutoMode::Mission) => match self.guidance {
+                Some(Guidance::Fly {
+                    pos_ned,
+                    yaw_rad,
+                    speed_mps,
+                }) => Setpoint {
+                    speed_limit_mps: Some(speed_mps),
+                    ..Setpoint::hold(pos_ned, yaw_rad)
+                },
+                Some(Guidance::Climb { pos_ned, yaw_rad }) => Setpoint {
+                    climb_limit_mps: Some(self.params.tko_speed),
+                    ..Setpoint::hold(pos_ned, yaw_rad)
+                },
+                Some(Guidance::Hold { pos_ned, yaw_rad }) => Setpoint::hold(pos_ned, yaw_rad),
+                Some(Guidance::Land { .. }) => self.land_setpoint(),
+                Some(Guidance::ReturnToLaunch) | None => hold(&t),
+            },
             FlightMode::Auto(AutoMode::Land) => self.land_setpoint(),
             FlightMode::Auto(AutoMode::Rtl) => match self.rtl_phase {
                 RtlPhase::Land => self.land_setpoint(),

@@ -84,15 +84,7 @@ fn arm_takeoff_hold_land_and_auto_disarm() {
 }
 
 #[test]
-fn arming_in_the_air_or_taking_off_disarmed_is_denied_with_a_reason() {
-    let mut ap = autopilot();
-    assert!(matches!(
-        ap.command(Command::Takeoff {
-            alt_amsl_m: None,
-            yaw_rad: None
-        }),
-        Outcome::Denied(_)
-    ));
+fn disarming_in_the_air_is_denied_with_a_reason() {
     let mut ap = airborne_at(10.0);
     ap.take_events();
     // Already armed: arming again is a no-op. Disarming in the air is refused.
@@ -321,4 +313,278 @@ fn set_home_moves_the_return_point() {
     assert!(run_until(&mut ap, 200.0, |a| a.landed_state()
         == LandedState::OnGround));
     assert!((ap.state().pos_ned.xy() - Vector2::new(20.0, 20.0)).norm() < 1.0);
+}
+
+// ----- Missions and the geofence (issue 4) -----
+
+fn local_item(n: f64, e: f64, up: f64) -> mission::ItemPosition {
+    mission::ItemPosition::Local {
+        north_m: n,
+        east_m: e,
+        down_m: Some(-up),
+    }
+}
+
+fn takeoff_item(up: f64) -> mission::MissionItem {
+    mission::MissionItem::Takeoff {
+        at: local_item(0.0, 0.0, up),
+        yaw_rad: None,
+    }
+}
+
+fn waypoint_item(n: f64, e: f64, up: f64) -> mission::MissionItem {
+    mission::MissionItem::Waypoint {
+        at: local_item(n, e, up),
+        hold_s: 0.0,
+        accept_radius_m: None,
+        yaw_rad: None,
+    }
+}
+
+fn land_item() -> mission::MissionItem {
+    mission::MissionItem::Land {
+        at: mission::ItemPosition::Global {
+            lat_lon_deg: None,
+            alt_m: None,
+            alt_ref: mission::AltRef::Home,
+        },
+        yaw_rad: None,
+    }
+}
+
+fn with_mission(items: Vec<mission::MissionItem>) -> Autopilot {
+    let mut ap = autopilot();
+    ap.set_mission(mission::Mission::new(items).unwrap(), 0);
+    ap
+}
+
+#[test]
+fn a_mission_with_a_takeoff_flies_from_the_ground_and_disarms_after_its_landing() {
+    let mut ap = with_mission(vec![
+        takeoff_item(5.0),
+        waypoint_item(15.0, 0.0, 5.0),
+        land_item(),
+    ]);
+    assert_eq!(ap.mission_state(), MissionState::NotStarted);
+    assert_eq!(ap.command(Command::Arm { force: false }), Outcome::Accepted);
+    assert_eq!(
+        ap.command(Command::SetMode(FlightMode::Auto(AutoMode::Mission))),
+        Outcome::Accepted
+    );
+    run(&mut ap, 0.5);
+    assert_eq!(ap.mission_state(), MissionState::Active);
+    assert_eq!(ap.landed_state(), LandedState::Takeoff);
+    let mut reached = Vec::new();
+    let done = run_until(&mut ap, 90.0, |a| !a.armed());
+    reached.extend(ap.take_mission_reached());
+    assert!(done, "still armed; reached {reached:?}");
+    assert_eq!(reached, vec![0, 1, 2]);
+    assert!((ap.state().pos_ned.xy() - Vector2::new(15.0, 0.0)).norm() < 2.0);
+    // Landed and disarmed at the end: the mission starts over next time.
+    assert_eq!(ap.mission_state(), MissionState::NotStarted);
+    assert_eq!(ap.mission().current(), 0);
+}
+
+#[test]
+fn mission_mode_needs_a_mission_with_something_to_fly() {
+    let mut ap = autopilot();
+    assert!(matches!(
+        ap.command(Command::SetMode(FlightMode::Auto(AutoMode::Mission))),
+        Outcome::Denied(_)
+    ));
+    let mut ap = with_mission(vec![mission::MissionItem::ChangeSpeed(
+        mission::SpeedChange::To(3.0),
+    )]);
+    // Disarmed the mode may be selected; arming in it is then refused.
+    assert_eq!(
+        ap.command(Command::SetMode(FlightMode::Auto(AutoMode::Mission))),
+        Outcome::Accepted
+    );
+    assert!(matches!(
+        ap.command(Command::Arm { force: false }),
+        Outcome::Denied(why) if why.contains("nothing")
+    ));
+    assert!(matches!(
+        ap.command(Command::StartMission { first: Some(3) }),
+        Outcome::Denied(_)
+    ));
+}
+
+#[test]
+fn a_mission_starting_with_a_waypoint_takes_off_first_as_px4() {
+    let mut ap = with_mission(vec![waypoint_item(10.0, 0.0, 6.0), land_item()]);
+    ap.command(Command::Arm { force: false });
+    assert_eq!(
+        ap.command(Command::SetMode(FlightMode::Auto(AutoMode::Mission))),
+        Outcome::Accepted
+    );
+    assert!(run_until(&mut ap, 30.0, |a| a.alt_above_home_m() > 5.0));
+    assert!(
+        ap.state().pos_ned.x.abs() < 1.0,
+        "climbs before it flies: {:?}",
+        ap.state().pos_ned
+    );
+    assert!(run_until(&mut ap, 90.0, |a| !a.armed()));
+    assert_eq!(ap.take_mission_reached(), vec![0, 1]);
+}
+
+#[test]
+fn start_mission_arms_and_a_mission_in_flight_is_flown_from_where_the_vehicle_is() {
+    let mut ap = with_mission(vec![takeoff_item(4.0), waypoint_item(0.0, 10.0, 4.0)]);
+    assert_eq!(
+        ap.command(Command::StartMission { first: None }),
+        Outcome::Accepted
+    );
+    assert!(ap.armed());
+    assert!(run_until(&mut ap, 60.0, |a| a.mission_state()
+        == MissionState::Complete));
+    assert_eq!(ap.take_mission_reached(), vec![0, 1]);
+    // A new mission replaces the finished one and is flown at once from the air.
+    ap.set_mission(
+        mission::Mission::new(vec![takeoff_item(4.0), waypoint_item(10.0, 10.0, 6.0)]).unwrap(),
+        0,
+    );
+    assert!(run_until(&mut ap, 60.0, |a| a.mission_state()
+        == MissionState::Complete));
+    assert_eq!(ap.take_mission_reached(), vec![0, 1]);
+    assert!((ap.state().pos_ned - Vector3::new(10.0, 10.0, -6.0)).norm() < 2.5);
+    // A cleared mission in mission mode: hold.
+    ap.set_mission(mission::Mission::default(), 0);
+    assert_eq!(ap.mode(), FlightMode::Auto(AutoMode::Loiter));
+}
+
+#[test]
+fn a_paused_mission_resumes_its_current_item() {
+    let mut ap = with_mission(vec![
+        takeoff_item(5.0),
+        waypoint_item(40.0, 0.0, 5.0),
+        waypoint_item(40.0, 10.0, 5.0),
+    ]);
+    ap.command(Command::StartMission { first: None });
+    assert!(run_until(&mut ap, 30.0, |a| a.mission().current() == 1));
+    run(&mut ap, 1.0);
+    ap.command(Command::SetMode(FlightMode::Auto(AutoMode::Loiter)));
+    assert_eq!(ap.mission_state(), MissionState::Paused);
+    let held = ap.state().pos_ned;
+    run(&mut ap, 5.0);
+    assert!(
+        (ap.state().pos_ned.xy() - held.xy()).norm() < 3.0,
+        "holds while paused"
+    );
+    assert_eq!(ap.mission().current(), 1);
+    ap.command(Command::SetMode(FlightMode::Auto(AutoMode::Mission)));
+    assert_eq!(ap.mission_state(), MissionState::Active);
+    assert!(run_until(&mut ap, 60.0, |a| a.mission_state()
+        == MissionState::Complete));
+    assert_eq!(ap.take_mission_reached(), vec![0, 1, 2]);
+}
+
+#[test]
+fn an_rtl_item_hands_the_vehicle_to_return_mode() {
+    let mut ap = with_mission(vec![
+        takeoff_item(5.0),
+        waypoint_item(10.0, 0.0, 5.0),
+        mission::MissionItem::ReturnToLaunch,
+    ]);
+    ap.command(Command::StartMission { first: None });
+    assert!(run_until(&mut ap, 60.0, |a| a.mode()
+        == FlightMode::Auto(AutoMode::Rtl)));
+    assert_eq!(ap.take_mission_reached(), vec![0, 1, 2]);
+    assert_eq!(ap.mission_state(), MissionState::Complete);
+}
+
+#[test]
+fn do_set_plates_in_a_mission_moves_the_plates() {
+    let mut ap = with_mission(vec![
+        takeoff_item(3.0),
+        mission::MissionItem::SetPlates {
+            ep1_m: Some(0.1),
+            ep2_m: None,
+            mode: None,
+        },
+        mission::MissionItem::Delay { time_s: 3.0 },
+    ]);
+    ap.command(Command::StartMission { first: None });
+    assert!(run_until(&mut ap, 30.0, |a| a.mission_state()
+        == MissionState::Complete));
+    assert_eq!(ap.plate_setpoint().pos_m, [0.1, 0.0]);
+    assert!((ap.state().plate_pos_m[0] - 0.1).abs() < 0.02);
+}
+
+fn fenced_at(radius_m: f64, action: i32) -> Autopilot {
+    let mut ap = airborne_at(5.0);
+    let mut p = ap.params().clone();
+    p.gf_action = action;
+    p.rtl_return_alt = 5.0;
+    ap.set_params(p);
+    let home = ap.home();
+    ap.set_fence(&[fence::FenceZone {
+        shape: fence::ZoneShape::Circle {
+            center_deg: (home.lat_deg, home.lon_deg),
+            radius_m,
+        },
+        inclusion: true,
+    }]);
+    let far = ap.local_frame().to_geo(&Vector3::new(40.0, 0.0, -5.0));
+    ap.command(Command::Reposition {
+        target: TargetPoint {
+            lat_deg: Some(far.lat_deg),
+            lon_deg: Some(far.lon_deg),
+            alt_amsl_m: Some(far.alt_amsl_m),
+        },
+        speed_mps: None,
+        yaw_rad: None,
+    });
+    ap
+}
+
+#[test]
+fn leaving_the_geofence_returns_home_by_default() {
+    let mut ap = fenced_at(15.0, ParamSet::default().gf_action);
+    assert!(run_until(&mut ap, 30.0, |a| a.mode()
+        == FlightMode::Auto(AutoMode::Rtl)));
+    let d = ap.state().pos_ned.xy().norm();
+    assert!((15.0..20.0).contains(&d), "breach acted on at {d:.1} m");
+    assert!(
+        ap.take_events()
+            .iter()
+            .any(|e| e.text.contains("Geofence breached"))
+    );
+    assert!(run_until(&mut ap, 120.0, |a| !a.armed()));
+    assert!(ap.state().pos_ned.xy().norm() < 1.5);
+}
+
+#[test]
+fn the_geofence_action_follows_gf_action() {
+    // Hold: the vehicle was repositioning to 40 m (itself a hold mode); it stops at the fence.
+    let mut ap = fenced_at(15.0, 2);
+    run(&mut ap, 20.0);
+    assert_eq!(ap.mode(), FlightMode::Auto(AutoMode::Loiter));
+    let x = ap.state().pos_ned.x;
+    assert!((14.0..20.0).contains(&x), "held at {x:.1} m");
+    let mut ap = fenced_at(15.0, 0);
+    assert!(run_until(&mut ap, 30.0, |a| a.state().pos_ned.x > 30.0));
+    assert_eq!(
+        ap.mode(),
+        FlightMode::Auto(AutoMode::Loiter),
+        "GF_ACTION 0 does nothing"
+    );
+}
+
+#[test]
+fn a_takeoff_sent_before_arming_waits_and_climbs_once_armed() {
+    // QGroundControl's order: NAV_TAKEOFF (AMSL) first, arm when it is accepted.
+    let mut ap = autopilot();
+    let out = ap.command(Command::Takeoff {
+        alt_amsl_m: Some(488.0 + 7.0),
+        yaw_rad: None,
+    });
+    assert_eq!(out, Outcome::Accepted);
+    assert_eq!(ap.mode(), FlightMode::Auto(AutoMode::Takeoff));
+    run(&mut ap, 1.0);
+    assert!(ap.state().on_ground, "nothing moves while disarmed");
+    assert_eq!(ap.command(Command::Arm { force: false }), Outcome::Accepted);
+    assert!(run_until(&mut ap, 30.0, |a| a.mode()
+        == FlightMode::Auto(AutoMode::Loiter)));
+    assert!((ap.alt_above_home_m() - 7.0).abs() < 0.25);
 }

@@ -157,6 +157,18 @@ pub enum Command {
         /// Plate mode (None = keep).
         mode: Option<PlateMode>,
     },
+    /// Fly the mission (AUTO.MISSION), arming first if needed (PX4's MISSION_START).
+    StartMission {
+        /// Item to start at (None = the current item).
+        first: Option<u16>,
+    },
+    /// Make a mission item the current one.
+    SetMissionCurrent {
+        /// The item's index.
+        seq: u16,
+        /// Also forget how often each DO_JUMP has been taken.
+        reset_jumps: bool,
+    },
 }
 
 /// The frame of an offboard local setpoint.
@@ -238,6 +250,21 @@ pub struct StatusEvent {
     pub severity: Severity,
     /// The text.
     pub text: String,
+}
+
+/// A mission's state as clients see it (as MISSION_STATE).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum MissionState {
+    /// No mission stored.
+    NoMission,
+    /// Stored, not flown yet.
+    NotStarted,
+    /// Being flown (AUTO.MISSION).
+    Active,
+    /// Started, but the vehicle is in another mode.
+    Paused,
+    /// Finished.
+    Complete,
 }
 
 /// What the vehicle is doing with respect to the ground (as MAV_LANDED_STATE).

@@ -381,7 +381,8 @@ def sim(request, dialect):
     request.node.svquad_sims = started
 
     def start(*extra_args, timeout=STARTUP_TIMEOUT_S):
-        instance = Sim(merge_args(extra_args), dialect)
+        args = merge_args(extra_args) + private_state_args(request, extra_args, len(started))
+        instance = Sim(args, dialect)
         started.append(instance)
         instance.wait_ready(timeout)
         return instance
@@ -793,3 +794,33 @@ class Streamer:
     def __exit__(self, *exc):
         self.stop()
         return False
+
+
+# --------------------------------------------------------------------------------------------
+# Parameter persistence (issue 4)
+# --------------------------------------------------------------------------------------------
+
+
+def private_state_args(request, extra_args, n):
+    """``--state-dir`` for the ``n``-th simulator of a test that gives none: a fresh directory
+    of its own under the test's tmp_path.
+
+    svquad saves the parameters a client sets in a state directory (by default
+    ``$XDG_STATE_HOME/svquad/instance-N``) and locks it while it runs. A private one per
+    simulator means no test reads what another test (or the user) saved, none leaves anything
+    behind, and two simulators of one test never contend for the same directory. Tests about
+    persistence pass their own ``--state-dir`` (and restart on it).
+    """
+    given = {str(a).split("=", 1)[0] for a in extra_args}
+    if "--state-dir" in given:
+        return []
+    state = request.getfixturevalue("tmp_path") / f"svquad-state-{n}"
+    return ["--state-dir", str(state)]
+
+
+@pytest.fixture(autouse=True)
+def _private_state_home(tmp_path, monkeypatch):
+    """Points XDG_STATE_HOME at the test's tmp_path, so that a simulator a test runs directly
+    (not through ``sim``) without ``--state-dir`` uses a default state directory of its own,
+    never the user's ``~/.local/state/svquad`` (which a running svquad may hold locked)."""
+    monkeypatch.setenv("XDG_STATE_HOME", str(tmp_path / "xdg-state"))

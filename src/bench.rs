@@ -1,0 +1,161 @@
+//! `svquad bench`: speed figures anyone can reproduce with one command.
+//!
+//! Measures, without sockets: one vehicle's plant + controller step for each model variant
+//! (steps per second and real-time factor at the configured rate), a headless scenario with
+//! its CSV written at 50 Hz, and fleets of complete vehicles (autopilot, telemetry built and
+//! encoded as it would go on the wire). The wall clock is read here to time the runs.
+
+use crate::control::{PlateMode, PlateSetpoint, Setpoint};
+use crate::mavlink::codec::encode;
+use crate::mavlink::{Node, NodeConfig, Outgoing};
+use crate::params::ParamSet;
+use crate::scenario;
+use crate::sim::FlightLoop;
+use crate::vehicle::geo::GeoPoint;
+use nalgebra::Vector3;
+use std::fmt::Write as _;
+use std::time::Instant;
+
+/// What to measure and for how long.
+#[derive(Clone, Debug)]
+pub struct BenchConfig {
+    /// Simulated seconds per single-vehicle figure.
+    pub seconds: f64,
+    /// Fleet sizes to measure.
+    pub fleets: Vec<usize>,
+    /// Simulated seconds per fleet figure.
+    pub fleet_seconds: f64,
+}
+
+fn rtf_line(name: &str, steps: u64, sim_s: f64, wall_s: f64) -> String {
+    format!(
+        "{name:<34} {:>12.0} steps/s {:>9.0}x real time ({:.0} ns/step)",
+        steps as f64 / wall_s,
+        sim_s / wall_s,
+        wall_s * 1e9 / steps as f64
+    )
+}
+
+/// One vehicle, plant and controller, flying toward a moving target with a plate in motion.
+fn flight_loop(model: i32, seconds: f64) -> String {
+    let params = ParamSet {
+        model,
+        ..ParamSet::default()
+    };
+    let mut fl = FlightLoop::new(&params);
+    fl.plant.place(Vector3::new(0.0, 0.0, -10.0), 0.0);
+    let steps = (seconds / fl.dt_s()).round() as u64;
+    // A new target every 5 s so that the loops never sit idle.
+    let per_leg = (5.0 / fl.dt_s()).round() as u64;
+    let leg = |k: u64| {
+        let a = (k / per_leg) as f64;
+        let sp = Setpoint::hold(Vector3::new(10.0 * a.sin(), 10.0 * a.cos(), -10.0), 0.0);
+        let plates = PlateSetpoint {
+            mode: PlateMode::Manual,
+            pos_m: [0.1 * a.cos(), -0.05],
+        };
+        (sp, plates)
+    };
+    let started = Instant::now();
+    let (mut sp, mut plates) = leg(0);
+    for k in 0..steps {
+        if k % per_leg == 0 {
+            (sp, plates) = leg(k);
+        }
+        fl.step(&sp, &plates);
+    }
+    let wall = started.elapsed().as_secs_f64();
+    let name = if model == 1 { "multibody" } else { "paper" };
+    rtf_line(&format!("plant + controller, {name}"), steps, seconds, wall)
+}
+
+/// A headless scenario (hover with the plates moving), CSV at 50 Hz, into a temporary folder.
+fn headless(seconds: f64) -> Result<String, scenario::ScenarioError> {
+    let text = format!(
+        "duration_s = {seconds}\noutput_rate_hz = 50\n[start]\naltitude_m = 10\n\
+         [[event]]\nt_s = 1\nplates = {{ ep1_m = 0.1 }}\n"
+    );
+    let dir = std::env::temp_dir().join(format!("svquad-bench-{}", std::process::id()));
+    let file = dir.join("bench.toml");
+    let write_err = |path: &std::path::Path, source| scenario::ScenarioError::Write {
+        path: path.to_path_buf(),
+        source,
+    };
+    std::fs::create_dir_all(&dir).map_err(|e| write_err(&dir, e))?;
+    std::fs::write(&file, text).map_err(|e| write_err(&file, e))?;
+    let started = Instant::now();
+    let summary = scenario::run_file(&file, &dir.join("out"), None, false);
+    let wall = started.elapsed().as_secs_f64();
+    let _ = std::fs::remove_dir_all(&dir);
+    let summary = summary?;
+    Ok(rtf_line(
+        "headless scenario, CSV at 50 Hz",
+        (seconds * 1000.0) as u64,
+        seconds,
+        wall.max(summary.wall_s),
+    ))
+}
+
+/// `n` complete vehicles stepped together, every telemetry message built and encoded.
+fn fleet(n: usize, seconds: f64) -> String {
+    let home = GeoPoint {
+        lat_deg: 47.397742,
+        lon_deg: 8.545594,
+        alt_amsl_m: 488.0,
+    };
+    let mut nodes: Vec<Node> = (0..n)
+        .map(|i| {
+            let mut node = Node::new(NodeConfig {
+                sysid: (i % 254 + 1) as u8,
+                params: ParamSet::default(),
+                home,
+                home_yaw_rad: 0.0,
+                unix_start_us: 0,
+            });
+            node.add_link();
+            node
+        })
+        .collect();
+    let dt = nodes
+        .first()
+        .map_or(1e-3, |v| v.autopilot().flight().dt_s());
+    let steps = (seconds / dt).round() as u64;
+    let mut bytes = Vec::with_capacity(1 << 20);
+    let mut frames = 0u64;
+    let started = Instant::now();
+    for _ in 0..steps {
+        for node in &mut nodes {
+            node.step();
+            let header = node.header();
+            for q in node.drain() {
+                if let Outgoing::Msg(m) = &q.item {
+                    encode(&mut bytes, header, m);
+                    frames += 1;
+                }
+            }
+            if bytes.len() > (1 << 19) {
+                bytes.clear();
+            }
+        }
+    }
+    let wall = started.elapsed().as_secs_f64();
+    format!(
+        "{:<34} {:>9.2}x real time, {:.0} frames/s of simulation ({:.1} µs per vehicle-step)",
+        format!("{n} vehicles with telemetry"),
+        seconds / wall,
+        frames as f64 / seconds,
+        wall * 1e6 / (steps as f64 * n as f64)
+    )
+}
+
+/// Runs every measurement and returns the report, one figure per line.
+pub fn run(cfg: &BenchConfig) -> Result<String, scenario::ScenarioError> {
+    let mut out = String::new();
+    let _ = writeln!(out, "{}", flight_loop(0, cfg.seconds));
+    let _ = writeln!(out, "{}", flight_loop(1, cfg.seconds));
+    let _ = writeln!(out, "{}", headless(cfg.seconds)?);
+    for &n in &cfg.fleets {
+        let _ = writeln!(out, "{}", fleet(n, cfg.fleet_seconds));
+    }
+    Ok(out)
+}

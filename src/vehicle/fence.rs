@@ -1,0 +1,235 @@
+//! Geofences: inclusion and exclusion circles and polygons, and whether a position is allowed.
+//!
+//! Zones arrive in latitude and longitude and are turned once into the local frame, so the
+//! per-step check is plain plane geometry. PX4's rule: a position is allowed when it is inside
+//! at least one inclusion zone (if there are any) and outside every exclusion zone.
+//! Knows nothing of MAVLink.
+
+use super::geo::{GeoPoint, LocalFrame};
+use nalgebra::{Vector2, Vector3};
+
+/// A zone's shape, in degrees and metres.
+#[derive(Clone, Debug, PartialEq)]
+pub enum ZoneShape {
+    /// A circle.
+    Circle {
+        /// Centre latitude and longitude, degrees.
+        center_deg: (f64, f64),
+        /// Radius, m.
+        radius_m: f64,
+    },
+    /// A polygon (at least three vertices, in order, either direction).
+    Polygon {
+        /// Vertices' latitudes and longitudes, degrees.
+        vertices_deg: Vec<(f64, f64)>,
+    },
+}
+
+/// One geofence zone.
+#[derive(Clone, Debug, PartialEq)]
+pub struct FenceZone {
+    /// Its shape.
+    pub shape: ZoneShape,
+    /// True: the vehicle must stay inside; false: it must stay out.
+    pub inclusion: bool,
+}
+
+/// A zone in the local frame.
+#[derive(Clone, Debug, PartialEq)]
+enum Local {
+    Circle { center: Vector2<f64>, radius_m: f64 },
+    Polygon { vertices: Vec<Vector2<f64>> },
+}
+
+impl Local {
+    fn contains(&self, p: Vector2<f64>) -> bool {
+        match self {
+            Local::Circle { center, radius_m } => (p - center).norm() <= *radius_m,
+            Local::Polygon { vertices } => point_in_polygon(p, vertices),
+        }
+    }
+}
+
+/// A geofence in the local frame.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Fence {
+    zones: Vec<(Local, bool)>,
+}
+
+impl Fence {
+    /// The fence of `zones`, turned into the local frame `frame`.
+    pub fn new(zones: &[FenceZone], frame: &LocalFrame) -> Fence {
+        let ne = |(lat, lon): (f64, f64)| -> Vector2<f64> {
+            let v: Vector3<f64> = frame.to_ned(&GeoPoint {
+                lat_deg: lat,
+                lon_deg: lon,
+                alt_amsl_m: frame.origin.alt_amsl_m,
+            });
+            v.xy()
+        };
+        Fence {
+            zones: zones
+                .iter()
+                .map(|z| {
+                    let local = match &z.shape {
+                        ZoneShape::Circle {
+                            center_deg,
+                            radius_m,
+                        } => Local::Circle {
+                            center: ne(*center_deg),
+                            radius_m: *radius_m,
+                        },
+                        ZoneShape::Polygon { vertices_deg } => Local::Polygon {
+                            vertices: vertices_deg.iter().map(|v| ne(*v)).collect(),
+                        },
+                    };
+                    (local, z.inclusion)
+                })
+                .collect(),
+        }
+    }
+
+    /// True when the fence has no zones (nothing is enforced).
+    pub fn is_empty(&self) -> bool {
+        self.zones.is_empty()
+    }
+
+    /// True when a vehicle at `ne_m` (north, east of the local origin, m) is where the fence
+    /// allows it to be.
+    pub fn allows(&self, ne_m: Vector2<f64>) -> bool {
+        let mut has_inclusion = false;
+        let mut in_inclusion = false;
+        for (zone, inclusion) in &self.zones {
+            let inside = zone.contains(ne_m);
+            if *inclusion {
+                has_inclusion = true;
+                in_inclusion |= inside;
+            } else if inside {
+                return false;
+            }
+        }
+        !has_inclusion || in_inclusion
+    }
+}
+
+/// Even-odd ray casting: true when `p` is inside the polygon `v`.
+fn point_in_polygon(p: Vector2<f64>, v: &[Vector2<f64>]) -> bool {
+    let n = v.len();
+    if n < 3 {
+        return false;
+    }
+    let mut inside = false;
+    let mut j = n - 1;
+    for i in 0..n {
+        let (a, b) = (v[i], v[j]);
+        if (a.y > p.y) != (b.y > p.y) {
+            let x = a.x + (p.y - a.y) * (b.x - a.x) / (b.y - a.y);
+            if p.x < x {
+                inside = !inside;
+            }
+        }
+        j = i;
+    }
+    inside
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn frame() -> LocalFrame {
+        LocalFrame {
+            origin: GeoPoint {
+                lat_deg: 47.397742,
+                lon_deg: 8.545594,
+                alt_amsl_m: 488.0,
+            },
+        }
+    }
+
+    fn deg(f: &LocalFrame, n: f64, e: f64) -> (f64, f64) {
+        let g = f.to_geo(&Vector3::new(n, e, 0.0));
+        (g.lat_deg, g.lon_deg)
+    }
+
+    #[test]
+    fn an_inclusion_circle_allows_inside_and_refuses_outside() {
+        let f = frame();
+        let fence = Fence::new(
+            &[FenceZone {
+                shape: ZoneShape::Circle {
+                    center_deg: deg(&f, 0.0, 0.0),
+                    radius_m: 50.0,
+                },
+                inclusion: true,
+            }],
+            &f,
+        );
+        assert!(fence.allows(Vector2::new(30.0, 30.0)));
+        assert!(!fence.allows(Vector2::new(40.0, 40.0)));
+    }
+
+    #[test]
+    fn an_exclusion_polygon_refuses_inside_and_allows_outside() {
+        let f = frame();
+        let square = vec![
+            deg(&f, 10.0, 10.0),
+            deg(&f, 10.0, 20.0),
+            deg(&f, 20.0, 20.0),
+            deg(&f, 20.0, 10.0),
+        ];
+        let fence = Fence::new(
+            &[FenceZone {
+                shape: ZoneShape::Polygon {
+                    vertices_deg: square,
+                },
+                inclusion: false,
+            }],
+            &f,
+        );
+        assert!(!fence.allows(Vector2::new(15.0, 15.0)));
+        assert!(fence.allows(Vector2::new(5.0, 15.0)));
+        assert!(fence.allows(Vector2::new(25.0, 25.0)));
+    }
+
+    #[test]
+    fn inside_any_inclusion_but_in_an_exclusion_is_refused() {
+        let f = frame();
+        let circle = |n, e, r, inclusion| FenceZone {
+            shape: ZoneShape::Circle {
+                center_deg: deg(&f, n, e),
+                radius_m: r,
+            },
+            inclusion,
+        };
+        let fence = Fence::new(
+            &[
+                circle(0.0, 0.0, 20.0, true),
+                circle(100.0, 0.0, 20.0, true),
+                circle(100.0, 0.0, 5.0, false),
+            ],
+            &f,
+        );
+        assert!(fence.allows(Vector2::new(0.0, 10.0)));
+        assert!(fence.allows(Vector2::new(110.0, 0.0)));
+        assert!(!fence.allows(Vector2::new(100.0, 1.0)));
+        assert!(!fence.allows(Vector2::new(50.0, 0.0)));
+        assert!(Fence::default().allows(Vector2::new(1e6, 1e6)));
+    }
+
+    #[test]
+    fn a_concave_polygon_is_handled() {
+        // An L shape: the notch at the top right is outside.
+        let v = [
+            Vector2::new(0.0, 0.0),
+            Vector2::new(0.0, 20.0),
+            Vector2::new(10.0, 20.0),
+            Vector2::new(10.0, 10.0),
+            Vector2::new(20.0, 10.0),
+            Vector2::new(20.0, 0.0),
+        ];
+        assert!(point_in_polygon(Vector2::new(5.0, 15.0), &v));
+        assert!(point_in_polygon(Vector2::new(15.0, 5.0), &v));
+        assert!(!point_in_polygon(Vector2::new(15.0, 15.0), &v));
+    }
+}

@@ -1,0 +1,1237 @@
+//! Missions as the autopilot flies them: items in domain terms, the validated plan, and the
+//! executor that turns the current item into guidance one fixed step at a time.
+//!
+//! Knows nothing of MAVLink (wire numbers are converted in `mavlink::mission`) and reads no
+//! clock: hold times advance by the `dt_s` the autopilot passes in, so a speed-up changes
+//! nothing. Positions are resolved against the local frame and home when an item starts.
+
+use super::geo::{GeoPoint, LocalFrame};
+use crate::control::PlateMode;
+use nalgebra::{Vector2, Vector3};
+
+/// Most items a plan (mission, fence or rally) may hold.
+pub const MAX_ITEMS: usize = 1000;
+/// Vertical acceptance of a position item, m (PX4's NAV_MC_ALT_RAD).
+pub const ALT_ACCEPT_M: f64 = 0.8;
+/// Items that take no flight time (DO items, jumps) run back to back within one step; more
+/// than this many in a row means the plan loops without ever flying anywhere.
+const MAX_INSTANT_ITEMS: usize = 4 * MAX_ITEMS;
+
+/// What an item's altitude is measured from.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum AltRef {
+    /// Above mean sea level.
+    Amsl,
+    /// Above home.
+    Home,
+}
+
+/// Where a mission item is, in the frame it was given in.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum ItemPosition {
+    /// Latitude and longitude with an altitude.
+    Global {
+        /// Latitude and longitude, degrees (None: where the vehicle is when the item starts).
+        lat_lon_deg: Option<(f64, f64)>,
+        /// Altitude, m (None: the altitude the vehicle has when the item starts).
+        alt_m: Option<f64>,
+        /// What the altitude is measured from.
+        alt_ref: AltRef,
+    },
+    /// Metres north, east and down of the local origin (where the vehicle booted).
+    Local {
+        /// North, m.
+        north_m: f64,
+        /// East, m.
+        east_m: f64,
+        /// Down, m (None: keep the altitude).
+        down_m: Option<f64>,
+    },
+}
+
+impl ItemPosition {
+    /// True when the item names a horizontal position (rather than "where the vehicle is").
+    pub fn has_horizontal(&self) -> bool {
+        match self {
+            ItemPosition::Global { lat_lon_deg, .. } => lat_lon_deg.is_some(),
+            ItemPosition::Local { .. } => true,
+        }
+    }
+}
+
+/// How DO_CHANGE_SPEED changes the cruise speed.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum SpeedChange {
+    /// Cruise at this ground speed, m/s.
+    To(f64),
+    /// Back to the default cruise speed.
+    Default,
+    /// Leave the speed as it is.
+    Keep,
+}
+
+/// One mission item.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum MissionItem {
+    /// Fly to a point, then hold there for `hold_s`.
+    Waypoint {
+        /// Where.
+        at: ItemPosition,
+        /// Time to hold once there, s.
+        hold_s: f64,
+        /// Horizontal acceptance radius, m (None: NAV_ACC_RAD).
+        accept_radius_m: Option<f64>,
+        /// Heading, rad (None: keep).
+        yaw_rad: Option<f64>,
+    },
+    /// Climb to an altitude where the vehicle is (from the ground, or in the air).
+    Takeoff {
+        /// The altitude (its horizontal position is not flown to; None alt: MIS_TAKEOFF_ALT).
+        at: ItemPosition,
+        /// Heading, rad (None: keep).
+        yaw_rad: Option<f64>,
+    },
+    /// Fly to a point (if given) and land there.
+    Land {
+        /// Where (None lat/lon: here).
+        at: ItemPosition,
+        /// Heading, rad (None: keep).
+        yaw_rad: Option<f64>,
+    },
+    /// Leave the mission for the return mode (RTL).
+    ReturnToLaunch,
+    /// Fly to a point and hold there for a time.
+    LoiterTime {
+        /// Where.
+        at: ItemPosition,
+        /// Time to hold, s.
+        time_s: f64,
+    },
+    /// Fly to a point and hold there until told otherwise.
+    LoiterUnlimited {
+        /// Where.
+        at: ItemPosition,
+        /// Heading, rad (None: keep).
+        yaw_rad: Option<f64>,
+    },
+    /// Change the cruise speed for the rest of the mission.
+    ChangeSpeed(SpeedChange),
+    /// Continue at item `target`, `repeat` times (negative: forever), then go on.
+    Jump {
+        /// Index of the item to continue at.
+        target: u16,
+        /// How many times to jump (negative: forever).
+        repeat: i32,
+    },
+    /// Hold where the vehicle is for a time.
+    Delay {
+        /// Time to hold, s.
+        time_s: f64,
+    },
+    /// Move the plates or change their mode.
+    SetPlates {
+        /// EP1 setpoint, m (None: keep).
+        ep1_m: Option<f64>,
+        /// EP2 setpoint, m (None: keep).
+        ep2_m: Option<f64>,
+        /// Plate mode (None: keep).
+        mode: Option<PlateMode>,
+    },
+}
+
+impl MissionItem {
+    /// True for the items that fly somewhere or take time (PX4's navigation items).
+    pub fn is_nav(&self) -> bool {
+        !matches!(
+            self,
+            MissionItem::ChangeSpeed(_) | MissionItem::Jump { .. } | MissionItem::SetPlates { .. }
+        )
+    }
+}
+
+/// Why a list of items is not a mission.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum MissionError {
+    /// More items than the vehicle stores.
+    #[error("{0} items, at most {MAX_ITEMS} fit")]
+    TooMany(usize),
+    /// A jump leads past the last item.
+    #[error("item {seq}: DO_JUMP to item {target}, past the last item")]
+    JumpTarget {
+        /// The jump's index.
+        seq: usize,
+        /// Where it leads.
+        target: u16,
+    },
+}
+
+/// A validated mission: items in order, the first at index 0 (PX4: no home item).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Mission {
+    items: Vec<MissionItem>,
+}
+
+impl Mission {
+    /// Checks `items` (count, jump targets) and makes them a mission.
+    pub fn new(items: Vec<MissionItem>) -> Result<Mission, MissionError> {
+        if items.len() > MAX_ITEMS {
+            return Err(MissionError::TooMany(items.len()));
+        }
+        for (seq, item) in items.iter().enumerate() {
+            if let MissionItem::Jump { target, .. } = item
+                && usize::from(*target) >= items.len()
+            {
+                return Err(MissionError::JumpTarget {
+                    seq,
+                    target: *target,
+                });
+            }
+        }
+        Ok(Mission { items })
+    }
+
+    /// The items.
+    pub fn items(&self) -> &[MissionItem] {
+        &self.items
+    }
+
+    /// Number of items.
+    pub fn len(&self) -> usize {
+        self.items.len()
+    }
+
+    /// True when there is nothing to fly.
+    pub fn is_empty(&self) -> bool {
+        self.items.is_empty()
+    }
+}
+
+/// A rally (safe) point. Stored; RTL returns home and does not use them.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RallyPoint {
+    /// Latitude, degrees.
+    pub lat_deg: f64,
+    /// Longitude, degrees.
+    pub lon_deg: f64,
+    /// Altitude, m.
+    pub alt_m: f64,
+    /// What the altitude is measured from.
+    pub alt_ref: AltRef,
+}
+
+/// How far a mission has got, independent of the flight mode.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Progress {
+    /// No mission stored.
+    #[default]
+    NoMission,
+    /// Stored, never flown (or rewound).
+    NotStarted,
+    /// Flown at least one step and not finished (active in AUTO.MISSION, paused otherwise).
+    Started,
+    /// The last item is done (or the mission handed over to RTL).
+    Complete,
+}
+
+/// What the vehicle is and where, as the executor needs it each step.
+#[derive(Clone, Copy, Debug)]
+pub struct Situation {
+    /// Position NED, m.
+    pub pos_ned: Vector3<f64>,
+    /// Heading, rad.
+    pub yaw_rad: f64,
+    /// True when on the ground.
+    pub landed: bool,
+    /// The local frame.
+    pub frame: LocalFrame,
+    /// Home (relative altitudes refer to it).
+    pub home: GeoPoint,
+    /// Default acceptance radius, m (NAV_ACC_RAD).
+    pub nav_acc_rad_m: f64,
+    /// Takeoff altitude above home when an item gives none, m (MIS_TAKEOFF_ALT).
+    pub takeoff_alt_m: f64,
+    /// Cruise speed when the mission has not changed it, m/s.
+    pub cruise_mps: f64,
+    /// The step, s.
+    pub dt_s: f64,
+}
+
+/// What the executor wants the vehicle to do this step.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Guidance {
+    /// Fly to a point at a horizontal speed.
+    Fly {
+        /// Target NED, m.
+        pos_ned: Vector3<f64>,
+        /// Heading, rad.
+        yaw_rad: f64,
+        /// Horizontal speed limit, m/s.
+        speed_mps: f64,
+    },
+    /// Climb to a point at the takeoff climb rate.
+    Climb {
+        /// Target NED, m.
+        pos_ned: Vector3<f64>,
+        /// Heading, rad.
+        yaw_rad: f64,
+    },
+    /// Descend and land over a point.
+    Land {
+        /// North, east, m.
+        ne_m: Vector2<f64>,
+        /// Heading, rad.
+        yaw_rad: f64,
+    },
+    /// Hold a point.
+    Hold {
+        /// Target NED, m.
+        pos_ned: Vector3<f64>,
+        /// Heading, rad.
+        yaw_rad: f64,
+    },
+    /// Hand over to the return mode.
+    ReturnToLaunch,
+}
+
+/// Something the mission did that the autopilot acts on or reports.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Effect {
+    /// Item `seq` was reached (a position) or done (an action).
+    Reached(u16),
+    /// Apply a plate setpoint.
+    SetPlates {
+        /// EP1 setpoint, m (None: keep).
+        ep1_m: Option<f64>,
+        /// EP2 setpoint, m (None: keep).
+        ep2_m: Option<f64>,
+        /// Plate mode (None: keep).
+        mode: Option<PlateMode>,
+    },
+    /// Tell the user.
+    Warn(String),
+}
+
+/// Where the current item has got.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+enum Phase {
+    /// Nothing resolved yet.
+    #[default]
+    Start,
+    /// Flying to the item's position.
+    Going { target: Vector3<f64> },
+    /// At the position, waiting.
+    Holding {
+        target: Vector3<f64>,
+        remaining_s: f64,
+    },
+    /// Climbing to the takeoff altitude.
+    Climbing { target: Vector3<f64> },
+    /// Descending to land.
+    Descending { ne: Vector2<f64> },
+    /// At the position for good (unlimited loiter).
+    Staying { target: Vector3<f64> },
+}
+
+/// What one item did this step.
+enum Step {
+    /// Keep flying this item.
+    Stay(Guidance),
+    /// Go on with the next item.
+    Next,
+    /// Continue at this item (a jump).
+    JumpTo(usize),
+    /// Hand over to RTL; the mission is complete.
+    Handover,
+}
+
+/// Flies a mission: the current item, its phase, jump counters and the mission's speed.
+#[derive(Clone, Debug, Default)]
+pub struct Executor {
+    mission: Mission,
+    current: usize,
+    phase: Phase,
+    reached_current: bool,
+    jumps_done: Vec<u32>,
+    speed_mps: Option<f64>,
+    yaw_rad: Option<f64>,
+    progress: Progress,
+    hold_at: Option<Vector3<f64>>,
+    effects: Vec<Effect>,
+}
+
+impl Executor {
+    /// An executor for `mission`, starting at item `current` (0 if out of range).
+    pub fn new(mission: Mission, current: u16) -> Executor {
+        let n = mission.len();
+        let current = usize::from(current);
+        Executor {
+            current: if current < n { current } else { 0 },
+            jumps_done: vec![0; n],
+            progress: if n == 0 {
+                Progress::NoMission
+            } else {
+                Progress::NotStarted
+            },
+            mission,
+            ..Executor::default()
+        }
+    }
+
+    /// The mission.
+    pub fn mission(&self) -> &Mission {
+        &self.mission
+    }
+
+    /// Index of the current item (0 with no mission).
+    pub fn current(&self) -> u16 {
+        self.current as u16
+    }
+
+    /// How far the mission has got.
+    pub fn progress(&self) -> Progress {
+        self.progress
+    }
+
+    /// The cruise speed the mission set, m/s (None: the default).
+    pub fn speed_mps(&self) -> Option<f64> {
+        self.speed_mps
+    }
+
+    /// Sets the cruise speed (a DO_CHANGE_SPEED command during the mission).
+    pub fn set_speed(&mut self, speed_mps: Option<f64>) {
+        self.speed_mps = speed_mps;
+    }
+
+    /// Makes item `seq` the current one; it starts afresh. A complete mission resumes there.
+    pub fn set_current(&mut self, seq: u16) -> Result<(), String> {
+        let seq = usize::from(seq);
+        if seq >= self.mission.len() {
+            return Err(format!(
+                "item {seq} does not exist (the mission has {})",
+                self.mission.len()
+            ));
+        }
+        self.current = seq;
+        self.restart_item();
+        if self.progress == Progress::Complete {
+            self.progress = Progress::Started;
+        }
+        Ok(())
+    }
+
+    /// Forgets how often each jump has been taken.
+    pub fn reset_jumps(&mut self) {
+        self.jumps_done.iter_mut().for_each(|j| *j = 0);
+    }
+
+    /// Back to the first item, as if never flown (after landing at the end of a mission).
+    pub fn rewind(&mut self) {
+        if self.mission.is_empty() {
+            return;
+        }
+        self.current = 0;
+        self.restart_item();
+        self.reset_jumps();
+        self.speed_mps = None;
+        self.progress = Progress::NotStarted;
+    }
+
+    /// Forgets where the current item had got, so that it is flown again from the vehicle's
+    /// position (its hold time restarts); an item reached once is not reported again.
+    pub fn resume(&mut self) {
+        if !matches!(self.phase, Phase::Staying { .. }) {
+            self.phase = Phase::Start;
+        }
+        self.hold_at = None;
+    }
+
+    fn restart_item(&mut self) {
+        self.phase = Phase::Start;
+        self.reached_current = false;
+        self.hold_at = None;
+    }
+
+    /// The first navigation item from the current one on, looking through DO items and jumps.
+    fn first_nav(&self) -> Option<&MissionItem> {
+        let items = self.mission.items();
+        let mut seq = self.current;
+        for _ in 0..=items.len() {
+            match items.get(seq)? {
+                MissionItem::Jump { target, repeat } if *repeat != 0 => {
+                    seq = usize::from(*target);
+                }
+                item if !item.is_nav() => seq += 1,
+                item => return Some(item),
+            }
+        }
+        None
+    }
+
+    /// True when the mission can be started on the ground: it has something left to fly. As
+    /// PX4 (MIS_TKO_LAND_REQ = 0), a first item that is not a takeoff is preceded by a climb
+    /// where the vehicle is, to the item's altitude but at least MIS_TAKEOFF_ALT.
+    pub fn can_start_on_ground(&self) -> bool {
+        !matches!(self.progress, Progress::NoMission | Progress::Complete)
+            && self.first_nav().is_some()
+    }
+
+    /// True when the mission, from its current item on, starts with a takeoff item.
+    pub fn starts_with_takeoff(&self) -> bool {
+        matches!(self.first_nav(), Some(MissionItem::Takeoff { .. }))
+    }
+
+    /// Takes what the mission did since the last call.
+    pub fn take_effects(&mut self) -> Vec<Effect> {
+        std::mem::take(&mut self.effects)
+    }
+
+    /// Advances the mission by one step and says what the vehicle should do.
+    pub fn update(&mut self, s: &Situation) -> Guidance {
+        let yaw = *self.yaw_rad.get_or_insert(s.yaw_rad);
+        if self.mission.is_empty() {
+            let at = *self.hold_at.get_or_insert(s.pos_ned);
+            return Guidance::Hold {
+                pos_ned: at,
+                yaw_rad: yaw,
+            };
+        }
+        if self.progress == Progress::NotStarted {
+            self.progress = Progress::Started;
+        }
+        for _ in 0..MAX_INSTANT_ITEMS {
+            if self.progress == Progress::Complete {
+                let at = *self.hold_at.get_or_insert(s.pos_ned);
+                return Guidance::Hold {
+                    pos_ned: at,
+                    yaw_rad: self.yaw_rad.unwrap_or(yaw),
+                };
+            }
+            match self.step_item(s) {
+                Step::Stay(g) => {
+                    self.hold_at = match g {
+                        Guidance::Fly { pos_ned, .. }
+                        | Guidance::Climb { pos_ned, .. }
+                        | Guidance::Hold { pos_ned, .. } => Some(pos_ned),
+                        Guidance::Land { .. } | Guidance::ReturnToLaunch => None,
+                    };
+                    return g;
+                }
+                Step::Next => self.advance(),
+                Step::JumpTo(seq) => {
+                    self.current = seq;
+                    self.restart_item();
+                }
+                Step::Handover => {
+                    self.progress = Progress::Complete;
+                    return Guidance::ReturnToLaunch;
+                }
+            }
+        }
+        self.effects.push(Effect::Warn(
+            "Mission stopped: it jumps around without flying anywhere".into(),
+        ));
+        self.progress = Progress::Complete;
+        Guidance::Hold {
+            pos_ned: s.pos_ned,
+            yaw_rad: yaw,
+        }
+    }
+
+    fn advance(&mut self) {
+        if self.current + 1 >= self.mission.len() {
+            self.progress = Progress::Complete;
+            self.phase = Phase::Start;
+        } else {
+            self.current += 1;
+            self.restart_item();
+        }
+    }
+
+    fn reach(&mut self) {
+        if !self.reached_current {
+            self.reached_current = true;
+            self.effects.push(Effect::Reached(self.current as u16));
+        }
+    }
+
+    fn heading(&mut self, yaw: Option<f64>, s: &Situation) -> f64 {
+        if let Some(y) = yaw {
+            self.yaw_rad = Some(y);
+        }
+        self.yaw_rad.unwrap_or(s.yaw_rad)
+    }
+
+    fn cruise(&self, s: &Situation) -> f64 {
+        self.speed_mps.unwrap_or(s.cruise_mps)
+    }
+
+    /// Flies to `at`, reaching it within `radius`; then holds `hold_s` (None: for good).
+    fn go_and_hold(
+        &mut self,
+        s: &Situation,
+        at: &ItemPosition,
+        radius: f64,
+        hold_s: Option<f64>,
+        yaw: Option<f64>,
+    ) -> Step {
+        let yaw = self.heading(yaw, s);
+        if self.phase == Phase::Start {
+            let target = resolve(at, s);
+            self.phase = if s.landed {
+                // On the ground: climb where the vehicle is first (PX4's implicit takeoff).
+                let at_least = s.frame.to_ned(&s.home).z - s.takeoff_alt_m;
+                Phase::Climbing {
+                    target: Vector3::new(s.pos_ned.x, s.pos_ned.y, target.z.min(at_least)),
+                }
+            } else {
+                Phase::Going { target }
+            };
+        }
+        if let Phase::Climbing { target } = self.phase {
+            if s.landed || (s.pos_ned.z - target.z).abs() > ALT_ACCEPT_M {
+                return Step::Stay(Guidance::Climb {
+                    pos_ned: target,
+                    yaw_rad: yaw,
+                });
+            }
+            self.phase = Phase::Going {
+                target: resolve(at, s),
+            };
+        }
+        match self.phase {
+            Phase::Going { target } => {
+                if within(s.pos_ned, target, radius) {
+                    self.reach();
+                    self.phase = match hold_s {
+                        Some(t) if t <= 0.0 => return Step::Next,
+                        Some(t) => Phase::Holding {
+                            target,
+                            remaining_s: t,
+                        },
+                        None => Phase::Staying { target },
+                    };
+                    return Step::Stay(Guidance::Hold {
+                        pos_ned: target,
+                        yaw_rad: yaw,
+                    });
+                }
+                Step::Stay(Guidance::Fly {
+                    pos_ned: target,
+                    yaw_rad: yaw,
+                    speed_mps: self.cruise(s),
+                })
+            }
+            Phase::Holding {
+                target,
+                remaining_s,
+            } => {
+                let left = remaining_s - s.dt_s;
+                if left <= 0.0 {
+                    return Step::Next;
+                }
+                self.phase = Phase::Holding {
+                    target,
+                    remaining_s: left,
+                };
+                Step::Stay(Guidance::Hold {
+                    pos_ned: target,
+                    yaw_rad: yaw,
+                })
+            }
+            Phase::Staying { target } => Step::Stay(Guidance::Hold {
+                pos_ned: target,
+                yaw_rad: yaw,
+            }),
+            _ => Step::Next,
+        }
+    }
+
+    fn step_item(&mut self, s: &Situation) -> Step {
+        let item = self.mission.items()[self.current];
+        match item {
+            MissionItem::Waypoint {
+                at,
+                hold_s,
+                accept_radius_m,
+                yaw_rad,
+            } => {
+                let r = accept_radius_m.unwrap_or(s.nav_acc_rad_m);
+                self.go_and_hold(s, &at, r, Some(hold_s), yaw_rad)
+            }
+            MissionItem::LoiterTime { at, time_s } => {
+                self.go_and_hold(s, &at, s.nav_acc_rad_m, Some(time_s), None)
+            }
+            MissionItem::LoiterUnlimited { at, yaw_rad } => {
+                self.go_and_hold(s, &at, s.nav_acc_rad_m, None, yaw_rad)
+            }
+            MissionItem::Takeoff { at, yaw_rad } => {
+                let yaw = self.heading(yaw_rad, s);
+                if self.phase == Phase::Start {
+                    let target = takeoff_target(&at, s);
+                    if !s.landed && s.pos_ned.z <= target.z + ALT_ACCEPT_M {
+                        // Already that high: nothing to climb.
+                        self.reach();
+                        return Step::Next;
+                    }
+                    self.phase = Phase::Climbing { target };
+                }
+                let Phase::Climbing { target } = self.phase else {
+                    return Step::Next;
+                };
+                if !s.landed && (s.pos_ned.z - target.z).abs() <= ALT_ACCEPT_M {
+                    self.reach();
+                    return Step::Next;
+                }
+                Step::Stay(Guidance::Climb {
+                    pos_ned: target,
+                    yaw_rad: yaw,
+                })
+            }
+            MissionItem::Land { at, yaw_rad } => {
+                let yaw = self.heading(yaw_rad, s);
+                if self.phase == Phase::Start {
+                    self.phase = if at.has_horizontal() && !s.landed {
+                        let mut target = resolve(&at, s);
+                        target.z = s.pos_ned.z;
+                        Phase::Going { target }
+                    } else {
+                        Phase::Descending { ne: s.pos_ned.xy() }
+                    };
+                }
+                match self.phase {
+                    Phase::Going { target } => {
+                        if (s.pos_ned.xy() - target.xy()).norm() <= s.nav_acc_rad_m {
+                            self.phase = Phase::Descending { ne: target.xy() };
+                        }
+                        Step::Stay(Guidance::Fly {
+                            pos_ned: target,
+                            yaw_rad: yaw,
+                            speed_mps: self.cruise(s),
+                        })
+                    }
+                    Phase::Descending { ne } => {
+                        if s.landed {
+                            self.reach();
+                            return Step::Next;
+                        }
+                        Step::Stay(Guidance::Land {
+                            ne_m: ne,
+                            yaw_rad: yaw,
+                        })
+                    }
+                    _ => Step::Next,
+                }
+            }
+            MissionItem::ReturnToLaunch => {
+                self.reach();
+                Step::Handover
+            }
+            MissionItem::Delay { time_s } => {
+                let yaw = self.heading(None, s);
+                let (target, remaining) = match self.phase {
+                    Phase::Holding {
+                        target,
+                        remaining_s,
+                    } => (target, remaining_s - s.dt_s),
+                    _ => (self.hold_at.unwrap_or(s.pos_ned), time_s),
+                };
+                if remaining <= 0.0 {
+                    self.reach();
+                    return Step::Next;
+                }
+                self.phase = Phase::Holding {
+                    target,
+                    remaining_s: remaining,
+                };
+                Step::Stay(Guidance::Hold {
+                    pos_ned: target,
+                    yaw_rad: yaw,
+                })
+            }
+            MissionItem::ChangeSpeed(change) => {
+                match change {
+                    SpeedChange::To(v) => self.speed_mps = Some(v),
+                    SpeedChange::Default => self.speed_mps = None,
+                    SpeedChange::Keep => {}
+                }
+                self.reach();
+                Step::Next
+            }
+            MissionItem::SetPlates { ep1_m, ep2_m, mode } => {
+                self.effects.push(Effect::SetPlates { ep1_m, ep2_m, mode });
+                self.reach();
+                Step::Next
+            }
+            MissionItem::Jump { target, repeat } => {
+                let done = &mut self.jumps_done[self.current];
+                if repeat < 0 || i64::from(*done) < i64::from(repeat) {
+                    *done = done.saturating_add(1);
+                    Step::JumpTo(usize::from(target))
+                } else {
+                    Step::Next
+                }
+            }
+        }
+    }
+}
+
+/// True when `pos` is within `radius` of `target` horizontally and within the vertical
+/// acceptance.
+fn within(pos: Vector3<f64>, target: Vector3<f64>, radius: f64) -> bool {
+    (pos.xy() - target.xy()).norm() <= radius && (pos.z - target.z).abs() <= ALT_ACCEPT_M
+}
+
+/// The NED point an item names; what it leaves open is where the vehicle is.
+pub fn resolve(at: &ItemPosition, s: &Situation) -> Vector3<f64> {
+    match *at {
+        ItemPosition::Global {
+            lat_lon_deg,
+            alt_m,
+            alt_ref,
+        } => {
+            let here = s.frame.to_geo(&s.pos_ned);
+            let (lat, lon) = lat_lon_deg.unwrap_or((here.lat_deg, here.lon_deg));
+            let alt_amsl = match (alt_m, alt_ref) {
+                (Some(a), AltRef::Amsl) => a,
+                (Some(a), AltRef::Home) => s.home.alt_amsl_m + a,
+                (None, _) => here.alt_amsl_m,
+            };
+            s.frame.to_ned(&GeoPoint {
+                lat_deg: lat,
+                lon_deg: lon,
+                alt_amsl_m: alt_amsl,
+            })
+        }
+        ItemPosition::Local {
+            north_m,
+            east_m,
+            down_m,
+        } => Vector3::new(north_m, east_m, down_m.unwrap_or(s.pos_ned.z)),
+    }
+}
+
+/// A takeoff climbs where the vehicle is, to the item's altitude, or MIS_TAKEOFF_ALT above
+/// home when the item gives none (or one at or below home).
+fn takeoff_target(at: &ItemPosition, s: &Situation) -> Vector3<f64> {
+    let home_down = s.frame.to_ned(&s.home).z;
+    let default = home_down - s.takeoff_alt_m;
+    let down = match *at {
+        ItemPosition::Global {
+            alt_m: Some(a),
+            alt_ref,
+            ..
+        } => {
+            let amsl = match alt_ref {
+                AltRef::Amsl => a,
+                AltRef::Home => s.home.alt_amsl_m + a,
+            };
+            s.frame.origin.alt_amsl_m - amsl
+        }
+        ItemPosition::Local {
+            down_m: Some(d), ..
+        } => d,
+        _ => default,
+    };
+    let down = if down < home_down { down } else { default };
+    Vector3::new(s.pos_ned.x, s.pos_ned.y, down)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn zurich() -> GeoPoint {
+        GeoPoint {
+            lat_deg: 47.397742,
+            lon_deg: 8.545594,
+            alt_amsl_m: 488.0,
+        }
+    }
+
+    /// A point-mass vehicle that moves toward the guidance at its speed: enough to test the
+    /// executor's logic without the plant.
+    struct Toy {
+        pos: Vector3<f64>,
+        landed: bool,
+        rtl: bool,
+        time_s: f64,
+    }
+
+    const DT: f64 = 0.01;
+
+    impl Toy {
+        fn new() -> Toy {
+            Toy {
+                pos: Vector3::zeros(),
+                landed: true,
+                rtl: false,
+                time_s: 0.0,
+            }
+        }
+
+        fn situation(&self) -> Situation {
+            Situation {
+                pos_ned: self.pos,
+                yaw_rad: 0.0,
+                landed: self.landed,
+                frame: LocalFrame { origin: zurich() },
+                home: zurich(),
+                nav_acc_rad_m: 2.0,
+                takeoff_alt_m: 2.5,
+                cruise_mps: 5.0,
+                dt_s: DT,
+            }
+        }
+
+        fn toward(&mut self, target: Vector3<f64>, speed: f64) {
+            let d = target - self.pos;
+            let step = speed * DT;
+            self.pos += if d.norm() <= step {
+                d
+            } else {
+                d * (step / d.norm())
+            };
+        }
+
+        fn step(&mut self, ex: &mut Executor) -> Guidance {
+            let g = ex.update(&self.situation());
+            match g {
+                Guidance::Fly {
+                    pos_ned, speed_mps, ..
+                } => self.toward(pos_ned, speed_mps),
+                Guidance::Climb { pos_ned, .. } => {
+                    self.landed = false;
+                    self.toward(pos_ned, 1.5)
+                }
+                Guidance::Hold { pos_ned, .. } => self.toward(pos_ned, 1.0),
+                Guidance::Land { ne_m, .. } => {
+                    let target = Vector3::new(ne_m.x, ne_m.y, 0.0);
+                    self.toward(target, 1.0);
+                    if self.pos.z >= -1e-9 {
+                        self.landed = true;
+                    }
+                }
+                Guidance::ReturnToLaunch => self.rtl = true,
+            }
+            self.time_s += DT;
+            g
+        }
+
+        /// Runs until the mission completes (or `limit_s`); returns every effect in order.
+        fn fly(&mut self, ex: &mut Executor, limit_s: f64) -> Vec<Effect> {
+            let mut effects = Vec::new();
+            while self.time_s < limit_s && ex.progress() != Progress::Complete {
+                self.step(ex);
+                effects.extend(ex.take_effects());
+            }
+            effects
+        }
+    }
+
+    fn local(n: f64, e: f64, d: f64) -> ItemPosition {
+        ItemPosition::Local {
+            north_m: n,
+            east_m: e,
+            down_m: Some(d),
+        }
+    }
+
+    fn wp(n: f64, e: f64, d: f64) -> MissionItem {
+        MissionItem::Waypoint {
+            at: local(n, e, d),
+            hold_s: 0.0,
+            accept_radius_m: None,
+            yaw_rad: None,
+        }
+    }
+
+    fn takeoff(alt: f64) -> MissionItem {
+        MissionItem::Takeoff {
+            at: ItemPosition::Global {
+                lat_lon_deg: None,
+                alt_m: Some(alt),
+                alt_ref: AltRef::Home,
+            },
+            yaw_rad: None,
+        }
+    }
+
+    fn land_here() -> MissionItem {
+        MissionItem::Land {
+            at: ItemPosition::Global {
+                lat_lon_deg: None,
+                alt_m: None,
+                alt_ref: AltRef::Home,
+            },
+            yaw_rad: None,
+        }
+    }
+
+    fn reached(effects: &[Effect]) -> Vec<u16> {
+        effects
+            .iter()
+            .filter_map(|e| match e {
+                Effect::Reached(s) => Some(*s),
+                _ => None,
+            })
+            .collect()
+    }
+
+    fn executor(items: Vec<MissionItem>) -> Executor {
+        Executor::new(Mission::new(items).unwrap(), 0)
+    }
+
+    #[test]
+    fn takeoff_square_land_reaches_every_item_in_order_and_lands() {
+        let mut ex = executor(vec![
+            takeoff(10.0),
+            wp(20.0, 0.0, -10.0),
+            wp(20.0, 20.0, -10.0),
+            wp(0.0, 20.0, -10.0),
+            wp(0.0, 0.0, -10.0),
+            land_here(),
+        ]);
+        assert!(ex.can_start_on_ground());
+        let mut toy = Toy::new();
+        let effects = toy.fly(&mut ex, 200.0);
+        assert_eq!(reached(&effects), vec![0, 1, 2, 3, 4, 5]);
+        assert_eq!(ex.progress(), Progress::Complete);
+        assert!(toy.landed);
+        assert!(toy.pos.xy().norm() < 2.0, "{:?}", toy.pos);
+    }
+
+    #[test]
+    fn a_waypoint_is_reached_within_its_own_radius_and_held_for_its_hold_time() {
+        let mut ex = executor(vec![
+            MissionItem::Waypoint {
+                at: local(30.0, 0.0, 0.0),
+                hold_s: 3.0,
+                accept_radius_m: Some(0.5),
+                yaw_rad: None,
+            },
+            wp(30.0, 10.0, 0.0),
+        ]);
+        let mut toy = Toy::new();
+        toy.landed = false;
+        let mut reached_at = None;
+        let mut left_at = None;
+        while toy.time_s < 100.0 && ex.progress() != Progress::Complete {
+            toy.step(&mut ex);
+            for e in ex.take_effects() {
+                if e == Effect::Reached(0) {
+                    reached_at = Some((toy.time_s, toy.pos));
+                }
+            }
+            if reached_at.is_some() && left_at.is_none() && ex.current() == 1 {
+                left_at = Some(toy.time_s);
+            }
+        }
+        let (t0, p0) = reached_at.expect("waypoint 0 reached");
+        assert!((p0.xy() - Vector2::new(30.0, 0.0)).norm() <= 0.5 + 1e-9);
+        let held = left_at.expect("went on") - t0;
+        assert!((held - 3.0).abs() < 2.0 * DT, "held {held} s");
+    }
+
+    #[test]
+    fn do_jump_repeats_its_target_the_given_number_of_times() {
+        let mut ex = executor(vec![
+            wp(5.0, 0.0, 0.0),
+            wp(0.0, 0.0, 0.0),
+            MissionItem::Jump {
+                target: 0,
+                repeat: 2,
+            },
+            wp(0.0, 5.0, 0.0),
+        ]);
+        let mut toy = Toy::new();
+        toy.landed = false;
+        let effects = toy.fly(&mut ex, 100.0);
+        assert_eq!(reached(&effects), vec![0, 1, 0, 1, 0, 1, 3]);
+    }
+
+    #[test]
+    fn a_jump_loop_without_flight_stops_the_mission_with_a_warning() {
+        let mut ex = executor(vec![
+            MissionItem::ChangeSpeed(SpeedChange::Keep),
+            MissionItem::Jump {
+                target: 0,
+                repeat: -1,
+            },
+        ]);
+        let mut toy = Toy::new();
+        toy.landed = false;
+        let effects = toy.fly(&mut ex, 1.0);
+        assert_eq!(ex.progress(), Progress::Complete);
+        assert!(effects.iter().any(|e| matches!(e, Effect::Warn(_))));
+    }
+
+    #[test]
+    fn do_items_act_at_once_and_change_speed_sets_the_cruise_speed() {
+        let mut ex = executor(vec![
+            takeoff(5.0),
+            MissionItem::ChangeSpeed(SpeedChange::To(11.0)),
+            MissionItem::SetPlates {
+                ep1_m: Some(0.1),
+                ep2_m: None,
+                mode: Some(PlateMode::Assist),
+            },
+            wp(100.0, 0.0, -5.0),
+        ]);
+        let mut toy = Toy::new();
+        let mut seen_speed = None;
+        let mut effects = Vec::new();
+        while toy.time_s < 100.0 && ex.progress() != Progress::Complete {
+            if let Guidance::Fly { speed_mps, .. } = toy.step(&mut ex) {
+                seen_speed = Some(speed_mps);
+            }
+            effects.extend(ex.take_effects());
+        }
+        assert_eq!(seen_speed, Some(11.0));
+        assert_eq!(reached(&effects), vec![0, 1, 2, 3]);
+        assert!(effects.contains(&Effect::SetPlates {
+            ep1_m: Some(0.1),
+            ep2_m: None,
+            mode: Some(PlateMode::Assist)
+        }));
+    }
+
+    #[test]
+    fn rtl_item_hands_over_and_completes_the_mission() {
+        let mut ex = executor(vec![takeoff(5.0), MissionItem::ReturnToLaunch]);
+        let mut toy = Toy::new();
+        let effects = toy.fly(&mut ex, 60.0);
+        assert!(toy.rtl);
+        assert_eq!(reached(&effects), vec![0, 1]);
+        assert_eq!(ex.progress(), Progress::Complete);
+    }
+
+    #[test]
+    fn a_mission_starting_with_a_waypoint_climbs_first_from_the_ground() {
+        let mut ex = executor(vec![wp(10.0, 0.0, -1.0), land_here()]);
+        assert!(ex.can_start_on_ground() && !ex.starts_with_takeoff());
+        let mut toy = Toy::new();
+        let mut rose_before_leaving = false;
+        let mut effects = Vec::new();
+        while toy.time_s < 100.0 && ex.progress() != Progress::Complete {
+            let before = toy.pos;
+            toy.step(&mut ex);
+            effects.extend(ex.take_effects());
+            if toy.pos.x > before.x && before.x < 0.1 {
+                // Climbed to MIS_TAKEOFF_ALT (above the item's 1 m) before moving away.
+                rose_before_leaving = before.z <= -2.5 + ALT_ACCEPT_M;
+            }
+        }
+        assert!(rose_before_leaving);
+        assert_eq!(reached(&effects), vec![0, 1], "the climb is not an item");
+    }
+
+    #[test]
+    fn a_mission_of_do_items_only_cannot_start_on_the_ground() {
+        let ex = executor(vec![
+            MissionItem::ChangeSpeed(SpeedChange::To(3.0)),
+            MissionItem::Jump {
+                target: 0,
+                repeat: 2,
+            },
+        ]);
+        assert!(!ex.can_start_on_ground());
+        let ex = executor(vec![
+            MissionItem::ChangeSpeed(SpeedChange::To(3.0)),
+            takeoff(5.0),
+        ]);
+        assert!(ex.can_start_on_ground() && ex.starts_with_takeoff());
+        assert!(!Executor::default().can_start_on_ground());
+    }
+
+    #[test]
+    fn set_current_skips_ahead_and_an_unknown_item_is_refused() {
+        let mut ex = executor(vec![
+            wp(5.0, 0.0, 0.0),
+            wp(0.0, 5.0, 0.0),
+            wp(0.0, 0.0, 0.0),
+        ]);
+        assert!(ex.set_current(3).is_err());
+        ex.set_current(2).unwrap();
+        let mut toy = Toy::new();
+        toy.landed = false;
+        toy.pos = Vector3::new(0.0, 0.0, 0.0);
+        let effects = toy.fly(&mut ex, 30.0);
+        assert_eq!(reached(&effects), vec![2]);
+        // A complete mission resumes where it is told to.
+        ex.set_current(0).unwrap();
+        assert_eq!(ex.progress(), Progress::Started);
+        let effects = toy.fly(&mut ex, 60.0);
+        assert_eq!(reached(&effects), vec![0, 1, 2]);
+    }
+
+    #[test]
+    fn a_paused_hold_keeps_its_place_and_is_not_reported_twice() {
+        let mut ex = executor(vec![
+            MissionItem::LoiterTime {
+                at: local(3.0, 0.0, 0.0),
+                time_s: 5.0,
+            },
+            wp(0.0, 0.0, 0.0),
+        ]);
+        let mut toy = Toy::new();
+        toy.landed = false;
+        let mut effects = Vec::new();
+        while reached(&effects).is_empty() {
+            toy.step(&mut ex);
+            effects.extend(ex.take_effects());
+        }
+        // Pause: the vehicle drifts away; on resume it flies back and goes on.
+        toy.pos = Vector3::new(-5.0, 0.0, 0.0);
+        ex.resume();
+        effects.extend(toy.fly(&mut ex, 60.0));
+        assert_eq!(reached(&effects), vec![0, 1]);
+    }
+
+    #[test]
+    fn global_items_resolve_against_home_and_the_local_frame() {
+        let toy = Toy::new();
+        let s = toy.situation();
+        let frame = s.frame;
+        let north_20 = frame.to_geo(&Vector3::new(20.0, 0.0, 0.0));
+        let at = ItemPosition::Global {
+            lat_lon_deg: Some((north_20.lat_deg, north_20.lon_deg)),
+            alt_m: Some(15.0),
+            alt_ref: AltRef::Home,
+        };
+        let p = resolve(&at, &s);
+        assert!((p - Vector3::new(20.0, 0.0, -15.0)).norm() < 1e-6, "{p:?}");
+        let amsl = ItemPosition::Global {
+            lat_lon_deg: None,
+            alt_m: Some(498.0),
+            alt_ref: AltRef::Amsl,
+        };
+        assert!((resolve(&amsl, &s) - Vector3::new(0.0, 0.0, -10.0)).norm() < 1e-6);
+    }
+
+    #[test]
+    fn a_jump_past_the_end_or_too_many_items_are_not_a_mission() {
+        assert_eq!(
+            Mission::new(vec![MissionItem::Jump {
+                target: 1,
+                repeat: 1
+            }]),
+            Err(MissionError::JumpTarget { seq: 0, target: 1 })
+        );
+        assert!(matches!(
+            Mission::new(vec![MissionItem::Delay { time_s: 1.0 }; MAX_ITEMS + 1]),
+            Err(MissionError::TooMany(_))
+        ));
+    }
+
+    #[test]
+    fn delay_holds_in_place_for_its_time() {
+        let mut ex = executor(vec![MissionItem::Delay { time_s: 2.0 }]);
+        let mut toy = Toy::new();
+        toy.landed = false;
+        toy.pos = Vector3::new(1.0, 2.0, -3.0);
+        let effects = toy.fly(&mut ex, 10.0);
+        assert_eq!(reached(&effects), vec![0]);
+        assert!((toy.time_s - 2.0).abs() < 2.0 * DT, "{}", toy.time_s);
+        assert!((toy.pos - Vector3::new(1.0, 2.0, -3.0)).norm() < 1e-9);
+    }
+}
