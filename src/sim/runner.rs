@@ -349,7 +349,7 @@ impl Runner {
                 self.handle(ev);
             }
         }
-        self.steps_done_flush();
+        self.finish();
         RunStats {
             vehicles: self.vehicles.len(),
             sim_s: self.sim_time_s(),
@@ -359,7 +359,7 @@ impl Runner {
     }
 
     /// Sends everything still queued and closes the log.
-    fn steps_done_flush(&mut self) {
+    fn finish(&mut self) {
         let every = self.tel_every;
         self.tel_every = 1;
         self.flush();
