@@ -75,6 +75,18 @@ pub enum Frame {
     },
 }
 
+impl Frame {
+    /// The system the frame is addressed to (0 = broadcast or no target field).
+    pub fn target_system(&self) -> u8 {
+        match self {
+            Frame::Message { msg, .. } => msg.target_system_id().unwrap_or(0),
+            Frame::UndecodableCommand { target_system, .. }
+            | Frame::UndecodableMissionItem { target_system, .. } => *target_system,
+            Frame::Malformed { .. } => 0,
+        }
+    }
+}
+
 /// A byte queue that mavlink-core's reader pulls from.
 #[derive(Default)]
 struct Feed {

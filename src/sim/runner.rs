@@ -6,8 +6,7 @@
 //! traffic, and inbound frames go to the vehicles they are addressed to).
 
 use super::tlog::Tlog;
-use crate::mavlink::codec::{Frame, encode, encode_raw_command_ack};
-use crate::mavlink::dialect::mavlink_core::Message;
+use crate::mavlink::codec::{encode, encode_raw_command_ack};
 use crate::mavlink::{Dest, Node, Outgoing};
 use crate::transport::{Inbound, LinkSender};
 use std::sync::Arc;
@@ -181,12 +180,7 @@ impl Runner {
         let Some(served) = self.served.get(ev.link) else {
             return;
         };
-        let target = match &ev.frame {
-            Frame::Message { msg, .. } => msg.target_system_id().unwrap_or(0),
-            Frame::UndecodableCommand { target_system, .. }
-            | Frame::UndecodableMissionItem { target_system, .. } => *target_system,
-            Frame::Malformed { .. } => 0,
-        };
+        let target = ev.frame.target_system();
         let mut last = None;
         for &(vi, local) in served {
             let addressed = target == 0 || target == self.vehicles[vi].node.sysid();
