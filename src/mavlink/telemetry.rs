@@ -384,10 +384,17 @@ fn build(id: u32, ap: &Autopilot, mission: &MissionSummary) -> Option<MavMessage
                 mavtype: MavBatteryType::MAV_BATTERY_TYPE_LIPO,
                 battery_remaining: (bat.remaining() * 100.0).round() as i8,
                 time_remaining: 0,
-                charge_state: if bat.remaining() > 0.15 {
-                    MavBatteryChargeState::MAV_BATTERY_CHARGE_STATE_OK
-                } else {
-                    MavBatteryChargeState::MAV_BATTERY_CHARGE_STATE_LOW
+                charge_state: {
+                    let (left, p) = (bat.remaining(), ap.params());
+                    if left <= p.bat_emergen_thr {
+                        MavBatteryChargeState::MAV_BATTERY_CHARGE_STATE_EMERGENCY
+                    } else if left <= p.bat_crit_thr {
+                        MavBatteryChargeState::MAV_BATTERY_CHARGE_STATE_CRITICAL
+                    } else if left <= p.bat_low_thr {
+                        MavBatteryChargeState::MAV_BATTERY_CHARGE_STATE_LOW
+                    } else {
+                        MavBatteryChargeState::MAV_BATTERY_CHARGE_STATE_OK
+                    }
                 },
                 voltages_ext: [0; 4],
                 mode: MavBatteryMode::MAV_BATTERY_MODE_UNKNOWN,

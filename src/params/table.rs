@@ -154,6 +154,10 @@ declare_params! {
     bat_n_cells "BAT1_N_CELLS": i32 = 4, [1, 16], "", "Cells in series.";
     bat_v_charged "BAT1_V_CHARGED": f64 = 4.2, [3.0, 5.0], "V", "Cell voltage when full.";
     bat_v_empty "BAT1_V_EMPTY": f64 = 3.5, [2.5, 4.5], "V", "Cell voltage when empty.";
+    bat_low_thr "BAT_LOW_THR": f64 = 0.15, [0.05, 0.5], "", "Charge fraction below which the battery is low (a warning).";
+    bat_crit_thr "BAT_CRIT_THR": f64 = 0.07, [0.03, 0.3], "", "Charge fraction below which the battery is critical (COM_LOW_BAT_ACT acts).";
+    bat_emergen_thr "BAT_EMERGEN_THR": f64 = 0.05, [0.0, 0.2], "", "Charge fraction below which the battery is an emergency (land).";
+    low_bat_act "COM_LOW_BAT_ACT": i32 = 3, [0, 3], "", "Battery failsafe, as PX4: 0 warn only, 2 land at critical, 3 return at critical and land at emergency (1 behaves as 3).";
 
     // --- Plates at start ---
     plate_mode "SV_PLATE_MODE": i32 = 0, [0, 2], "", "Plate mode at start: 0 manual, 1 assist, 2 locked.";

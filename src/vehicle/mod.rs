@@ -105,6 +105,8 @@ pub struct Autopilot {
     sticks: Option<StickInput>,
     gcs_heartbeat_s: Option<f64>,
     dl_failsafe_active: bool,
+    /// The worst battery level announced so far (0 normal, 1 low, 2 critical, 3 emergency).
+    battery_level: u8,
     battery: Battery,
     events: Vec<StatusEvent>,
     last_ctrl: [f64; 4],
@@ -164,6 +166,7 @@ impl Autopilot {
             sticks: None,
             gcs_heartbeat_s: None,
             dl_failsafe_active: false,
+            battery_level: 0,
             battery,
             events: Vec::new(),
             last_ctrl: [0.0; 4],
@@ -974,6 +977,7 @@ impl Autopilot {
         if !self.armed || self.landed {
             return;
         }
+        self.battery_failsafe();
         let auto_or_offboard = matches!(self.mode, FlightMode::Auto(_) | FlightMode::Offboard);
         if let Some(t) = self.gcs_heartbeat_s
             && !self.dl_failsafe_active
@@ -1020,6 +1024,48 @@ impl Autopilot {
                 "Failsafe: manual control lost, AUTO.LOITER",
             );
             self.enter_mode(FlightMode::Auto(AutoMode::Loiter));
+        }
+    }
+
+    /// Low, critical and emergency battery levels, announced once each; critical and emergency
+    /// act as COM_LOW_BAT_ACT says (PX4's meanings).
+    fn battery_failsafe(&mut self) {
+        let left = self.battery.remaining();
+        let p = &self.params;
+        let level = if left <= p.bat_emergen_thr {
+            3
+        } else if left <= p.bat_crit_thr {
+            2
+        } else if left <= p.bat_low_thr {
+            1
+        } else {
+            0
+        };
+        if level <= self.battery_level {
+            return;
+        }
+        self.battery_level = level;
+        let pct = (left * 100.0).round();
+        let landing = matches!(self.mode, FlightMode::Auto(AutoMode::Land));
+        let action = match (level, self.params.low_bat_act) {
+            (1, _) | (_, 0) => None,
+            (2, 2) | (3, 2) | (3, _) => Some(FlightMode::Auto(AutoMode::Land)),
+            (2, _) => Some(FlightMode::Auto(AutoMode::Rtl)),
+            _ => None,
+        };
+        let name = ["", "low", "critical", "emergency"][usize::from(level)];
+        match action {
+            Some(mode) if !landing && mode != self.mode => {
+                self.say(
+                    Severity::Critical,
+                    format!("Failsafe: battery {name} ({pct:.0} %), {}", mode.name()),
+                );
+                self.enter_mode(mode);
+            }
+            _ => self.say(
+                Severity::Warning,
+                format!("Battery {name}: {pct:.0} % left"),
+            ),
         }
     }
 

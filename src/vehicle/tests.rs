@@ -588,3 +588,48 @@ fn a_takeoff_sent_before_arming_waits_and_climbs_once_armed() {
         == FlightMode::Auto(AutoMode::Loiter)));
     assert!((ap.alt_above_home_m() - 7.0).abs() < 0.25);
 }
+
+#[test]
+fn a_draining_battery_warns_then_returns_then_lands() {
+    // A small pack: hover draws about 11 A, so 30 mAh lasts about ten seconds.
+    let params = ParamSet {
+        bat_capacity: 30.0,
+        rtl_return_alt: 10.0,
+        ..ParamSet::default()
+    };
+    let mut ap = Autopilot::new(params, zurich(), 0.0);
+    ap.command(Command::Arm { force: false });
+    ap.command(Command::Takeoff {
+        alt_amsl_m: Some(498.0),
+        yaw_rad: None,
+    });
+    let mut modes = Vec::new();
+    let mut texts = Vec::new();
+    for _ in 0..60_000 {
+        ap.step();
+        texts.extend(ap.take_events().into_iter().map(|e| e.text));
+        if modes.last() != Some(&ap.mode()) {
+            modes.push(ap.mode());
+        }
+        if !ap.armed() {
+            break;
+        }
+    }
+    assert!(
+        texts.iter().any(|t| t.starts_with("Battery low")),
+        "{texts:?}"
+    );
+    assert!(
+        texts.iter().any(|t| t.contains("battery critical")),
+        "{texts:?}"
+    );
+    assert!(
+        modes.contains(&FlightMode::Auto(AutoMode::Rtl)),
+        "{modes:?}"
+    );
+    assert!(
+        modes.contains(&FlightMode::Auto(AutoMode::Land)),
+        "{modes:?}"
+    );
+    assert_eq!(ap.landed_state(), LandedState::OnGround);
+}
