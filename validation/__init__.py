@@ -19,5 +19,5 @@ Modules:
 * :mod:`validation.attribution` -- the paper model's discrepancies taken apart;
 * :mod:`validation.report`    -- ``python -m validation.report --out DIR``.
 
-See ``docs/validation.md``.
+See ``the README's Validation section``.
 """

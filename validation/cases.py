@@ -17,7 +17,7 @@ Tolerances (largest error over the run, per channel of :mod:`validation.compare`
 * paper, where its simplifications vanish (plates retracted and still: every thrust-only
   case, and the position step with the plates locked): ``TIGHT`` as well.
 * paper, where the plates move or are extended: bounds twice the figures measured when this
-  suite was written, per case; what causes each error is explained in docs/validation.md
+  suite was written, per case; what causes each error is explained in the README's Validation section
   and checked by the attribution experiments (:mod:`validation.attribution`).
 """
 

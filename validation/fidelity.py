@@ -21,7 +21,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .scenario import Scenario, Trace, simulate
+from .scenario import SVQUAD_COLUMNS, Scenario, Trace, simulate
 
 
 class ReplayPlant:
@@ -53,22 +53,8 @@ class ReplayPlant:
         self._rows = np.stack(
             [
                 trace[c]
-                for c in [
-                    "n_m",
-                    "e_m",
-                    "d_m",
-                    "vn_mps",
-                    "ve_mps",
-                    "vd_mps",
-                    "roll_rad",
-                    "pitch_rad",
-                    "yaw_rad",
-                    "p_radps",
-                    "q_radps",
-                    "r_radps",
-                    "ep1_m",
-                    "ep2_m",
-                ]
+                # The state columns, n_m … ep2_m.
+                for c in SVQUAD_COLUMNS[1:15]
             ],
             axis=1,
         )

@@ -36,7 +36,7 @@ from .params import Airframe, check_modelled
 # critical damping, and an impedance close to 1, so the plate barely enters the stop and its
 # velocity into the stop is removed within a few steps. svquad instead projects the plate
 # onto the stop and applies a momentum-conserving inelastic impact; the two agree to the
-# depth the plate enters the stop (see docs/validation.md).
+# depth the plate enters the stop (see the README's Validation section).
 STOP_SOLREF_STEPS = 2.0
 STOP_SOLIMP = (0.99, 0.9999, 0.001, 0.5, 2.0)
 
@@ -127,7 +127,7 @@ class MujocoPlant:
             raise ValueError(measure)
         # What the controller is shown as "position" and "velocity": the shell centre (as
         # svquad's multibody model reports it) or, for the attribution experiments of
-        # docs/validation.md, the whole vehicle's COM (what the paper model's position is).
+        # the README's Validation section, the whole vehicle's COM (what the paper model's position is).
         self.measure = measure
         self.params = p
         self.af = Airframe(p)

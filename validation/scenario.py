@@ -21,7 +21,7 @@ import numpy as np
 from .control import Controller, ControllerConfig, Measured, PlateSetpoint, Setpoint
 from .params import load_params, resolve
 
-# svquad's trace columns (docs/scenario-format.md), then the extras only the validation has.
+# svquad's trace columns (the README's "Trace columns"), then the extras only the validation has.
 SVQUAD_COLUMNS = [
     "t_s",
     "n_m",

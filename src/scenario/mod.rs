@@ -4,7 +4,7 @@
 //! Built on [`crate::sim::FlightLoop`] and the parameter declaration; knows nothing of
 //! MAVLink, sockets or the autopilot's modes. The simulation itself ([`run`], [`simulate`])
 //! is deterministic and file-free; only [`run_file`] touches the disk and the wall clock.
-//! See `docs/scenario-format.md` for the file format.
+//! The file format is documented in the README ("Headless scenarios").
 
 mod format;
 mod output;

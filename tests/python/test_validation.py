@@ -1,6 +1,6 @@
 """svquad's plant against MuJoCo, an independent rigid-multibody engine (issue 8).
 
-The validation package (``validation/`` at the repository root, see docs/validation.md) builds the
+The validation package (``validation/`` at the repository root, see the README's Validation section) builds the
 same vehicle in MuJoCo from ``params/default.params``, flies every case with identical inputs on
 svquad (``svquad scenario``, both plant variants, the binary at SVQUAD_BIN) and on MuJoCo (under a
 Python port of svquad's controller and scenario runner), and compares the trajectories channel by
