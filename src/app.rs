@@ -432,3 +432,26 @@ pub fn run(cfg: RunConfig) -> anyhow::Result<()> {
     }
     Ok(())
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use clap::Parser;
+
+    #[test]
+    fn the_home_flag_defaults_to_the_default_home() {
+        let cli = crate::cli::Cli::parse_from(["svquad"]);
+        let (home, yaw) = parse_home(&cli.run.home).unwrap_or_else(|e| panic!("{e}"));
+        assert_eq!(home, crate::vehicle::geo::DEFAULT_HOME);
+        assert_eq!(yaw, 0.0);
+    }
+
+    #[test]
+    fn bad_homes_and_speedups_are_refused() {
+        assert!(parse_home("91,0,0,0").is_err());
+        assert!(parse_home("1,2,3").is_err());
+        assert!(parse_pace("0").is_err());
+        assert!(parse_pace("nan").is_err());
+        assert_eq!(parse_pace("max").ok(), Some(Pace::Max));
+    }
+}

@@ -11,7 +11,7 @@ use crate::mavlink::{Node, NodeConfig, Outgoing};
 use crate::params::ParamSet;
 use crate::scenario;
 use crate::sim::FlightLoop;
-use crate::vehicle::geo::GeoPoint;
+use crate::vehicle::geo::DEFAULT_HOME;
 use nalgebra::Vector3;
 use std::fmt::Write as _;
 use std::time::Instant;
@@ -98,11 +98,7 @@ fn headless(seconds: f64) -> Result<String, scenario::ScenarioError> {
 
 /// `n` complete vehicles stepped together, every telemetry message built and encoded.
 fn fleet(n: usize, seconds: f64) -> String {
-    let home = GeoPoint {
-        lat_deg: 47.397742,
-        lon_deg: 8.545594,
-        alt_amsl_m: 488.0,
-    };
+    let home = DEFAULT_HOME;
     let mut nodes: Vec<Node> = (0..n)
         .map(|i| {
             let mut node = Node::new(NodeConfig {

@@ -499,5 +499,23 @@ impl Node {
     }
 }
 
+/// A vehicle at the default home with `links` links and `params`, its start-up output
+/// drained (for the tests of the microservices).
+#[cfg(test)]
+pub(crate) fn test_node(params: ParamSet, links: usize) -> Node {
+    let mut n = Node::new(NodeConfig {
+        sysid: 1,
+        params,
+        home: crate::vehicle::geo::DEFAULT_HOME,
+        home_yaw_rad: 0.0,
+        unix_start_us: 0,
+    });
+    for _ in 0..links {
+        n.add_link();
+    }
+    n.drain().for_each(drop);
+    n
+}
+
 #[cfg(test)]
 mod tests;

@@ -244,25 +244,13 @@ pub fn storage_command(ctx: &mut Context<'_>, action: f32) -> (MavResult, Vec<Ma
 #[cfg(test)]
 mod tests {
     use super::super::codec::Frame;
-    use super::super::{Node, NodeConfig, Outgoing};
+    use super::super::{Node, Outgoing};
     use super::*;
     use crate::params::MemoryStore;
-    use crate::vehicle::geo::GeoPoint;
     use mavlink_core::{MavHeader, MavlinkVersion};
 
     fn node_with(store: Option<MemoryStore>, base: ParamSet) -> Node {
-        let mut n = Node::new(NodeConfig {
-            sysid: 1,
-            params: base.clone(),
-            home: GeoPoint {
-                lat_deg: 47.397742,
-                lon_deg: 8.545594,
-                alt_amsl_m: 488.0,
-            },
-            home_yaw_rad: 0.0,
-            unix_start_us: 0,
-        });
-        n.add_link();
+        let mut n = super::super::test_node(base.clone(), 1);
         if let Some(s) = store {
             n.attach_param_store(Box::new(s), base);
         }

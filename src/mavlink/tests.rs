@@ -4,19 +4,7 @@ use super::*;
 use crate::mavlink::codec::{Decoder, encode_raw_command_ack};
 
 fn node() -> Node {
-    let mut n = Node::new(NodeConfig {
-        sysid: 1,
-        params: ParamSet::default(),
-        home: GeoPoint {
-            lat_deg: 47.397742,
-            lon_deg: 8.545594,
-            alt_amsl_m: 488.0,
-        },
-        home_yaw_rad: 0.0,
-        unix_start_us: 0,
-    });
-    n.add_link();
-    n
+    test_node(ParamSet::default(), 1)
 }
 
 fn gcs() -> MavHeader {

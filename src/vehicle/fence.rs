@@ -139,11 +139,7 @@ mod tests {
 
     fn frame() -> LocalFrame {
         LocalFrame {
-            origin: GeoPoint {
-                lat_deg: 47.397742,
-                lon_deg: 8.545594,
-                alt_amsl_m: 488.0,
-            },
+            origin: crate::vehicle::geo::DEFAULT_HOME,
         }
     }
 

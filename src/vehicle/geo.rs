@@ -30,6 +30,13 @@ impl GeoPoint {
     }
 }
 
+/// The default home: PX4 SITL's, beside Zurich, heading north (the `--home` default).
+pub const DEFAULT_HOME: GeoPoint = GeoPoint {
+    lat_deg: 47.397742,
+    lon_deg: 8.545594,
+    alt_amsl_m: 488.0,
+};
+
 /// The local frame: NED metres around a reference point on the ground.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct LocalFrame {
@@ -87,11 +94,7 @@ mod tests {
 
     fn zurich() -> LocalFrame {
         LocalFrame {
-            origin: GeoPoint {
-                lat_deg: 47.397742,
-                lon_deg: 8.545594,
-                alt_amsl_m: 488.0,
-            },
+            origin: DEFAULT_HOME,
         }
     }
 

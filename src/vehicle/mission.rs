@@ -841,11 +841,7 @@ mod tests {
     use super::*;
 
     fn zurich() -> GeoPoint {
-        GeoPoint {
-            lat_deg: 47.397742,
-            lon_deg: 8.545594,
-            alt_amsl_m: 488.0,
-        }
+        crate::vehicle::geo::DEFAULT_HOME
     }
 
     /// A point-mass vehicle that moves toward the guidance at its speed: enough to test the

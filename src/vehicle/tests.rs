@@ -3,11 +3,7 @@
 use super::*;
 
 fn zurich() -> GeoPoint {
-    GeoPoint {
-        lat_deg: 47.397742,
-        lon_deg: 8.545594,
-        alt_amsl_m: 488.0,
-    }
+    geo::DEFAULT_HOME
 }
 
 fn autopilot() -> Autopilot {

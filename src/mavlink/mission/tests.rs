@@ -2,11 +2,10 @@
 //! comes out of its outbox, time advanced by stepping it.
 
 use super::super::codec::Frame;
-use super::super::{Dest, Node, NodeConfig, Outgoing};
+use super::super::{Dest, Node, Outgoing};
 use super::*;
 use crate::missions::{PlanItem, PlanSet};
 use crate::params::ParamSet;
-use crate::vehicle::geo::GeoPoint;
 use mavlink_core::{MavHeader, MavlinkVersion};
 
 const GCS: (u8, u8) = (255, 190);
@@ -16,21 +15,7 @@ const HOME_LAT_E7: i32 = 473_977_420;
 const HOME_LON_E7: i32 = 85_455_940;
 
 fn node() -> Node {
-    let mut n = Node::new(NodeConfig {
-        sysid: 1,
-        params: ParamSet::default(),
-        home: GeoPoint {
-            lat_deg: 47.397742,
-            lon_deg: 8.545594,
-            alt_amsl_m: 488.0,
-        },
-        home_yaw_rad: 0.0,
-        unix_start_us: 0,
-    });
-    n.add_link();
-    n.add_link();
-    n.drain().for_each(drop);
-    n
+    super::super::test_node(ParamSet::default(), 2)
 }
 
 fn send(n: &mut Node, link: usize, from: (u8, u8), msg: MavMessage) {
