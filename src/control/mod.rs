@@ -8,6 +8,7 @@ mod config;
 mod mixer;
 mod pid;
 mod plates;
+mod trig;
 
 pub use config::{ControllerConfig, PositionProfile};
 pub use mixer::mix;
@@ -16,7 +17,7 @@ pub use plates::{PlateMode, PlateSetpoint};
 
 use crate::model::PlantState;
 use nalgebra::{UnitQuaternion, Vector2, Vector3};
-use std::f64::consts::PI;
+use std::f64::consts::{FRAC_PI_2, PI};
 
 /// What the horizontal channel is asked to do.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -118,6 +119,9 @@ pub struct Measured {
     pub vel_ned: Vector3<f64>,
     /// Roll, pitch, yaw, rad.
     pub euler_rad: Vector3<f64>,
+    /// sin ψ and cos ψ of the yaw in `euler_rad` (for the position loop's rotation into the
+    /// heading frame), taken from the attitude without trigonometry.
+    pub yaw_sin_cos: (f64, f64),
     /// cos(roll)·cos(pitch): the vertical component of the body z axis (for the hover
     /// feed-forward), taken from the attitude without trigonometry.
     pub tilt_cos: f64,
@@ -131,6 +135,7 @@ pub struct Measured {
 
 impl Measured {
     /// The measurement of a vehicle at `pos_ned`/`vel_ned` with `attitude`, body rates and plates.
+    #[inline]
     pub fn new(
         pos_ned: Vector3<f64>,
         vel_ned: Vector3<f64>,
@@ -139,17 +144,55 @@ impl Measured {
         plate_pos_m: Vector2<f64>,
         plate_vel_mps: Vector2<f64>,
     ) -> Measured {
-        let (r, p, y) = attitude.euler_angles();
-        let (i, j) = (attitude.i, attitude.j);
+        let (w, i, j, k) = (attitude.w, attitude.i, attitude.j, attitude.k);
+        // cos φ·cos θ is R₂₂ of R = Rz(ψ)·Ry(θ)·Rx(φ).
+        let r22 = 1.0 - 2.0 * (i * i + j * j);
+        let (euler_rad, yaw_sin_cos) = euler_zyx(w, i, j, k, r22);
         Measured {
             pos_ned,
             vel_ned,
-            euler_rad: Vector3::new(r, p, y),
-            tilt_cos: 1.0 - 2.0 * (i * i + j * j),
+            euler_rad,
+            yaw_sin_cos,
+            tilt_cos: r22,
             omega_frd,
             plate_pos_m,
             plate_vel_mps,
         }
+    }
+}
+
+/// Roll, pitch, yaw (ZYX) of the unit quaternion (w, i, j, k), whose rotation matrix has
+/// R₂₂ = `r22`, and the sine and cosine of the yaw. The angles are those of nalgebra's
+/// `euler_angles`, from the few matrix entries they need and without its divisions by cos θ
+/// (atan2 does not need them), with the faster [`trig::atan2`]; at gimbal lock
+/// (|R₂₀| = 1) yaw is 0, as there.
+fn euler_zyx(w: f64, i: f64, j: f64, k: f64, r22: f64) -> (Vector3<f64>, (f64, f64)) {
+    let r20 = 2.0 * (i * k - w * j);
+    if r20.abs() < 1.0 {
+        // (R₀₀, R₁₀) = cos θ·(cos ψ, sin ψ), with cos θ > 0.
+        let r00 = 1.0 - 2.0 * (j * j + k * k);
+        let r10 = 2.0 * (i * j + w * k);
+        let r21 = 2.0 * (j * k + w * i);
+        let yaw = trig::atan2(r10, r00);
+        let norm = (r00 * r00 + r10 * r10).sqrt();
+        let sin_cos = if norm > 0.0 {
+            (r10 / norm, r00 / norm)
+        } else {
+            yaw.sin_cos()
+        };
+        (
+            Vector3::new(trig::atan2(r21, r22), -r20.asin(), yaw),
+            sin_cos,
+        )
+    } else {
+        let r01 = 2.0 * (i * j - w * k);
+        let r02 = 2.0 * (i * k + w * j);
+        let euler = if r20 <= -1.0 {
+            Vector3::new(r01.atan2(r02), FRAC_PI_2, 0.0)
+        } else {
+            Vector3::new(-(-r01).atan2(-r02), -FRAC_PI_2, 0.0)
+        };
+        (euler, (0.0, 1.0))
     }
 }
 
@@ -304,7 +347,7 @@ impl Controller {
             other => {
                 self.rate_target = None;
                 let accel = self.horizontal_accel(&other, sp.speed_limit_mps, m, dt_s);
-                self.tilt_for(accel, yaw)
+                self.tilt_for(accel, m.yaw_sin_cos)
             }
         };
 
@@ -348,8 +391,11 @@ impl Controller {
         let plate_sp_m = plates::targets(plate_sp, roll, pitch, &self.cfg);
         let mut plate_force_n = [0.0; 2];
         for k in 0..2 {
-            plate_force_n[k] =
-                self.plates[k].update(plate_sp_m[k] - m.plate_pos_m[k], -m.plate_vel_mps[k], dt_s);
+            // The actuators saturate, as the motors do.
+            let limit = self.cfg.plate_force_max_n[k];
+            plate_force_n[k] = self.plates[k]
+                .update(plate_sp_m[k] - m.plate_pos_m[k], -m.plate_vel_mps[k], dt_s)
+                .clamp(-limit, limit);
         }
 
         ControlOutput {
@@ -423,8 +469,9 @@ impl Controller {
     }
 
     /// Small-angle inverse of the thrust tilt: the roll and pitch that give `accel` (NED).
-    fn tilt_for(&self, accel: Vector2<f64>, yaw: f64) -> (f64, f64) {
-        let (s, c) = yaw.sin_cos();
+    /// `yaw_sin_cos` is the sine and cosine of the heading.
+    fn tilt_for(&self, accel: Vector2<f64>, yaw_sin_cos: (f64, f64)) -> (f64, f64) {
+        let (s, c) = yaw_sin_cos;
         let g = self.cfg.gravity_mps2;
         let lim = self.cfg.att_limit_rad;
         let pitch = -(accel.x * c + accel.y * s) / g;
@@ -498,16 +545,56 @@ mod tests {
     }
 
     #[test]
+    fn measured_angles_are_nalgebras_to_rounding() {
+        let measure = |q: &UnitQuaternion<f64>| {
+            let z = Vector3::zeros();
+            Measured::new(z, z, q, z, Vector2::zeros(), Vector2::zeros())
+        };
+        // Every heading and roll, pitch up to 1.5 rad.
+        for a in -12..=12 {
+            for b in -12..=12 {
+                for c in -12..=12 {
+                    let (roll, pitch, yaw) = (
+                        0.26 * f64::from(a),
+                        0.125 * f64::from(b),
+                        0.26 * f64::from(c),
+                    );
+                    let q = UnitQuaternion::from_euler_angles(roll, pitch, yaw);
+                    let (r, p, y) = q.euler_angles();
+                    let m = measure(&q);
+                    assert!(
+                        (m.euler_rad - Vector3::new(r, p, y)).amax() < 1e-13,
+                        "{} vs {r} {p} {y}",
+                        m.euler_rad
+                    );
+                    let (s, c) = y.sin_cos();
+                    assert!(
+                        (m.yaw_sin_cos.0 - s).abs() < 1e-13 && (m.yaw_sin_cos.1 - c).abs() < 1e-13
+                    );
+                }
+            }
+        }
+        // Level, exactly.
+        let m = measure(&UnitQuaternion::identity());
+        assert_eq!(m.euler_rad, Vector3::zeros());
+        assert_eq!((m.yaw_sin_cos, m.tilt_cos), ((0.0, 1.0), 1.0));
+        // Nose straight up (|R₂₀| = 1): nalgebra's choice of yaw = 0.
+        let h = std::f64::consts::FRAC_1_SQRT_2;
+        let q = UnitQuaternion::new_unchecked(nalgebra::Quaternion::new(h, 0.0, h, 0.0));
+        let (r, p, y) = q.euler_angles();
+        assert_eq!(measure(&q).euler_rad, Vector3::new(r, p, y));
+    }
+    #[test]
     fn tilt_inverse_points_thrust_toward_the_desired_acceleration() {
         let c = Controller::new(ControllerConfig::default());
         // North acceleration heading north: nose down (negative pitch).
-        let (r, p) = c.tilt_for(Vector2::new(1.0, 0.0), 0.0);
+        let (r, p) = c.tilt_for(Vector2::new(1.0, 0.0), (0.0, 1.0));
         assert!(p < 0.0 && r.abs() < 1e-12);
         // East acceleration heading north: right side down (positive roll).
-        let (r, p) = c.tilt_for(Vector2::new(0.0, 1.0), 0.0);
+        let (r, p) = c.tilt_for(Vector2::new(0.0, 1.0), (0.0, 1.0));
         assert!(r > 0.0 && p.abs() < 1e-12);
         // East acceleration heading east: nose down.
-        let (r, p) = c.tilt_for(Vector2::new(0.0, 1.0), PI / 2.0);
+        let (r, p) = c.tilt_for(Vector2::new(0.0, 1.0), (PI / 2.0).sin_cos());
         assert!(p < 0.0 && r.abs() < 1e-9);
     }
 }

@@ -25,6 +25,7 @@ pub struct PlateSetpoint {
 }
 
 /// The plate targets for the current mode and attitude, within the travel.
+#[inline]
 pub(crate) fn targets(
     sp: &PlateSetpoint,
     roll: f64,

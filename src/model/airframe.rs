@@ -160,6 +160,50 @@ impl Airframe {
     }
 }
 
+/// An airframe's mass constants in the form the equations of motion use them, derived once
+/// per airframe rather than at every derivative evaluation.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(crate) struct MassConstants {
+    /// Whole-vehicle mass m, kg.
+    pub mass_kg: f64,
+    /// EP1 and EP2 masses w₁, w₂, kg.
+    pub plate_kg: [f64; 2],
+    /// 1 / m, 1/kg.
+    pub inv_mass: f64,
+    /// 1 / (m − w_k), 1/kg: the shell's translation once plate k's own row is eliminated.
+    pub inv_mass_without_plate: [f64; 2],
+    /// w_k / m: how far the COM moves per metre of plate k's travel.
+    pub com_per_travel: [f64; 2],
+    /// Whole-vehicle inertia with the plates retracted, FRD diagonal, kg·m².
+    pub inertia_retracted: Vector3<f64>,
+}
+
+impl MassConstants {
+    /// The constants of `af`.
+    pub fn of(af: &Airframe) -> MassConstants {
+        let m = af.total_mass_kg();
+        let [w1, w2] = af.mass_plate_kg;
+        MassConstants {
+            mass_kg: m,
+            plate_kg: [w1, w2],
+            inv_mass: 1.0 / m,
+            inv_mass_without_plate: [1.0 / (m - w1), 1.0 / (m - w2)],
+            com_per_travel: [w1 / m, w2 / m],
+            inertia_retracted: af.inertia_retracted(),
+        }
+    }
+
+    /// The paper's MOI diagonal about the shell centre (as [`Airframe::inertia_paper`]). The
+    /// plates lie on the body's x and y axes, so this is also the whole inertia about the
+    /// shell centre of the multibody model, which has no products of inertia.
+    #[inline]
+    pub fn inertia_paper(&self, r: Vector2<f64>) -> Vector3<f64> {
+        let [w1, w2] = self.plate_kg;
+        let (a, b) = (w1 * r[0] * r[0], w2 * r[1] * r[1]);
+        self.inertia_retracted + Vector3::new(a, b, a + b)
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

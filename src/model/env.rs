@@ -39,15 +39,21 @@ impl Environment {
     }
 
     /// Advances the gusts by `dt_s` and returns the wind for that step, NED, m/s.
+    #[inline]
     pub fn step(&mut self, dt_s: f64) -> Vector3<f64> {
         if self.gust_std_mps > 0.0 {
-            let a = (-dt_s / self.gust_tau_s).exp();
-            let s = self.gust_std_mps * (1.0 - a * a).sqrt();
-            for i in 0..3 {
-                let n: f64 = StandardNormal.sample(&mut self.rng);
-                self.gust_ned[i] = a * self.gust_ned[i] + s * n;
-            }
+            self.advance_gusts(dt_s);
         }
         self.wind_ned + self.gust_ned
+    }
+
+    /// One exact step of the gusts' Ornstein–Uhlenbeck process.
+    fn advance_gusts(&mut self, dt_s: f64) {
+        let a = (-dt_s / self.gust_tau_s).exp();
+        let s = self.gust_std_mps * (1.0 - a * a).sqrt();
+        for i in 0..3 {
+            let n: f64 = StandardNormal.sample(&mut self.rng);
+            self.gust_ned[i] = a * self.gust_ned[i] + s * n;
+        }
     }
 }

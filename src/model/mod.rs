@@ -12,6 +12,7 @@ mod multibody;
 mod paper;
 mod state;
 
+use airframe::MassConstants;
 pub use airframe::{Airframe, ModelOptions};
 pub use env::Environment;
 pub use state::X;
@@ -96,6 +97,8 @@ impl PlantState {
 #[derive(Clone, Debug)]
 pub struct Plant {
     airframe: Airframe,
+    /// The airframe's constants as the derivatives use them.
+    mass: MassConstants,
     options: ModelOptions,
     variant: Variant,
     env: Environment,
@@ -113,6 +116,7 @@ impl Plant {
     pub fn new(airframe: Airframe, options: ModelOptions, variant: Variant, dt_s: f64) -> Plant {
         let env = Environment::new(&options);
         Plant {
+            mass: MassConstants::of(&airframe),
             airframe,
             options,
             variant,
@@ -162,6 +166,7 @@ impl Plant {
     /// the state is kept.
     pub fn reconfigure(&mut self, airframe: Airframe, options: ModelOptions, variant: Variant) {
         self.env.reconfigure(&options);
+        self.mass = MassConstants::of(&airframe);
         self.airframe = airframe;
         self.options = options;
         self.variant = variant;
@@ -187,52 +192,39 @@ impl Plant {
         self.plate_force_n = force;
         let wind = self.env.step(dt);
         let ctx = state::Inputs {
-            thrust_n: self.thrust_n,
             plate_force_n: force,
+            plate_accel_cmd: [0, 1].map(|k| {
+                let w = af.mass_plate_kg[k];
+                if w > 0.0 { force[k] / w } else { 0.0 }
+            }),
             wind_ned: wind,
             total_thrust_n: forces::total_thrust(&self.thrust_n),
-            rotor_torque_o: forces::rotor_torque(af, &self.thrust_n, &Vector3::zeros()),
+            rotor_torque_o: forces::rotor_torque(af, &self.thrust_n),
+            rotor_momentum: forces::rotor_momentum(af, &self.options, &self.thrust_n),
         };
-        let deriv = |x: &X| -> X {
-            match self.variant {
-                Variant::Paper => paper::derivative(af, &self.options, x, &ctx),
-                Variant::Multibody => multibody::derivative(af, &self.options, x, &ctx),
-            }
-        };
+        let (mass, options) = (&self.mass, &self.options);
         let v0 = self.x.vel();
-        let mut next = state::rk4(&self.x, dt, deriv);
-        next.normalize_attitude();
-        self.enforce_plate_stops(&mut next);
-        self.accel_ned = (next.vel() - v0) / dt;
-        self.x = next;
+        // One RK4 per variant, so that each integrates its own derivative inline.
+        let x = &mut self.x;
+        match self.variant {
+            Variant::Paper => state::rk4(
+                x,
+                dt,
+                #[inline(always)]
+                |x| paper::derivative(af, mass, options, x, &ctx),
+            ),
+            Variant::Multibody => state::rk4(
+                x,
+                dt,
+                #[inline(always)]
+                |x| multibody::derivative(af, mass, options, x, &ctx),
+            ),
+        }
+        self.x.normalize_attitude();
+        enforce_plate_stops(af, self.variant, &mut self.x);
+        self.accel_ned = (self.x.vel() - v0) / dt;
         self.ground_contact();
         self.steps += 1;
-    }
-
-    /// Plates at a stop stay there with their travel velocity removed. In the multibody model
-    /// the stop is an inelastic impact that conserves the system's momentum.
-    fn enforce_plate_stops(&self, x: &mut X) {
-        let limit = self.airframe.plate_travel_m;
-        for k in 0..2 {
-            let r = x.plate_pos()[k];
-            if r.abs() < limit {
-                continue;
-            }
-            let clamped = limit.copysign(r);
-            x.set_plate_pos(k, clamped);
-            if self.variant == Variant::Multibody {
-                // Moving the plate back onto its stop moves the shell the other way, so that
-                // the projection leaves the system's COM where the dynamics put it.
-                multibody::keep_com(&self.airframe, x, k, clamped - r);
-            }
-            let v = x.plate_vel()[k];
-            if v * r > 0.0 {
-                match self.variant {
-                    Variant::Paper => x.set_plate_vel(k, 0.0),
-                    Variant::Multibody => multibody::stop_impact(&self.airframe, x, k),
-                }
-            }
-        }
     }
 
     /// The ground at d = 0 holds the vehicle level and still until thrust lifts it: an
@@ -287,6 +279,32 @@ impl Plant {
     /// The raw integrator state (for tests and validation).
     pub fn raw(&self) -> &X {
         &self.x
+    }
+}
+
+/// Plates at a stop stay there with their travel velocity removed. In the multibody model
+/// the stop is an inelastic impact that conserves the system's momentum.
+fn enforce_plate_stops(af: &Airframe, variant: Variant, x: &mut X) {
+    let limit = af.plate_travel_m;
+    for k in 0..2 {
+        let r = x.plate_pos()[k];
+        if r.abs() < limit {
+            continue;
+        }
+        let clamped = limit.copysign(r);
+        x.set_plate_pos(k, clamped);
+        if variant == Variant::Multibody {
+            // Moving the plate back onto its stop moves the shell the other way, so that
+            // the projection leaves the system's COM where the dynamics put it.
+            multibody::keep_com(af, x, k, clamped - r);
+        }
+        let v = x.plate_vel()[k];
+        if v * r > 0.0 {
+            match variant {
+                Variant::Paper => x.set_plate_vel(k, 0.0),
+                Variant::Multibody => multibody::stop_impact(af, x, k),
+            }
+        }
     }
 }
 

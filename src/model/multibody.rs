@@ -17,9 +17,9 @@
 //! coupling terms. M is the kinetic-energy metric of these coordinates, which also gives the
 //! momentum-conserving impact at a plate stop.
 
-use super::airframe::{Airframe, ModelOptions};
+use super::airframe::{Airframe, MassConstants, ModelOptions};
 use super::forces;
-use super::state::{Inputs, X};
+use super::state::{Inputs, X, rotation_matrix};
 use nalgebra::{Matrix3, SMatrix, SVector, Vector2, Vector3};
 
 type M8 = SMatrix<f64, 8, 8>;
@@ -58,84 +58,146 @@ fn mass_matrix(af: &Airframe, r: Vector2<f64>) -> M8 {
 /// Solves M(r)·a = h for the generalised accelerations by eliminating the plates (their rows
 /// are scalar) and then the shell's translation (diagonal after that), leaving a 3×3
 /// symmetric positive-definite system for ω̇. A `locked` plate has r̈ = 0 and its row dropped
-/// (the stop or a zero mass carries its force).
-fn solve_reduced(af: &Airframe, r: Vector2<f64>, h: &V8, locked: [bool; 2]) -> V8 {
-    let m = af.total_mass_kg();
-    let s = skew(&(af.com_frd(r) * m));
-    let mut d = Vector3::new(m, m, m);
-    let mut f = Vector3::new(h[0], h[1], h[2]);
-    for k in 0..2 {
-        if !locked[k] {
-            let e = axis(k);
-            d -= e * af.mass_plate_kg[k];
-            f -= e * h[6 + k];
-        }
-    }
-    let d_inv = Matrix3::from_diagonal(&d.map(|v| 1.0 / v));
-    let tau = Vector3::new(h[3], h[4], h[5]);
-    let a_rot = af.inertia_about_shell(r) + s * d_inv * s;
-    let rhs = tau - s * d_inv * f;
-    let omega_dot = match a_rot.cholesky() {
-        Some(ch) => ch.solve(&rhs),
-        None => a_rot
-            .try_inverse()
-            .map_or_else(Vector3::zeros, |inv| inv * rhs),
+/// (the stop or a zero mass carries its force). `plate_h_per_mass` is h₆₊ₖ / wₖ, which the
+/// caller has without dividing.
+///
+/// The plates slide along the body's y and x axes, so m·c = (a, b, 0) and J_O is diagonal,
+/// and the reduced matrix J_O + [m·c]×·D⁻¹·[m·c]× has a 2×2 block in x, y and a scalar in z:
+/// it is solved in closed form.
+#[inline(always)]
+fn solve_reduced(
+    mc: &MassConstants,
+    r: Vector2<f64>,
+    h: &V8,
+    plate_h_per_mass: [f64; 2],
+    locked: [bool; 2],
+) -> V8 {
+    let [w1, w2] = mc.plate_kg;
+    // m·c = (a, b, 0): EP2 (r₂) moves it along x, EP1 (r₁) along y.
+    let (a, b) = (w2 * r[1], w1 * r[0]);
+    // D = diag(m − w₂, m − w₁, m) for free plates (EP1 moves along y, EP2 along x), and the
+    // plates' rows taken out of the force.
+    let inv_m = mc.inv_mass;
+    let (px, fx) = if locked[1] {
+        (inv_m, h[0])
+    } else {
+        (mc.inv_mass_without_plate[1], h[0] - h[7])
     };
-    let u = d_inv * (f + s * omega_dot);
-    let mut a = V8::zeros();
-    a.fixed_rows_mut::<3>(0).copy_from(&u);
-    a.fixed_rows_mut::<3>(3).copy_from(&omega_dot);
+    let (py, fy) = if locked[0] {
+        (inv_m, h[1])
+    } else {
+        (mc.inv_mass_without_plate[0], h[1] - h[6])
+    };
+    let (pz, fz) = (inv_m, h[2]);
+    let j = mc.inertia_paper(r);
+    // A = J_O + S·D⁻¹·S and rhs = τ − S·D⁻¹·f, with S = [m·c]×, written out.
+    let a00 = j.x - b * b * pz;
+    let a01 = a * b * pz;
+    let a11 = j.y - a * a * pz;
+    let a22 = j.z - b * b * px - a * a * py;
+    let rhs = Vector3::new(
+        h[3] - b * pz * fz,
+        h[4] + a * pz * fz,
+        h[5] + b * px * fx - a * py * fy,
+    );
+    let det = a00 * a11 - a01 * a01;
+    let omega_dot = if det != 0.0 && a22 != 0.0 {
+        Vector3::new(
+            (a11 * rhs.x - a01 * rhs.y) / det,
+            (a00 * rhs.y - a01 * rhs.x) / det,
+            rhs.z / a22,
+        )
+    } else {
+        Vector3::zeros()
+    };
+    // u = D⁻¹·(f + S·ω̇).
+    let u = Vector3::new(
+        px * (fx + b * omega_dot.z),
+        py * (fy - a * omega_dot.z),
+        pz * (fz - b * omega_dot.x + a * omega_dot.y),
+    );
+    let mut acc = V8::zeros();
+    acc.fixed_rows_mut::<3>(0).copy_from(&u);
+    acc.fixed_rows_mut::<3>(3).copy_from(&omega_dot);
     for k in 0..2 {
         if !locked[k] {
-            a[6 + k] = h[6 + k] / af.mass_plate_kg[k] - axis(k).dot(&u);
+            acc[6 + k] = plate_h_per_mass[k] - axis(k).dot(&u);
         }
     }
-    a
+    acc
 }
 
 /// ẋ for the multibody model.
-pub(crate) fn derivative(af: &Airframe, opts: &ModelOptions, x: &X, u: &Inputs) -> X {
-    let q = x.attitude();
+#[inline(always)]
+pub(crate) fn derivative(
+    af: &Airframe,
+    mc: &MassConstants,
+    opts: &ModelOptions,
+    x: &X,
+    u: &Inputs,
+) -> X {
+    let q = x.quat_raw();
+    let rot = rotation_matrix(&q);
     let vel = x.vel();
     let omega = x.omega();
     let r = x.plate_pos();
     let rdot = x.plate_vel();
-    let m = af.total_mass_kg();
-    let g_body = q.inverse() * Vector3::new(0.0, 0.0, af.gravity_mps2);
-    let rho = af.plate_centres_frd(r);
-    let rho_dot = [
-        Vector3::new(0.0, rdot[0], 0.0),
-        Vector3::new(rdot[1], 0.0, 0.0),
-    ];
+    let m = mc.mass_kg;
+    // Gravity in the body frame: Rᵀ·(0, 0, g), the world's down axis seen from the body.
+    let g_body = rot.row(2).transpose() * af.gravity_mps2;
 
     // External force and its moment about O.
     let mut force = g_body * m + Vector3::new(0.0, 0.0, -u.total_thrust_n);
     if opts.drag_lin_per_s != 0.0 {
-        force += q.inverse() * forces::drag_accel(opts, &vel, &u.wind_ned) * m;
+        force += rot.tr_mul(&forces::drag_accel(opts, &vel, &u.wind_ned)) * m;
     }
-    let mc = af.com_frd(r) * m;
-    let mut tau_o = u.rotor_torque_o + mc.cross(&g_body);
+    let m_com = Vector3::new(mc.plate_kg[1] * r[1], mc.plate_kg[0] * r[0], 0.0);
+    let mut tau_o = u.rotor_torque_o + m_com.cross(&g_body);
     if opts.rotor_inertia != 0.0 {
-        tau_o += forces::gyroscopic_torque(af, opts, &u.thrust_n, &omega);
+        tau_o += forces::gyroscopic_torque(&u.rotor_momentum, &omega);
     }
 
-    // Velocity-dependent terms.
+    // Velocity-dependent terms. The bodies' spin about their own centres, Σ ω × J_b·ω, is
+    // ω × J·ω for their summed (diagonal) inertia. Each plate's acceleration relative to O,
+    // a_rel = ω×(ω×ρ) + 2ω×ρ̇, and its moment ρ × a_rel are written out for ρ and ρ̇ along
+    // the plate's axis: ρ₁ = (0, r₁, 0) for EP1, ρ₂ = (r₂, 0, 0) for EP2.
+    let (wx, wy, wz) = (omega.x, omega.y, omega.z);
+    let ([r1, r2], [v1, v2]) = ([r[0], r[1]], [rdot[0], rdot[1]]);
+    let a_rel = [
+        Vector3::new(
+            wx * wy * r1 - 2.0 * wz * v1,
+            -(wx * wx + wz * wz) * r1,
+            wy * wz * r1 + 2.0 * wx * v1,
+        ),
+        Vector3::new(
+            -(wy * wy + wz * wz) * r2,
+            wx * wy * r2 + 2.0 * wz * v2,
+            wx * wz * r2 - 2.0 * wy * v2,
+        ),
+    ];
+    let moment = [
+        Vector3::new(r1 * a_rel[0].z, 0.0, -r1 * a_rel[0].x),
+        Vector3::new(0.0, -r2 * a_rel[1].z, r2 * a_rel[1].y),
+    ];
+    // The plates' own rows: gravity less a_rel along each plate's axis.
+    let along = [g_body.y - a_rel[0].y, g_body.x - a_rel[1].x];
     let mut h = V8::zeros();
     let mut f_lin = force;
-    let mut tau = tau_o - omega.cross(&af.inertia_shell.component_mul(&omega));
+    let mut tau = tau_o - omega.cross(&mc.inertia_retracted.component_mul(&omega));
+    let mut plate_h_per_mass = [0.0; 2];
     for k in 0..2 {
-        let w = af.mass_plate_kg[k];
-        let a_rel = omega.cross(&omega.cross(&rho[k])) + 2.0 * omega.cross(&rho_dot[k]);
-        f_lin -= w * a_rel;
-        tau -= omega.cross(&af.inertia_plate[k].component_mul(&omega)) + w * rho[k].cross(&a_rel);
-        h[6 + k] = u.plate_force_n[k] + w * axis(k).dot(&(g_body - a_rel));
+        let w = mc.plate_kg[k];
+        f_lin -= w * a_rel[k];
+        tau -= w * moment[k];
+        h[6 + k] = u.plate_force_n[k] + w * along[k];
+        plate_h_per_mass[k] = u.plate_accel_cmd[k] + along[k];
     }
     h.fixed_rows_mut::<3>(0).copy_from(&f_lin);
     h.fixed_rows_mut::<3>(3).copy_from(&tau);
 
     // Massless plates carry no dynamics of their own.
-    let mut locked = [af.mass_plate_kg[0] <= 0.0, af.mass_plate_kg[1] <= 0.0];
-    let mut a = solve_reduced(af, r, &h, locked);
+    let mut locked = [mc.plate_kg[0] <= 0.0, mc.plate_kg[1] <= 0.0];
+    let mut a = solve_reduced(mc, r, &h, plate_h_per_mass, locked);
     // A plate at a stop, pushed outward, is held there by the stop.
     let mut relock = false;
     for k in 0..2 {
@@ -146,15 +208,15 @@ pub(crate) fn derivative(af: &Airframe, opts: &ModelOptions, x: &X, u: &Inputs) 
         }
     }
     if relock {
-        a = solve_reduced(af, r, &h, locked);
+        a = solve_reduced(mc, r, &h, plate_h_per_mass, locked);
     }
 
-    let accel_ned = q * Vector3::new(a[0], a[1], a[2]);
+    let accel_ned = rot * Vector3::new(a[0], a[1], a[2]);
     let omega_dot = Vector3::new(a[3], a[4], a[5]);
     X::derivative(
         vel,
         accel_ned,
-        x.quat_raw(),
+        q,
         omega,
         omega_dot,
         rdot,
@@ -208,7 +270,9 @@ mod tests {
             .cholesky()
             .map(|c| c.solve(&h))
             .unwrap_or_else(V8::zeros);
-        let reduced = solve_reduced(&af, r, &h, [false, false]);
+        let mc = MassConstants::of(&af);
+        let per_mass = [h[6] / af.mass_plate_kg[0], h[7] / af.mass_plate_kg[1]];
+        let reduced = solve_reduced(&mc, r, &h, per_mass, [false, false]);
         assert!(
             (full - reduced).norm() < 1e-12 * full.norm(),
             "{full} vs {reduced}"
@@ -224,7 +288,7 @@ mod tests {
             .cholesky()
             .map(|c| c.solve(&h2))
             .unwrap_or_else(V8::zeros);
-        let reduced = solve_reduced(&af, r, &h, [false, true]);
+        let reduced = solve_reduced(&mc, r, &h, per_mass, [false, true]);
         assert!((full - reduced).norm() < 1e-12 * full.norm());
         assert_eq!(reduced[7], 0.0);
     }

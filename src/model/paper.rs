@@ -4,58 +4,80 @@
 //! with the plate-dependent diagonal MOI (eqs 27–29) and the thrust arms taken to the
 //! shifted COM; plates driven by r̈ = U/w (eqs 36–37), independent of the body's motion.
 
-use super::airframe::{Airframe, ModelOptions};
+use super::airframe::{Airframe, MassConstants, ModelOptions};
 use super::forces;
 use super::state::{Inputs, X};
-use nalgebra::{Vector2, Vector3};
+use nalgebra::{Quaternion, Vector2, Vector3};
 
 /// ẋ for the paper's model.
-pub(crate) fn derivative(af: &Airframe, opts: &ModelOptions, x: &X, u: &Inputs) -> X {
-    let q = x.quat_raw();
-    let vel = x.vel();
-    let omega = x.omega();
-    let r = x.plate_pos();
-    let m = af.total_mass_kg();
+#[inline(always)]
+pub(crate) fn derivative(
+    af: &Airframe,
+    mc: &MassConstants,
+    opts: &ModelOptions,
+    x: &X,
+    u: &Inputs,
+) -> X {
+    let [_, _, _, vn, ve, vd, w, i, j, k, p, q, r, r1, r2, rd1, rd2] = *x.array();
 
     // Body z axis in the world, from the stored quaternion without renormalising it
-    // (dividing by |q|² makes the rotation exact for any non-zero q).
-    let (w, i, j, k) = (q.w, q.i, q.j, q.k);
+    // (dividing by |q|² makes the rotation exact for any non-zero q), times T/m.
     let n2 = w * w + i * i + j * j + k * k;
-    let z_world = Vector3::new(
-        2.0 * (i * k + w * j),
-        2.0 * (j * k - w * i),
-        w * w - i * i - j * j + k * k,
-    ) / n2;
     let thrust = u.total_thrust_n;
-    let mut accel = Vector3::new(0.0, 0.0, af.gravity_mps2) - z_world * (thrust / m);
+    let s = thrust / (mc.mass_kg * n2);
+    let mut accel = [
+        -2.0 * (i * k + w * j) * s,
+        -2.0 * (j * k - w * i) * s,
+        af.gravity_mps2 - (w * w - i * i - j * j + k * k) * s,
+    ];
     if opts.drag_lin_per_s != 0.0 {
-        accel += forces::drag_accel(opts, &vel, &u.wind_ned);
+        let drag = forces::drag_accel(opts, &Vector3::new(vn, ve, vd), &u.wind_ned);
+        accel = [accel[0] + drag.x, accel[1] + drag.y, accel[2] + drag.z];
     }
 
     // Thrust torques about the shifted COM c: τ_O − c × (0, 0, −T) = τ_O + (T·c_y, −T·c_x, 0).
-    let com = af.com_frd(r);
-    let mut tau = u.rotor_torque_o + Vector3::new(thrust * com.y, -thrust * com.x, 0.0);
+    let [cx, cy] = [mc.com_per_travel[1] * r2, mc.com_per_travel[0] * r1];
+    let mut tau = [
+        u.rotor_torque_o.x + thrust * cy,
+        u.rotor_torque_o.y - thrust * cx,
+        u.rotor_torque_o.z,
+    ];
     if opts.rotor_inertia != 0.0 {
-        tau += forces::gyroscopic_torque(af, opts, &u.thrust_n, &omega);
+        let g = forces::gyroscopic_torque(&u.rotor_momentum, &Vector3::new(p, q, r));
+        tau = [tau[0] + g.x, tau[1] + g.y, tau[2] + g.z];
     }
-    let inertia = af.inertia_paper(r);
-    let i_omega = inertia.component_mul(&omega);
-    let omega_dot = (tau - omega.cross(&i_omega)).component_div(&inertia);
+    // ω̇ = I⁻¹·(τ − ω × I·ω) with the plate-dependent diagonal I (eqs 27–29).
+    let [w1, w2] = mc.plate_kg;
+    let (a, b) = (w1 * r1 * r1, w2 * r2 * r2);
+    let ir = mc.inertia_retracted;
+    let (ix, iy, iz) = (ir.x + a, ir.y + b, ir.z + (a + b));
+    let (hx, hy, hz) = (ix * p, iy * q, iz * r);
+    let omega_dot = [
+        (tau[0] - (q * hz - r * hy)) / ix,
+        (tau[1] - (r * hx - p * hz)) / iy,
+        (tau[2] - (p * hy - q * hx)) / iz,
+    ];
 
-    let plate_acc = plate_accel(af, x, u.plate_force_n);
-    X::derivative(vel, accel, q, omega, omega_dot, x.plate_vel(), plate_acc)
+    let plate_acc = plate_accel(af, x, u.plate_accel_cmd);
+    X::derivative(
+        Vector3::new(vn, ve, vd),
+        Vector3::from(accel),
+        Quaternion::new(w, i, j, k),
+        Vector3::new(p, q, r),
+        Vector3::from(omega_dot),
+        Vector2::new(rd1, rd2),
+        plate_acc,
+    )
 }
 
-/// r̈ = U/w, except that a plate held at a stop by a force pushing outward stays put.
-fn plate_accel(af: &Airframe, x: &X, force: [f64; 2]) -> Vector2<f64> {
+/// r̈ = U/w (`accel_cmd`), except that a plate held at a stop by a force pushing outward
+/// stays put.
+#[inline]
+fn plate_accel(af: &Airframe, x: &X, accel_cmd: [f64; 2]) -> Vector2<f64> {
     let r = x.plate_pos();
     let v = x.plate_vel();
     Vector2::from_fn(|k, _| {
-        let w = af.mass_plate_kg[k];
-        if w <= 0.0 {
-            return 0.0;
-        }
-        let a = force[k] / w;
+        let a = accel_cmd[k];
         let pushing_out = r[k].abs() >= af.plate_travel_m && a * r[k] > 0.0 && v[k] * r[k] >= 0.0;
         if pushing_out { 0.0 } else { a }
     })

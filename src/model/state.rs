@@ -5,23 +5,31 @@
 //! (15..17). The quaternion is integrated as four reals (q̇ = ½·q⊗ω, exact kinematics with
 //! no gimbal lock) and renormalised after each step.
 
-use nalgebra::{Quaternion, SVector, UnitQuaternion, Vector2, Vector3};
+use nalgebra::{ArrayStorage, Matrix3, Quaternion, SVector, UnitQuaternion, Vector2, Vector3};
 
 /// The plant's integrated state (see the module documentation for the layout).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct X(pub SVector<f64, 17>);
 
-/// Inputs held constant over one step.
+/// Inputs held constant over one step, with what both variants derive from them once per
+/// step rather than once per derivative evaluation.
 #[derive(Clone, Copy, Debug)]
 pub(crate) struct Inputs {
-    pub thrust_n: [f64; 4],
+    /// Plate actuator forces U, N.
     pub plate_force_n: [f64; 2],
+    /// The plates' accelerations U/w along their travel when free, m/s² (zero for a
+    /// massless plate).
+    pub plate_accel_cmd: [f64; 2],
+    /// Air velocity, NED, m/s.
     pub wind_ned: Vector3<f64>,
     /// Total thrust, N.
     pub total_thrust_n: f64,
     /// Torque of the thrusts and propeller reactions about the shell centre, FRD, N·m; the
     /// torque about any body point c follows as this − c × (0, 0, −T).
     pub rotor_torque_o: Vector3<f64>,
+    /// Angular momentum of the rotors, FRD, N·m·s (zero when the gyroscopic term is off):
+    /// the gyroscopic torque is −ω × this.
+    pub rotor_momentum: Vector3<f64>,
 }
 
 impl X {
@@ -104,7 +112,33 @@ impl X {
         }
     }
 
+    /// The 17 reals, in the layout of the module documentation.
+    #[inline]
+    pub(crate) fn array(&self) -> &[f64; 17] {
+        &self.0.data.0[0]
+    }
+
+    /// The 17 reals, mutably.
+    #[inline]
+    fn array_mut(&mut self) -> &mut [f64; 17] {
+        &mut self.0.data.0[0]
+    }
+
+    /// A state from its 17 reals.
+    #[inline]
+    fn from_array(a: [f64; 17]) -> X {
+        X(SVector::from_array_storage(ArrayStorage([a])))
+    }
+
+    /// `self + k·h`, element by element (an RK4 stage's argument).
+    #[inline]
+    fn plus_scaled(&self, k: &X, h: f64) -> X {
+        let (x, k) = (self.array(), k.array());
+        X::from_array(std::array::from_fn(|i| x[i] + k[i] * h))
+    }
+
     /// Builds a derivative vector from its parts.
+    #[inline]
     pub(crate) fn derivative(
         vel_ned: Vector3<f64>,
         accel_ned: Vector3<f64>,
@@ -115,26 +149,70 @@ impl X {
         plate_acc: Vector2<f64>,
     ) -> X {
         // q̇ = ½ q ⊗ (0, ω): body rates rotate the body-to-world quaternion on the right.
-        let qd = q * Quaternion::from_parts(0.0, omega_frd) * 0.5;
-        let mut d = SVector::<f64, 17>::zeros();
-        d.fixed_rows_mut::<3>(0).copy_from(&vel_ned);
-        d.fixed_rows_mut::<3>(3).copy_from(&accel_ned);
-        d[6] = qd.w;
-        d[7] = qd.i;
-        d[8] = qd.j;
-        d[9] = qd.k;
-        d.fixed_rows_mut::<3>(10).copy_from(&omega_dot);
-        d.fixed_rows_mut::<2>(13).copy_from(&plate_vel);
-        d.fixed_rows_mut::<2>(15).copy_from(&plate_acc);
-        X(d)
+        let (w, i, j, k) = (q.w, q.i, q.j, q.k);
+        let [wx, wy, wz] = [omega_frd.x, omega_frd.y, omega_frd.z];
+        let qd = [
+            -(i * wx + j * wy + k * wz) * 0.5,
+            (w * wx + j * wz - k * wy) * 0.5,
+            (w * wy + k * wx - i * wz) * 0.5,
+            (w * wz + i * wy - j * wx) * 0.5,
+        ];
+        X::from_array([
+            vel_ned.x,
+            vel_ned.y,
+            vel_ned.z,
+            accel_ned.x,
+            accel_ned.y,
+            accel_ned.z,
+            qd[0],
+            qd[1],
+            qd[2],
+            qd[3],
+            omega_dot.x,
+            omega_dot.y,
+            omega_dot.z,
+            plate_vel.x,
+            plate_vel.y,
+            plate_acc.x,
+            plate_acc.y,
+        ])
     }
 }
 
-/// One classical fourth-order Runge–Kutta step of length `dt` for ẋ = f(x).
-pub(crate) fn rk4(x: &X, dt: f64, f: impl Fn(&X) -> X) -> X {
-    let k1 = f(x).0;
-    let k2 = f(&X(x.0 + k1 * (dt / 2.0))).0;
-    let k3 = f(&X(x.0 + k2 * (dt / 2.0))).0;
-    let k4 = f(&X(x.0 + k3 * dt)).0;
-    X(x.0 + (k1 + (k2 + k3) * 2.0 + k4) * (dt / 6.0))
+/// The rotation matrix (body to world) of a quaternion that need not be of unit length:
+/// the products are divided by |q|², which makes the rotation exact for any non-zero q.
+#[inline]
+pub(crate) fn rotation_matrix(q: &Quaternion<f64>) -> Matrix3<f64> {
+    let (w, i, j, k) = (q.w, q.i, q.j, q.k);
+    let (ww, ii, jj, kk) = (w * w, i * i, j * j, k * k);
+    let s = 1.0 / (ww + ii + jj + kk);
+    let d = 2.0 * s;
+    let (ij, wk, ik, wj, jk, wi) = (i * j, w * k, i * k, w * j, j * k, w * i);
+    Matrix3::new(
+        (ww + ii - jj - kk) * s,
+        (ij - wk) * d,
+        (ik + wj) * d,
+        (ij + wk) * d,
+        (ww - ii + jj - kk) * s,
+        (jk - wi) * d,
+        (ik - wj) * d,
+        (jk + wi) * d,
+        (ww - ii - jj + kk) * s,
+    )
+}
+
+/// One classical fourth-order Runge–Kutta step of length `dt` for ẋ = f(x), in place.
+///
+/// Each stage is one fused pass over the 17 reals (no temporaries per vector operation).
+#[inline(always)]
+pub(crate) fn rk4(x: &mut X, dt: f64, f: impl Fn(&X) -> X) {
+    let k1 = f(x);
+    let k2 = f(&x.plus_scaled(&k1, dt / 2.0));
+    let k3 = f(&x.plus_scaled(&k2, dt / 2.0));
+    let k4 = f(&x.plus_scaled(&k3, dt));
+    let (k1, k2, k3, k4) = (k1.array(), k2.array(), k3.array(), k4.array());
+    let h = dt / 6.0;
+    for (i, xi) in x.array_mut().iter_mut().enumerate() {
+        *xi += (k1[i] + (k2[i] + k3[i]) * 2.0 + k4[i]) * h;
+    }
 }

@@ -458,7 +458,8 @@ fn is_open(drive: &Drive) -> bool {
 
 fn row(fl: &FlightLoop, out: &crate::control::ControlOutput, open_loop: bool) -> Row {
     let s = fl.state();
-    let (roll, pitch, yaw) = s.euler();
+    // The controller's conversion: the angles nalgebra's would give, at a fraction of the cost.
+    let [roll, pitch, yaw]: [f64; 3] = crate::control::Measured::from(&s).euler_rad.into();
     Row {
         t_s: s.time_s,
         pos_ned_m: s.pos_ned.into(),

@@ -11,6 +11,7 @@ use crate::control::{
 };
 use crate::model::{Airframe, ModelOptions, Plant, PlantInput, PlantState, Variant};
 use crate::params::ParamSet;
+use nalgebra::UnitQuaternion;
 
 /// A plant flown by the cascaded controller, one fixed step at a time.
 #[derive(Clone, Debug)]
@@ -20,6 +21,8 @@ pub struct FlightLoop {
     /// The flight controller.
     pub controller: Controller,
     last: ControlOutput,
+    /// Motors that give no thrust whatever they are commanded (an injected failure).
+    failed_motors: [bool; 4],
 }
 
 impl FlightLoop {
@@ -35,6 +38,7 @@ impl FlightLoop {
             ),
             controller: Controller::new(ControllerConfig::from_params(params)),
             last: ControlOutput::default(),
+            failed_motors: [false; 4],
         }
     }
 
@@ -47,6 +51,23 @@ impl FlightLoop {
         );
         self.controller
             .reconfigure(ControllerConfig::from_params(params));
+    }
+
+    /// Marks motors as failed: from the next step they give no thrust, whatever the
+    /// controller commands (its commands are still reported as its output).
+    pub fn set_failed_motors(&mut self, failed: [bool; 4]) {
+        self.failed_motors = failed;
+    }
+
+    /// What the motors are asked for, with the failed ones silent.
+    fn motor_input(&self, thrust_cmd_n: [f64; 4]) -> [f64; 4] {
+        let mut t = thrust_cmd_n;
+        for (t, &failed) in t.iter_mut().zip(&self.failed_motors) {
+            if failed {
+                *t = 0.0;
+            }
+        }
+        t
     }
 
     /// The fixed step, s.
@@ -64,13 +85,14 @@ impl FlightLoop {
         &self.last
     }
 
-    /// What the controller measures: the plant's truth, read straight from its state.
+    /// What the controller measures: the plant's truth, read straight from its state. The
+    /// plant renormalises its quaternion after every step, so it is used as it is stored.
     fn measure(&self) -> Measured {
         let x = self.plant.raw();
         Measured::new(
             x.pos(),
             x.vel(),
-            &x.attitude(),
+            &UnitQuaternion::new_unchecked(x.quat_raw()),
             x.omega(),
             x.plate_pos(),
             x.plate_vel(),
@@ -83,7 +105,7 @@ impl FlightLoop {
         let dt = self.plant.dt_s();
         self.last = self.controller.update(sp, plates, &measured, dt);
         self.plant.step(&PlantInput {
-            thrust_cmd_n: self.last.thrust_cmd_n,
+            thrust_cmd_n: self.motor_input(self.last.thrust_cmd_n),
             plate_force_n: self.last.plate_force_n,
         });
         &self.last
@@ -105,7 +127,7 @@ impl FlightLoop {
             ..out
         };
         self.plant.step(&PlantInput {
-            thrust_cmd_n: thrust_n,
+            thrust_cmd_n: self.motor_input(thrust_n),
             plate_force_n: out.plate_force_n,
         });
         &self.last

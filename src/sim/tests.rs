@@ -194,6 +194,7 @@ fn the_paper_profile_is_the_pure_cascade() {
             pos_ned: pos,
             vel_ned: vel,
             euler_rad: euler,
+            yaw_sin_cos: euler.z.sin_cos(),
             tilt_cos: euler.x.cos() * euler.y.cos(),
             omega_frd: Vector3::new(0.2, -0.3, 0.1),
             plate_pos_m: Vector2::zeros(),
