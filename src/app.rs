@@ -2,6 +2,7 @@
 //!
 //! The only place that reads the wall clock for anything but pacing (SYSTEM_TIME's epoch).
 
+use crate::mavlink::signing::SecretKey;
 use crate::mavlink::{Node, NodeConfig};
 use crate::params::{ParamSet, parse_overlay};
 use crate::sim::runner::{Pace, Runner, Vehicle};
@@ -57,6 +58,8 @@ pub struct RunConfig {
     pub wipe: bool,
     /// Plans loaded with `--mission`, and the file they came from.
     pub mission: Option<(PathBuf, crate::missions::PlanSet)>,
+    /// The signing key of `--signing-key`.
+    pub signing_key: Option<SecretKey>,
 }
 
 /// Why the settings are not usable.
@@ -100,6 +103,9 @@ pub enum ConfigError {
     /// The mission file could not be read or parsed.
     #[error("--mission {0}")]
     Mission(crate::missions::LoadError),
+    /// A bad signing key file.
+    #[error("--signing-key: {0}")]
+    SigningKey(#[from] crate::mavlink::signing::KeyError),
     /// The parameter file has a bad line.
     #[error("--params {path}: {source}")]
     ParamsLine {
@@ -238,6 +244,10 @@ impl RunConfig {
                 )),
                 None => None,
             },
+            signing_key: match &a.signing_key {
+                Some(path) => Some(SecretKey::load(path)?),
+                None => None,
+            },
             duration_s: match a.duration {
                 Some(d) if d.is_finite() && d > 0.0 => Some(d),
                 Some(d) => return Err(ConfigError::Duration(d)),
@@ -300,6 +310,9 @@ impl RunConfig {
             unix_start_us,
         });
         node.attach_param_store(Box::new(store), self.params.clone());
+        if let Some(key) = &self.signing_key {
+            node.set_signing_key(key.clone());
+        }
         if let Some((path, plans)) = &self.mission
             && let Err(e) = node.load_plans(plans)
         {

@@ -109,4 +109,9 @@ pub struct RunArgs {
     /// `QGC WPL 110` waypoint file.
     #[arg(long, value_name = "FILE")]
     pub mission: Option<PathBuf>,
+    /// MAVLink 2 signing key file (64 hexadecimal digits): every frame sent is signed and
+    /// unsigned or wrongly signed frames are ignored. Without it, signing starts when a
+    /// client sends SETUP_SIGNING.
+    #[arg(long, value_name = "FILE")]
+    pub signing_key: Option<PathBuf>,
 }

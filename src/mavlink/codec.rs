@@ -12,9 +12,15 @@ use super::dialect::mavlink_core::{
 };
 use super::dialect::num_traits::FromPrimitive;
 use super::dialect::{MavCmd, MavFrame, MavMessage, MavResult};
+use super::signing::Signature;
 use std::io::Read;
 
 /// Message ids read directly from the payload when typed decoding fails.
+const PARAM_SET_ID: u32 = 23;
+const MISSION_REQUEST_LIST_ID: u32 = 43;
+const MISSION_COUNT_ID: u32 = 44;
+const MISSION_CLEAR_ALL_ID: u32 = 45;
+const MISSION_REQUEST_INT_ID: u32 = 51;
 const MISSION_ITEM_INT_ID: u32 = 73;
 const COMMAND_INT_ID: u32 = 75;
 const COMMAND_LONG_ID: u32 = 76;
@@ -68,6 +74,27 @@ pub enum Frame {
         /// True when the dialect knows the frame.
         known_frame: bool,
     },
+    /// A PARAM_SET whose param_type is not a MAV_PARAM_TYPE (answered as a type mismatch).
+    UndecodableParamSet {
+        /// Sender and sequence.
+        header: MavHeader,
+        /// The parameter's name, as sent (16 bytes, NUL-padded or not).
+        param_id: [u8; 16],
+        /// Addressed system.
+        target_system: u8,
+        /// Addressed component.
+        target_component: u8,
+    },
+    /// A MISSION_REQUEST_LIST, MISSION_COUNT, MISSION_CLEAR_ALL or MISSION_REQUEST_INT whose
+    /// mission_type is not a MAV_MISSION_TYPE (answered MAV_MISSION_UNSUPPORTED).
+    UndecodableMissionRequest {
+        /// Sender and sequence.
+        header: MavHeader,
+        /// Addressed system.
+        target_system: u8,
+        /// Addressed component.
+        target_component: u8,
+    },
     /// A CRC-valid frame of a known message whose payload does not decode.
     Malformed {
         /// Message id.
@@ -81,7 +108,9 @@ impl Frame {
         match self {
             Frame::Message { msg, .. } => msg.target_system_id().unwrap_or(0),
             Frame::UndecodableCommand { target_system, .. }
-            | Frame::UndecodableMissionItem { target_system, .. } => *target_system,
+            | Frame::UndecodableMissionItem { target_system, .. }
+            | Frame::UndecodableParamSet { target_system, .. }
+            | Frame::UndecodableMissionRequest { target_system, .. } => *target_system,
             Frame::Malformed { .. } => 0,
         }
     }
@@ -111,6 +140,7 @@ impl Read for Feed {
 pub struct Decoder {
     reader: MavlinkReader<Feed>,
     last_raw: Vec<u8>,
+    last_signature: Option<Signature>,
 }
 
 impl Default for Decoder {
@@ -125,12 +155,18 @@ impl Decoder {
         Decoder {
             reader: MavlinkReader::with_capacity(4096, Feed::default()),
             last_raw: Vec::new(),
+            last_signature: None,
         }
     }
 
     /// The bytes of the frame `next_frame` returned last (for telemetry logs).
     pub fn last_raw(&self) -> &[u8] {
         &self.last_raw
+    }
+
+    /// The signature block of the frame `next_frame` returned last, if it was signed.
+    pub fn last_signature(&mut self) -> Option<Signature> {
+        self.last_signature.take()
     }
 
     /// Appends received bytes.
@@ -149,6 +185,10 @@ impl Decoder {
                         MAVLinkMessageRaw::V1(m) => m.raw_bytes(),
                         MAVLinkMessageRaw::V2(m) => m.raw_bytes(),
                     });
+                    self.last_signature = match &raw {
+                        MAVLinkMessageRaw::V1(_) => None,
+                        MAVLinkMessageRaw::V2(m) => Signature::of(m),
+                    };
                     return Some(decode(&raw));
                 }
                 Err(MessageReadError::Io(_)) => return None,
@@ -204,6 +244,46 @@ fn decode(raw: &MAVLinkMessageRaw) -> Frame {
                 target_component: p[33],
                 known_command: MavCmd::from_u16(command).is_some(),
                 known_frame: MavFrame::from_u8(p[34]).is_some(),
+            }
+        }
+        Err(_) if id == PARAM_SET_ID => {
+            // Wire order: param_value f32, target_system, target_component, param_id[16],
+            // param_type.
+            let mut p = [0u8; 23];
+            let n = raw.payload().len().min(p.len());
+            p[..n].copy_from_slice(&raw.payload()[..n]);
+            let mut param_id = [0u8; 16];
+            param_id.copy_from_slice(&p[6..22]);
+            Frame::UndecodableParamSet {
+                header,
+                param_id,
+                target_system: p[4],
+                target_component: p[5],
+            }
+        }
+        Err(_)
+            if matches!(
+                id,
+                MISSION_REQUEST_LIST_ID
+                    | MISSION_COUNT_ID
+                    | MISSION_CLEAR_ALL_ID
+                    | MISSION_REQUEST_INT_ID
+            ) =>
+        {
+            // The targets follow a u16 (count or seq) in MISSION_COUNT and
+            // MISSION_REQUEST_INT, and open the payload of the other two.
+            let at = if matches!(id, MISSION_COUNT_ID | MISSION_REQUEST_INT_ID) {
+                2
+            } else {
+                0
+            };
+            let mut p = [0u8; 4];
+            let n = raw.payload().len().min(p.len());
+            p[..n].copy_from_slice(&raw.payload()[..n]);
+            Frame::UndecodableMissionRequest {
+                header,
+                target_system: p[at],
+                target_component: p[at + 1],
             }
         }
         Err(_) => Frame::Malformed { msg_id: id },

@@ -18,6 +18,7 @@ pub mod mode;
 mod offboard;
 mod param;
 mod plates;
+pub mod signing;
 pub mod telemetry;
 
 use crate::missions::PlanSet;
@@ -26,6 +27,7 @@ use crate::vehicle::{Autopilot, LandedState, geo::GeoPoint};
 use codec::Frame;
 use dialect::mavlink_core::{MavHeader, Message};
 use dialect::*;
+use signing::{SecretKey, Signature, Signing, SigningCounters, Verdict};
 use telemetry::{MissionSummary, Schedule};
 
 pub use mission::{ItemError, PlanError};
@@ -118,7 +120,13 @@ pub struct Node {
     unix_start_us: u64,
     counters: Counters,
     statustext_id: u16,
+    signing: Signing,
+    /// Simulation time of the last "unsigned message ignored" notice, s.
+    signing_notice_s: Option<f64>,
 }
+
+/// Least simulation time between two notices that unsigned messages are being ignored, s.
+const SIGNING_NOTICE_EVERY_S: f64 = 10.0;
 
 /// The autopilot's component id.
 pub const COMPID: u8 = 1;
@@ -138,6 +146,8 @@ impl Node {
             mission: mission::Service::default(),
             unix_start_us: cfg.unix_start_us,
             counters: Counters::default(),
+            signing: Signing::new(None, cfg.unix_start_us),
+            signing_notice_s: None,
             statustext_id: 0,
         }
     }
@@ -207,10 +217,53 @@ impl Node {
         (sys == 0 || sys == self.sysid) && (comp == 0 || comp == COMPID)
     }
 
-    /// Handles one inbound frame from link `link`.
+    /// Installs a signing key: from now on every frame sent is signed and only validly signed
+    /// frames are accepted (see [`signing`]).
+    pub fn set_signing_key(&mut self, key: SecretKey) {
+        self.signing.setup(*key.bytes(), 0);
+    }
+
+    /// True when inbound frames must be signed.
+    pub fn signing_required(&self) -> bool {
+        self.signing.required()
+    }
+
+    /// Frames the signing check ignored.
+    pub fn signing_counters(&self) -> SigningCounters {
+        self.signing.counters()
+    }
+
+    /// Signs the frame just encoded at `buf[start..]` for link `link`, if a key is installed.
+    pub fn sign(&mut self, buf: &mut Vec<u8>, start: usize, link: LinkId) {
+        let sim_us = (self.ap.time_s() * 1e6) as u64;
+        self.signing.sign(buf, start, link as u8, sim_us);
+    }
+
+    /// Handles one inbound unsigned frame from link `link`.
     pub fn handle(&mut self, link: LinkId, frame: Frame) {
+        self.receive(link, frame, None);
+    }
+
+    /// Handles one inbound frame from link `link` with its signature block, if it had one.
+    pub fn receive(&mut self, link: LinkId, frame: Frame, signature: Option<Signature>) {
         if link >= self.links.len() {
             return;
+        }
+        if let Frame::Malformed { .. } = frame {
+            self.counters.malformed += 1;
+            return;
+        }
+        let may_be_unsigned = matches!(
+            frame,
+            Frame::Message {
+                msg: MavMessage::RADIO_STATUS(_),
+                ..
+            }
+        );
+        match self.signing.check(may_be_unsigned, signature.as_ref()) {
+            Verdict::Accept => {}
+            Verdict::Unsigned => return self.unsigned_notice(),
+            Verdict::BadSignature | Verdict::Stale => return,
         }
         match frame {
             Frame::Message { header, msg, .. } => self.handle_message(link, header, msg),
@@ -269,8 +322,65 @@ impl Node {
                 );
                 self.flush_mission();
             }
-            Frame::Malformed { .. } => self.counters.malformed += 1,
+            Frame::UndecodableParamSet {
+                header,
+                param_id,
+                target_system,
+                target_component,
+            } => {
+                if !self.for_us(target_system, target_component) {
+                    self.counters.not_for_us += 1;
+                    return;
+                }
+                let from = (header.system_id as u8, header.component_id);
+                for m in self.params.wrong_type(&self.ap, &param_id, from) {
+                    self.send(Dest::Link(link), m);
+                }
+            }
+            Frame::UndecodableMissionRequest {
+                header,
+                target_system,
+                target_component,
+            } => {
+                if !self.for_us(target_system, target_component) {
+                    self.counters.not_for_us += 1;
+                    return;
+                }
+                let to = (header.system_id as u8, header.component_id);
+                self.send(Dest::Link(link), mission::unsupported_type_ack(to));
+            }
+            Frame::Malformed { .. } => unreachable!("counted above"),
         }
+    }
+
+    /// Says now and then that unsigned messages are being ignored, so that a user whose
+    /// client does not sign learns why it is not obeyed.
+    fn unsigned_notice(&mut self) {
+        let now = self.ap.time_s();
+        if self
+            .signing_notice_s
+            .is_some_and(|t| now - t < SIGNING_NOTICE_EVERY_S)
+        {
+            return;
+        }
+        self.signing_notice_s = Some(now);
+        let n = self.signing.counters().unsigned;
+        self.say(
+            crate::vehicle::Severity::Warning,
+            &format!("Signing required: unsigned message ignored ({n} so far)"),
+        );
+    }
+
+    /// SETUP_SIGNING, which reaches here only when signing is off or the message was signed
+    /// with the current key.
+    fn setup_signing(&mut self, s: &SETUP_SIGNING_DATA) {
+        self.signing.setup(s.secret_key, s.initial_timestamp);
+        let text = if self.signing.required() {
+            "Signing key installed: unsigned messages are now ignored"
+        } else {
+            "Signing off"
+        };
+        self.say(crate::vehicle::Severity::Notice, text);
     }
 
     fn handle_message(&mut self, link: LinkId, header: MavHeader, msg: MavMessage) {
@@ -299,6 +409,7 @@ impl Node {
                 self.run_command(link, from, cmd);
             }
             MavMessage::SET_MODE(m) => self.set_mode_message(&m),
+            MavMessage::SETUP_SIGNING(s) => self.setup_signing(&s),
             MavMessage::MANUAL_CONTROL(m) => offboard::manual_control(&mut self.ap, &m),
             MavMessage::SET_POSITION_TARGET_LOCAL_NED(m) => {
                 let r = offboard::local_ned(&mut self.ap, &m);
@@ -519,3 +630,6 @@ pub(crate) fn test_node(params: ParamSet, links: usize) -> Node {
 
 #[cfg(test)]
 mod tests;
+
+#[cfg(test)]
+mod proptests;

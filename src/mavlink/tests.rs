@@ -242,3 +242,101 @@ fn telemetry_streams_at_its_default_rates_from_the_first_step() {
     assert_eq!(counts[&30], 100, "ATTITUDE at 50 Hz");
     assert_eq!(counts[&53100], 20, "PLATE_STATUS at 10 Hz");
 }
+
+/// `msg` from the ground station as bytes signed by `signer` (on link 0), then decoded
+/// again, as the transport hands it over.
+fn signed(signer: &mut signing::Signing, msg: &MavMessage) -> (Frame, Option<Signature>) {
+    let mut bytes = Vec::new();
+    codec::encode(&mut bytes, gcs(), msg);
+    signer.sign(&mut bytes, 0, 0, 0);
+    let mut d = Decoder::new();
+    d.push(&bytes);
+    let frame = d.next_frame().expect("a frame");
+    (frame, d.last_signature())
+}
+
+fn arm_command() -> MavMessage {
+    command(
+        MavCmd::MAV_CMD_COMPONENT_ARM_DISARM,
+        [1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+        (1, 1),
+    )
+}
+
+#[test]
+fn with_a_signing_key_an_unsigned_arm_is_ignored_and_a_signed_one_obeyed() {
+    let key = SecretKey::new([0x42; 32]);
+    let mut n = node();
+    n.set_signing_key(key.clone());
+    send(&mut n, arm_command());
+    assert!(acks(&mut n).is_empty());
+    assert!(!n.autopilot().armed());
+    assert_eq!(n.signing_counters().unsigned, 1);
+
+    let mut wrong = signing::Signing::new(Some(SecretKey::new([0x43; 32])), 0);
+    let (frame, sig) = signed(&mut wrong, &arm_command());
+    n.receive(0, frame, sig);
+    assert!(acks(&mut n).is_empty());
+    assert_eq!(n.signing_counters().bad_signature, 1);
+
+    let mut gcs_signer = signing::Signing::new(Some(key), 0);
+    let (frame, sig) = signed(&mut gcs_signer, &arm_command());
+    n.receive(0, frame.clone(), sig.clone());
+    assert_eq!(acks(&mut n)[0].result, MavResult::MAV_RESULT_ACCEPTED);
+    assert!(n.autopilot().armed());
+    // The same signed bytes again are a replay.
+    n.receive(0, frame, sig);
+    assert!(acks(&mut n).is_empty());
+    assert_eq!(n.signing_counters().stale, 1);
+}
+
+#[test]
+fn everything_the_vehicle_sends_is_signed_once_a_key_is_installed() {
+    let mut n = node();
+    let mut bytes = Vec::new();
+    codec::encode(
+        &mut bytes,
+        n.header(),
+        &MavMessage::HEARTBEAT(HEARTBEAT_DATA::default()),
+    );
+    let unsigned_len = bytes.len();
+    n.sign(&mut bytes, 0, 0);
+    assert_eq!(bytes.len(), unsigned_len, "no key: left as it is");
+    n.set_signing_key(SecretKey::new([9; 32]));
+    n.sign(&mut bytes, 0, 0);
+    assert_eq!(bytes.len(), unsigned_len + 13);
+    // A peer with the key accepts it.
+    let mut d = Decoder::new();
+    d.push(&bytes);
+    assert!(d.next_frame().is_some());
+    let mut peer = signing::Signing::new(Some(SecretKey::new([9; 32])), 0);
+    assert_eq!(
+        peer.check(false, d.last_signature().as_ref()),
+        signing::Verdict::Accept
+    );
+}
+
+#[test]
+fn setup_signing_installs_a_key_once_and_only_a_signed_one_changes_it() {
+    let mut n = node();
+    let setup = |key: [u8; 32]| {
+        MavMessage::SETUP_SIGNING(SETUP_SIGNING_DATA {
+            initial_timestamp: 0,
+            target_system: 1,
+            target_component: 1,
+            secret_key: key,
+        })
+    };
+    send(&mut n, setup([1; 32]));
+    assert!(n.signing_required());
+    // An unsigned attempt to replace it is ignored.
+    send(&mut n, setup([2; 32]));
+    let mut old = signing::Signing::new(Some(SecretKey::new([1; 32])), 0);
+    let (frame, sig) = signed(&mut old, &arm_command());
+    n.receive(0, frame, sig);
+    assert_eq!(acks(&mut n)[0].result, MavResult::MAV_RESULT_ACCEPTED);
+    // Signed with the current key, an all-zero key turns signing off.
+    let (frame, sig) = signed(&mut old, &setup([0; 32]));
+    n.receive(0, frame, sig);
+    assert!(!n.signing_required());
+}

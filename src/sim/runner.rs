@@ -83,6 +83,8 @@ pub struct RunStats {
     pub wall_s: f64,
     /// Frames sent (over every link).
     pub frames_out: u64,
+    /// Inbound frames the signing check ignored (unsigned, wrongly signed or replayed).
+    pub signing_ignored: u64,
 }
 
 impl std::fmt::Display for RunStats {
@@ -96,7 +98,15 @@ impl std::fmt::Display for RunStats {
             self.sim_s / self.wall_s.max(1e-9),
             self.frames_out,
             self.frames_out as f64 / self.sim_s.max(1e-9)
-        )
+        )?;
+        if self.signing_ignored > 0 {
+            write!(
+                f,
+                ", {} frames ignored by the signing check",
+                self.signing_ignored
+            )?;
+        }
+        Ok(())
     }
 }
 
@@ -185,12 +195,16 @@ impl Runner {
         for &(vi, local) in served {
             let addressed = target == 0 || target == self.vehicles[vi].node.sysid();
             if addressed && let Some(prev) = last.replace((vi, local)) {
-                self.vehicles[prev.0].node.handle(prev.1, ev.frame.clone());
+                self.vehicles[prev.0]
+                    .node
+                    .receive(prev.1, ev.frame.clone(), ev.signature.clone());
             }
         }
         // The last (usually the only) recipient takes the frame without a copy.
         if let Some((vi, local)) = last {
-            self.vehicles[vi].node.handle(local, ev.frame);
+            self.vehicles[vi]
+                .node
+                .receive(local, ev.frame, ev.signature);
         }
     }
 
@@ -200,7 +214,9 @@ impl Runner {
         for v in &mut self.vehicles {
             let n = v.links.len();
             let header = v.node.header();
-            for q in v.node.drain() {
+            // Collected first: signing needs the node while the queue is walked.
+            let queued: Vec<_> = v.node.drain().collect();
+            for q in queued {
                 let locals = match q.dest {
                     Dest::All => 0..n,
                     Dest::Link(l) if l < n => l..l + 1,
@@ -234,6 +250,7 @@ impl Runner {
                             *target_component,
                         ),
                     }
+                    v.node.sign(buf, start, l);
                     if let Some(log) = self.tlog.as_mut() {
                         log.record(stamp, &buf[start..]);
                     }
@@ -349,6 +366,14 @@ impl Runner {
             sim_s: self.sim_time_s(),
             wall_s: started.elapsed().as_secs_f64(),
             frames_out: self.frames_out,
+            signing_ignored: self
+                .vehicles
+                .iter()
+                .map(|v| {
+                    let c = v.node.signing_counters();
+                    c.unsigned + c.bad_signature + c.stale
+                })
+                .sum(),
         }
     }
 

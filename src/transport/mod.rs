@@ -7,6 +7,7 @@
 //! to it recently, plus its configured peer.
 
 use crate::mavlink::codec::{Decoder, Frame};
+use crate::mavlink::signing::Signature;
 use std::collections::HashMap;
 use std::net::SocketAddr;
 use std::sync::Arc;
@@ -35,6 +36,8 @@ pub struct Inbound {
     pub frame: Frame,
     /// Its bytes on the wire, kept only when a telemetry log is being written.
     pub raw: Option<Vec<u8>>,
+    /// Its MAVLink 2 signature block, if it was signed.
+    pub signature: Option<Signature>,
 }
 
 /// Counts shared between the link tasks and the simulation.
@@ -119,7 +122,14 @@ impl InboundSink {
         decoder.push(bytes);
         while let Some(frame) = decoder.next_frame() {
             let raw = self.keep_raw.then(|| decoder.last_raw().to_vec());
-            if let Err(TrySendError::Full(_)) = self.tx.try_send(Inbound { link, frame, raw }) {
+            let signature = decoder.last_signature();
+            let ev = Inbound {
+                link,
+                frame,
+                raw,
+                signature,
+            };
+            if let Err(TrySendError::Full(_)) = self.tx.try_send(ev) {
                 self.stats.inbound_dropped.fetch_add(1, Ordering::Relaxed);
             }
         }
