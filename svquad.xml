@@ -40,6 +40,17 @@
       <entry value="2" name="PLATE_STATUS_FLAGS_EP2_AT_STOP">
         <description>EP2 rests against one of its mechanical stops (|ep2_pos| = r_max).</description>
       </entry>
+      <entry value="4" name="PLATE_STATUS_FLAGS_EP1_STUCK">
+        <description>EP1 is stuck (an injected failure): it stays where it stuck whatever its setpoint.</description>
+      </entry>
+      <entry value="8" name="PLATE_STATUS_FLAGS_EP2_STUCK">
+        <description>EP2 is stuck (an injected failure): it stays where it stuck whatever its setpoint.</description>
+      </entry>
+    </enum>
+    <enum name="FAILURE_UNIT">
+      <entry value="150" name="FAILURE_UNIT_SVQUAD_PLATE">
+        <description>An extension plate, for MAV_CMD_INJECT_FAILURE (instance 1 = EP1, 2 = EP2, 0 = both). FAILURE_TYPE_STUCK holds the plate where it is; FAILURE_TYPE_OK frees it.</description>
+      </entry>
     </enum>
     <enum name="MAV_CMD">
       <entry value="46100" name="MAV_CMD_DO_SET_PLATES" hasLocation="false" isDestination="false">

@@ -29,6 +29,9 @@ pub struct Request {
     pub lat_lon: Option<(f64, f64)>,
     /// The altitude's reference: true when relative to home.
     pub alt_relative: bool,
+    /// True when COMMAND_LONG's latitude or longitude is ±Inf (not a value, and not NaN's
+    /// "unset" either).
+    pub infinite_location: bool,
 }
 
 impl Request {
@@ -41,6 +44,7 @@ impl Request {
             p7: c.param7,
             lat_lon: (lat.is_finite() && lon.is_finite()).then_some((lat, lon)),
             alt_relative: false,
+            infinite_location: lat.is_infinite() || lon.is_infinite(),
         }
     }
 
@@ -59,6 +63,7 @@ impl Request {
                     | MavFrame::MAV_FRAME_GLOBAL_TERRAIN_ALT
                     | MavFrame::MAV_FRAME_GLOBAL_TERRAIN_ALT_INT
             ),
+            infinite_location: false,
         }
     }
 
@@ -87,6 +92,17 @@ pub struct Context<'a> {
     pub summary: &'a MissionSummary,
 }
 
+/// Refuses a command when a parameter it uses is ±Inf: NaN means "unset" by MAVLink's
+/// convention, an infinity means nothing.
+fn refuse_infinite(ctx: &mut Context<'_>, what: &str, used: &[f32]) -> Option<MavResult> {
+    used.iter().any(|v| v.is_infinite()).then(|| {
+        result_of(
+            ctx.ap
+                .refuse(format!("{what} denied: a parameter is infinite")),
+        )
+    })
+}
+
 fn opt(v: f32) -> Option<f64> {
     v.is_finite().then_some(f64::from(v))
 }
@@ -99,6 +115,35 @@ fn result_of(o: Outcome) -> MavResult {
         Outcome::Failed(_) => MavResult::MAV_RESULT_FAILED,
         Outcome::Unsupported => MavResult::MAV_RESULT_UNSUPPORTED,
     }
+}
+
+/// FAILURE_UNIT of the plates (svquad.xml extends the common enum).
+const FAILURE_UNIT_PLATE: f32 = 150.0;
+
+/// MAV_CMD_INJECT_FAILURE's unit (param1), type (param2) and instance (param3, 0 = all) as
+/// a command, or why the vehicle cannot simulate it.
+fn inject_failure(p: [f32; 4]) -> Result<Command, String> {
+    use crate::vehicle::{FailureKind, FailureUnit};
+    let instance = p[2];
+    if !(0.0..=255.0).contains(&instance) || instance.fract() != 0.0 {
+        return Err(format!(
+            "Failure injection: instance {instance} is not a number 0…255"
+        ));
+    }
+    let instance = instance as u8;
+    let unit = match p[0] {
+        3.0 => FailureUnit::Gps,
+        101.0 => FailureUnit::Motor(instance),
+        FAILURE_UNIT_PLATE => FailureUnit::Plate(instance),
+        other => return Err(format!("Failure injection: unit {other} is not simulated")),
+    };
+    let kind = match p[1] {
+        0.0 => FailureKind::Ok,
+        1.0 => FailureKind::Off,
+        2.0 => FailureKind::Stuck,
+        other => return Err(format!("Failure injection: type {other} is not simulated")),
+    };
+    Ok(Command::InjectFailure { unit, kind })
 }
 
 /// Runs `req`; returns the ACK result and any messages to send after the ACK.
@@ -124,6 +169,9 @@ pub fn run(ctx: &mut Context<'_>, req: &Request) -> (MavResult, Vec<MavMessage>)
             }
         }
         MAV_CMD_NAV_TAKEOFF => {
+            if let Some(r) = refuse_infinite(ctx, "Takeoff", &[p[3], req.p7]) {
+                return (r, Vec::new());
+            }
             let alt = if f64::from(req.p7).is_finite() {
                 req.alt_amsl(ctx.ap)
             } else {
@@ -137,12 +185,17 @@ pub fn run(ctx: &mut Context<'_>, req: &Request) -> (MavResult, Vec<MavMessage>)
                 },
             )
         }
-        MAV_CMD_NAV_LAND => vehicle(
-            ctx,
-            Command::Land {
-                yaw_rad: opt(p[3]).map(f64::to_radians),
-            },
-        ),
+        MAV_CMD_NAV_LAND => {
+            if let Some(r) = refuse_infinite(ctx, "Land", &[p[3]]) {
+                return (r, Vec::new());
+            }
+            vehicle(
+                ctx,
+                Command::Land {
+                    yaw_rad: opt(p[3]).map(f64::to_radians),
+                },
+            )
+        }
         MAV_CMD_NAV_RETURN_TO_LAUNCH => vehicle(ctx, Command::ReturnToLaunch),
         MAV_CMD_DO_SET_MODE => {
             let base = p[0];
@@ -161,6 +214,14 @@ pub fn run(ctx: &mut Context<'_>, req: &Request) -> (MavResult, Vec<MavMessage>)
             }
         }
         MAV_CMD_DO_REPOSITION => {
+            let location = if req.infinite_location {
+                f32::INFINITY
+            } else {
+                0.0
+            };
+            if let Some(r) = refuse_infinite(ctx, "Reposition", &[p[0], p[3], req.p7, location]) {
+                return (r, Vec::new());
+            }
             let target = TargetPoint {
                 lat_deg: req.lat_lon.map(|l| l.0),
                 lon_deg: req.lat_lon.map(|l| l.1),
@@ -231,6 +292,10 @@ pub fn run(ctx: &mut Context<'_>, req: &Request) -> (MavResult, Vec<MavMessage>)
                 },
             )
         }
+        MAV_CMD_INJECT_FAILURE => match inject_failure(p) {
+            Ok(cmd) => vehicle(ctx, cmd),
+            Err(text) => (result_of(ctx.ap.unsupported(text)), Vec::new()),
+        },
         MAV_CMD_DO_FLIGHTTERMINATION => {
             if p[0] >= 0.5 {
                 vehicle(ctx, Command::Disarm { force: true })

@@ -615,6 +615,17 @@ pub struct Service {
     announced: Option<(u16, u16, MissionState)>,
 }
 
+/// The answer to a mission message whose mission_type is no MAV_MISSION_TYPE: unsupported
+/// (reported as a mission-type answer, since the wire type cannot carry the value sent).
+pub(crate) fn unsupported_type_ack(to: (u8, u8)) -> MavMessage {
+    ack(
+        to,
+        MavMissionResult::MAV_MISSION_UNSUPPORTED,
+        MavMissionType::MAV_MISSION_TYPE_MISSION,
+        0,
+    )
+}
+
 fn ack(to: (u8, u8), result: MavMissionResult, t: MavMissionType, id: u32) -> MavMessage {
     MavMessage::MISSION_ACK(MISSION_ACK_DATA {
         target_system: to.0,

@@ -7,6 +7,13 @@ use nalgebra::{Quaternion, UnitQuaternion, Vector3};
 
 type Mask = PositionTargetTypemask;
 
+/// Fastest yaw rate a position-target setpoint may ask for, rad/s: the limit the autopilot
+/// puts on the body rates of a rate setpoint. A faster one is refused, like other
+/// out-of-range values: a finite but absurd rate (1e30) winds the yaw loop's target round
+/// and round and its derivative term saturates the mixer, taking roll and pitch authority
+/// (and the position hold) with it. Non-finite rates are refused by the autopilot.
+const YAW_RATE_LIMIT_RADPS: f64 = 50.0;
+
 fn axis(mask: Mask, ignore: Mask, v: f32) -> Option<f64> {
     (!mask.contains(ignore)).then_some(f64::from(v))
 }
@@ -17,6 +24,18 @@ struct Parts {
     acc: [Option<f64>; 3],
     yaw: Option<f64>,
     yaw_rate: Option<f64>,
+}
+
+impl Parts {
+    /// Refuses a finite yaw rate beyond [`YAW_RATE_LIMIT_RADPS`].
+    fn check_yaw_rate(&self) -> Result<(), String> {
+        match self.yaw_rate {
+            Some(r) if r.is_finite() && r.abs() > YAW_RATE_LIMIT_RADPS => Err(format!(
+                "yaw rate {r} rad/s is beyond ±{YAW_RATE_LIMIT_RADPS} rad/s"
+            )),
+            _ => Ok(()),
+        }
+    }
 }
 
 fn parts(mask: Mask, p: [f32; 3], v: [f32; 3], a: [f32; 3], yaw: f32, yaw_rate: f32) -> Parts {
@@ -63,6 +82,7 @@ pub fn local_ned(ap: &mut Autopilot, m: &SET_POSITION_TARGET_LOCAL_NED_DATA) -> 
         m.yaw,
         m.yaw_rate,
     );
+    p.check_yaw_rate()?;
     ap.offboard_setpoint(OffboardSetpoint::Local {
         frame,
         pos: p.pos,
@@ -94,6 +114,7 @@ pub fn global_int(
         m.yaw,
         m.yaw_rate,
     );
+    p.check_yaw_rate()?;
     let horizontal = !m
         .type_mask
         .contains(Mask::POSITION_TARGET_TYPEMASK_X_IGNORE)
@@ -217,4 +238,58 @@ pub fn manual_control(ap: &mut Autopilot, m: &MANUAL_CONTROL_DATA) {
         throttle: n(m.z).clamp(0.0, 1.0),
         yaw: n(m.r),
     });
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::params::ParamSet;
+    use crate::vehicle::geo::DEFAULT_HOME;
+
+    fn yaw_rate_setpoint(yaw_rate: f32) -> SET_POSITION_TARGET_LOCAL_NED_DATA {
+        SET_POSITION_TARGET_LOCAL_NED_DATA {
+            coordinate_frame: MavFrame::MAV_FRAME_LOCAL_NED,
+            type_mask: Mask::POSITION_TARGET_TYPEMASK_VX_IGNORE
+                | Mask::POSITION_TARGET_TYPEMASK_VY_IGNORE
+                | Mask::POSITION_TARGET_TYPEMASK_VZ_IGNORE
+                | Mask::POSITION_TARGET_TYPEMASK_AX_IGNORE
+                | Mask::POSITION_TARGET_TYPEMASK_AY_IGNORE
+                | Mask::POSITION_TARGET_TYPEMASK_AZ_IGNORE
+                | Mask::POSITION_TARGET_TYPEMASK_YAW_IGNORE,
+            z: -5.0,
+            yaw_rate,
+            ..Default::default()
+        }
+    }
+
+    #[test]
+    fn an_absurd_yaw_rate_is_refused_and_a_fast_one_taken() {
+        let mut ap = Autopilot::new(ParamSet::default(), DEFAULT_HOME, 0.0);
+        for bad in [1e30, -1e30, 50.5, f32::MAX] {
+            let e = local_ned(&mut ap, &yaw_rate_setpoint(bad)).unwrap_err();
+            assert!(e.contains("yaw rate"), "{bad}: {e}");
+            let global = SET_POSITION_TARGET_GLOBAL_INT_DATA {
+                coordinate_frame: MavFrame::MAV_FRAME_GLOBAL_RELATIVE_ALT_INT,
+                type_mask: yaw_rate_setpoint(bad).type_mask,
+                lat_int: (DEFAULT_HOME.lat_deg * 1e7) as i32,
+                lon_int: (DEFAULT_HOME.lon_deg * 1e7) as i32,
+                alt: 5.0,
+                yaw_rate: bad,
+                ..Default::default()
+            };
+            assert!(
+                global_int(&mut ap, &global)
+                    .unwrap_err()
+                    .contains("yaw rate")
+            );
+        }
+        for good in [0.0, 3.0, -49.0, 50.0] {
+            local_ned(&mut ap, &yaw_rate_setpoint(good)).unwrap();
+        }
+        // Non-finite rates are still refused, as before, by the autopilot.
+        for bad in [f32::NAN, f32::INFINITY] {
+            let e = local_ned(&mut ap, &yaw_rate_setpoint(bad)).unwrap_err();
+            assert!(e.contains("non-finite"), "{bad}: {e}");
+        }
+    }
 }

@@ -131,6 +131,33 @@ impl Service {
         }
     }
 
+    /// A PARAM_SET whose param_type is no MAV_PARAM_TYPE: refused as a type mismatch
+    /// (PARAM_ERROR and the unchanged value), or DOES_NOT_EXIST for an unknown name.
+    pub fn wrong_type(
+        &self,
+        ap: &Autopilot,
+        param_id: &[u8; 16],
+        from: (u8, u8),
+    ) -> Vec<MavMessage> {
+        let name = name_of(&CharArray16::from(*param_id));
+        let Some(index) = index_of(&name) else {
+            return vec![error(
+                -1,
+                &name,
+                MavParamError::MAV_PARAM_ERROR_DOES_NOT_EXIST,
+                from,
+            )];
+        };
+        let mut v = vec![error(
+            index as i16,
+            &name,
+            MavParamError::MAV_PARAM_ERROR_TYPE_MISMATCH,
+            from,
+        )];
+        v.extend(value_message(ap.params(), index));
+        v
+    }
+
     /// PARAM_SET: on success the new value goes to every link; otherwise PARAM_ERROR and the
     /// unchanged value go back to the sender. Returns (to all links, to the sender's link).
     pub fn set(

@@ -209,7 +209,7 @@ pub fn base_mode(ap: &Autopilot) -> MavModeFlag {
 
 /// HEARTBEAT: PX4 identity, mode and state.
 pub fn heartbeat(ap: &Autopilot) -> MavMessage {
-    let system_status = if ap.in_failsafe() {
+    let system_status = if ap.in_failsafe() || !ap.failures().none() {
         MavState::MAV_STATE_CRITICAL
     } else if ap.armed() {
         MavState::MAV_STATE_ACTIVE
@@ -242,6 +242,20 @@ fn sensors() -> MavSysStatusSensor {
         | MavSysStatusSensor::MAV_SYS_STATUS_PREARM_CHECK
 }
 
+/// The healthy sensors and subsystems: all but what an injected failure broke.
+fn health(ap: &Autopilot) -> MavSysStatusSensor {
+    let f = ap.failures();
+    let mut h = sensors() | MavSysStatusSensor::MAV_SYS_STATUS_GEOFENCE;
+    if f.gps_off {
+        h -= MavSysStatusSensor::MAV_SYS_STATUS_SENSOR_GPS
+            | MavSysStatusSensor::MAV_SYS_STATUS_SENSOR_XY_POSITION_CONTROL;
+    }
+    if f.motor_off.iter().any(|&off| off) {
+        h -= MavSysStatusSensor::MAV_SYS_STATUS_SENSOR_MOTOR_OUTPUTS;
+    }
+    h
+}
+
 fn build(id: u32, ap: &Autopilot, mission: &MissionSummary) -> Option<MavMessage> {
     let s = ap.state();
     let (roll, pitch, yaw) = s.euler();
@@ -255,7 +269,7 @@ fn build(id: u32, ap: &Autopilot, mission: &MissionSummary) -> Option<MavMessage
             // GEOFENCE healthy (not breached) although no fence is "present": MAVProxy's fence
             // module starts out "healthy" and announces "fence breach" on the first SYS_STATUS
             // that lacks this health bit (mavproxy_fence.py handle_sys_status).
-            onboard_control_sensors_health: sensors() | MavSysStatusSensor::MAV_SYS_STATUS_GEOFENCE,
+            onboard_control_sensors_health: health(ap),
             load: 100,
             voltage_battery: (bat.voltage_v() * 1000.0).round() as u16,
             current_battery: (bat.current_a() * 100.0).round() as i16,
@@ -265,6 +279,18 @@ fn build(id: u32, ap: &Autopilot, mission: &MissionSummary) -> Option<MavMessage
         2 => MavMessage::SYSTEM_TIME(SYSTEM_TIME_DATA {
             time_unix_usec: mission.unix_start_us + time_usec(ap),
             time_boot_ms: time_boot_ms(ap),
+        }),
+        // Without a position fix there is no position estimate to publish (as PX4).
+        32 | 33 if !ap.has_position() => return None,
+        24 if !ap.has_position() => MavMessage::GPS_RAW_INT(GPS_RAW_INT_DATA {
+            time_usec: time_usec(ap),
+            eph: u16::MAX,
+            epv: u16::MAX,
+            vel: u16::MAX,
+            cog: u16::MAX,
+            fix_type: GpsFixType::GPS_FIX_TYPE_NO_FIX,
+            satellites_visible: 0,
+            ..Default::default()
         }),
         24 => MavMessage::GPS_RAW_INT(GPS_RAW_INT_DATA {
             time_usec: time_usec(ap),
@@ -523,9 +549,16 @@ pub fn plate_status(ap: &Autopilot) -> MavMessage {
     if s.plate_at_stop[1] {
         flags |= PlateStatusFlags::PLATE_STATUS_FLAGS_EP2_AT_STOP;
     }
+    let stuck = ap.failures().plate_stuck_m;
+    if stuck[0].is_some() {
+        flags |= PlateStatusFlags::PLATE_STATUS_FLAGS_EP1_STUCK;
+    }
+    if stuck[1].is_some() {
+        flags |= PlateStatusFlags::PLATE_STATUS_FLAGS_EP2_STUCK;
+    }
     let sp = ap.plate_setpoint();
     let reported_sp = match sp.mode {
-        DomainPlateMode::Manual => sp.pos_m,
+        DomainPlateMode::Manual if stuck.iter().all(Option::is_none) => sp.pos_m,
         _ => out.plate_sp_m,
     };
     MavMessage::PLATE_STATUS(PLATE_STATUS_DATA {

@@ -97,7 +97,7 @@ declare_params! {
     gust_std "SIM_GUST_STD": f64 = 0.0, [0.0, 20.0], "m/s", "Gust standard deviation per axis (first-order filtered noise); 0 = no gusts.";
     gust_tau "SIM_GUST_TAU": f64 = 2.0, [0.01, 100.0], "s", "Gust correlation time.";
     seed "SIM_SEED": i32 = 1, [0, 2147483647], "", "Seed of the gust noise; the same seed gives the same flight.";
-    rotor_j "SIM_ROTOR_J": f64 = 0.0, [0.0, 1.0], "kg.m^2", "Rotor inertia for the gyroscopic term; 0 = term off (as in the paper).";
+    rotor_j "SIM_ROTOR_J": f64 = 0.0, [0.0, 0.001], "kg.m^2", "Rotor inertia for the gyroscopic term (a small propeller has ~1e-5); 0 = term off (as in the paper). Larger values make the term too stiff for the step.";
 
     // --- Controller (the paper's section 5, table 5) ---
     alt_p "SV_ALT_P": f64 = 10.1, [0.0, 1000.0], "N/m", "Altitude P gain (per-motor thrust per metre).";
@@ -164,4 +164,11 @@ declare_params! {
 
     // --- Geofence (PX4 names and meanings; the zones come from the fence plan) ---
     gf_action "GF_ACTION": i32 = 3, [0, 5], "", "Geofence breach action when flying: 0 none, 1 warning, 2 hold, 3 return, 4 terminate (disarm), 5 land.";
+
+    // --- Failure injection and the failure detector (PX4 names and meanings) ---
+    failure_en "SYS_FAILURE_EN": i32 = 0, [0, 1], "", "Allow MAV_CMD_INJECT_FAILURE (motor off, GPS off, plate stuck); 0 denies it.";
+    fd_fail_r "FD_FAIL_R": f64 = 60.0, [0.0, 180.0], "deg", "Roll beyond which the failure detector reports an attitude failure (0 = off).";
+    fd_fail_p "FD_FAIL_P": f64 = 60.0, [0.0, 180.0], "deg", "Pitch beyond which the failure detector reports an attitude failure (0 = off).";
+    act_fail_act "COM_ACT_FAIL_ACT": i32 = 4, [0, 4], "", "Motor failure in flight: 0 warn only, 1 hold, 2 land, 3 return, 4 terminate (a '+' quadrotor cannot fly on three rotors; PX4's default is 0).";
+    fd_act_en "FD_ACT_EN": i32 = 1, [0, 1], "", "Attitude failure in flight (not ACRO): 1 terminates the flight (motors off), 0 only reports it.";
 }

@@ -6,12 +6,14 @@
 //! each fixed step. Every timer runs on simulation time, so a speed-up changes nothing.
 
 mod battery;
+mod failure;
 pub mod fence;
 pub mod geo;
 pub mod mission;
 mod types;
 
 pub use battery::Battery;
+pub use failure::{FailureKind, FailureUnit, Failures};
 pub use types::*;
 
 use crate::control::{Heading, Horizontal, PlateMode, PlateSetpoint, Setpoint, Vertical, wrap_pi};
@@ -39,6 +41,9 @@ const TAKEOFF_DONE_M: f64 = 0.2;
 const TRAVEL_TOLERANCE_M: f64 = 1e-6;
 /// An RTL climb or return leg is complete within this distance, m.
 const RTL_LEG_DONE_M: f64 = 1.0;
+/// How long the attitude must stay beyond FD_FAIL_R / FD_FAIL_P to count as lost, s (PX4's
+/// FD_FAIL_R_TTRI).
+const ATTITUDE_FAIL_TRIGGER_S: f64 = 0.3;
 
 /// The phases of a return.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -120,6 +125,10 @@ pub struct Autopilot {
     /// Latched while the vehicle is outside the fence, so the breach action fires once.
     fence_breached: bool,
     rally: Vec<RallyPoint>,
+    /// Injected failures.
+    failures: Failures,
+    /// How long the attitude has been beyond the failure detector's limits, s.
+    attitude_lost_s: f64,
 }
 
 impl Autopilot {
@@ -176,6 +185,8 @@ impl Autopilot {
             fence: Fence::default(),
             fence_breached: false,
             rally: Vec::new(),
+            failures: Failures::default(),
+            attitude_lost_s: 0.0,
         }
     }
 
@@ -249,6 +260,16 @@ impl Autopilot {
     /// The plate setpoint in force.
     pub fn plate_setpoint(&self) -> &PlateSetpoint {
         &self.plates
+    }
+
+    /// What is broken (injected failures).
+    pub fn failures(&self) -> &Failures {
+        &self.failures
+    }
+
+    /// True when the vehicle has a position fix (the GPS works).
+    pub fn has_position(&self) -> bool {
+        !self.failures.gps_off
     }
 
     /// The battery.
@@ -408,7 +429,7 @@ impl Autopilot {
 
     /// The geofence on simulation time: the breach action fires once per excursion.
     fn geofence(&mut self) {
-        if self.fence.is_empty() || !self.armed || self.landed {
+        if self.fence.is_empty() || !self.armed || self.landed || !self.has_position() {
             return;
         }
         let inside = self.fence.allows(self.state().pos_ned.xy());
@@ -552,6 +573,7 @@ impl Autopilot {
             Command::SetHome { use_current, point } => self.set_home(use_current, point),
             Command::SetPlates { ep1_m, ep2_m, mode } => self.set_plates(ep1_m, ep2_m, mode),
             Command::StartMission { first } => self.start_mission(first),
+            Command::InjectFailure { unit, kind } => self.inject_failure(unit, kind),
             Command::SetMissionCurrent { seq, reset_jumps } => {
                 self.set_mission_current(seq, reset_jumps)
             }
@@ -562,6 +584,12 @@ impl Autopilot {
     /// number, say), telling the user why.
     pub fn refuse(&mut self, text: String) -> Outcome {
         self.deny(text)
+    }
+
+    /// Refuses a request the vehicle does not simulate, telling the user why.
+    pub fn unsupported(&mut self, text: String) -> Outcome {
+        self.say(Severity::Warning, text);
+        Outcome::Unsupported
     }
 
     fn deny(&mut self, text: String) -> Outcome {
@@ -597,6 +625,12 @@ impl Autopilot {
             }
             if self.battery.remaining() <= 0.05 {
                 return self.deny("Arming denied: battery empty".into());
+            }
+            if self.mode.needs_position() && !self.has_position() {
+                return self.deny(format!(
+                    "Arming denied: {} needs a position fix",
+                    self.mode.name()
+                ));
             }
         }
         self.armed = true;
@@ -660,6 +694,13 @@ impl Autopilot {
             self.say(Severity::Info, format!("Takeoff to {rel:.1} m once armed"));
             return Outcome::Accepted;
         }
+        // In the air a takeoff never descends: already higher, the vehicle climbs no more
+        // and holds its altitude (as PX4).
+        let rel = if self.landed {
+            rel
+        } else {
+            rel.max(self.alt_above_home_m())
+        };
         self.start_takeoff(rel);
         Outcome::Accepted
     }
@@ -678,6 +719,12 @@ impl Autopilot {
     fn set_mode(&mut self, mode: FlightMode) -> Outcome {
         if mode == self.mode {
             return Outcome::Accepted;
+        }
+        if mode.needs_position() && !self.has_position() {
+            return self.deny(format!(
+                "Switching to {} denied: no position fix",
+                mode.name()
+            ));
         }
         match mode {
             FlightMode::Auto(AutoMode::Ready) => {
@@ -860,15 +907,16 @@ impl Autopilot {
         self.mission_step(dt);
         let sp = self.setpoint();
         let controlling = self.armed && (!self.landed || self.wants_to_climb(&sp));
+        let plates = self.followed_plates();
         if controlling {
-            self.flight.step(&sp, &self.plates);
+            self.flight.step(&sp, &plates);
         } else {
             // Disarmed, or armed and idling on the ground: motors at their minimum, the
             // flight integrators held at zero, the plates still driven.
             self.flight.controller.reset();
             let idle = [self.params.thrust_min; 4];
             let hold = Setpoint::hold(self.state().pos_ned, self.state().euler().2);
-            self.flight.step_open_loop(idle, &hold, &self.plates);
+            self.flight.step_open_loop(idle, &hold, &plates);
         }
         self.last_ctrl = self.flight.last_output().thrust_cmd_n;
         self.battery.step(&self.state().thrust_n, dt);
@@ -978,10 +1026,25 @@ impl Autopilot {
             return;
         }
         self.battery_failsafe();
+        self.attitude_failure_detector();
+        if !self.armed {
+            return;
+        }
+        if !self.has_position() && self.mode.needs_position() {
+            self.say(
+                Severity::Critical,
+                "Failsafe: no position fix, AUTO.LAND (descending level)",
+            );
+            self.enter_mode(FlightMode::Auto(AutoMode::Land));
+        }
         let auto_or_offboard = matches!(self.mode, FlightMode::Auto(_) | FlightMode::Offboard);
+        // As PX4, a landing carries on without the ground station.
+        let landing = self.mode == FlightMode::Auto(AutoMode::Land)
+            || (self.mode == FlightMode::Auto(AutoMode::Rtl) && self.rtl_phase == RtlPhase::Land);
         if let Some(t) = self.gcs_heartbeat_s
             && !self.dl_failsafe_active
             && auto_or_offboard
+            && !landing
             && now - t > self.params.dl_loss_t
             && self.params.dll_act != 0
         {
@@ -1024,6 +1087,108 @@ impl Autopilot {
                 "Failsafe: manual control lost, AUTO.LOITER",
             );
             self.enter_mode(FlightMode::Auto(AutoMode::Loiter));
+        }
+    }
+
+    /// PX4's failure detector: roll or pitch beyond FD_FAIL_R / FD_FAIL_P for
+    /// [`ATTITUDE_FAIL_TRIGGER_S`] is an attitude failure; with FD_ACT_EN the flight is
+    /// terminated (motors off), as a vehicle that has lost control is safer falling than
+    /// flying away. Not in ACRO, where any attitude is allowed. The time beyond the limits
+    /// drains away only as fast as it builds up, so that a vehicle tumbling through the
+    /// limits again and again is caught too.
+    fn attitude_failure_detector(&mut self) {
+        let (roll, pitch, _) = self.state().euler();
+        let limit = |deg: f64| deg > 0.0;
+        let beyond = (limit(self.params.fd_fail_r)
+            && roll.abs() > self.params.fd_fail_r.to_radians())
+            || (limit(self.params.fd_fail_p) && pitch.abs() > self.params.fd_fail_p.to_radians());
+        let dt = self.flight.dt_s();
+        if self.mode == FlightMode::Acro {
+            self.attitude_lost_s = 0.0;
+            return;
+        }
+        if !beyond {
+            self.attitude_lost_s = (self.attitude_lost_s - dt).max(0.0);
+            return;
+        }
+        let before = self.attitude_lost_s;
+        self.attitude_lost_s += dt;
+        if before < ATTITUDE_FAIL_TRIGGER_S && self.attitude_lost_s >= ATTITUDE_FAIL_TRIGGER_S {
+            if self.params.fd_act_en == 1 {
+                self.say(
+                    Severity::Critical,
+                    "Failure detector: attitude failure, flight terminated",
+                );
+                self.do_disarm("Disarmed: flight terminated");
+            } else {
+                self.say(Severity::Critical, "Failure detector: attitude failure");
+            }
+        }
+    }
+
+    /// Applies MAV_CMD_INJECT_FAILURE (when SYS_FAILURE_EN allows it) and reacts at once.
+    fn inject_failure(&mut self, unit: FailureUnit, kind: FailureKind) -> Outcome {
+        if self.params.failure_en != 1 {
+            return self.deny("Failure injection denied: SYS_FAILURE_EN is 0".into());
+        }
+        let at = self.state().plate_pos_m;
+        match self.failures.inject(unit, kind, [at.x, at.y]) {
+            Ok((severity, text)) => {
+                self.flight.set_failed_motors(self.failures.motor_off);
+                self.say(severity, text);
+                if matches!((unit, kind), (FailureUnit::Motor(_), FailureKind::Off)) {
+                    self.motor_failure_action();
+                }
+                Outcome::Accepted
+            }
+            Err(failure::InjectError::Unsupported(text)) => self.unsupported(text),
+            Err(failure::InjectError::NoSuchUnit(text)) => self.deny(text),
+        }
+    }
+
+    /// What a flying vehicle does when a motor fails: COM_ACT_FAIL_ACT, as PX4's reaction to
+    /// an actuator failure (by default svquad terminates: three rotors cannot hold the yaw
+    /// of a '+' quadrotor, which spins up and comes down).
+    fn motor_failure_action(&mut self) {
+        if !self.armed || self.landed {
+            return;
+        }
+        let mode = match self.params.act_fail_act {
+            0 => return,
+            1 => FlightMode::Auto(AutoMode::Loiter),
+            2 => FlightMode::Auto(AutoMode::Land),
+            3 => FlightMode::Auto(AutoMode::Rtl),
+            _ => {
+                self.say(
+                    Severity::Critical,
+                    "Failsafe: motor failure, flight terminated",
+                );
+                self.do_disarm("Disarmed: flight terminated");
+                return;
+            }
+        };
+        self.say(
+            Severity::Critical,
+            format!("Failsafe: motor failure, {}", mode.name()),
+        );
+        self.enter_mode(mode);
+    }
+
+    /// The plate setpoint the plate controllers follow: the user's, except that a stuck plate
+    /// is held where it stuck, and while one is stuck plate assist and locking are suspended
+    /// (the free plate is held retracted; in MANUAL it keeps following its setpoint).
+    fn followed_plates(&self) -> PlateSetpoint {
+        let stuck = self.failures.plate_stuck_m;
+        if stuck.iter().all(Option::is_none) {
+            return self.plates;
+        }
+        let free = |k: usize| match self.plates.mode {
+            PlateMode::Manual => self.plates.pos_m[k],
+            PlateMode::Assist | PlateMode::Locked => 0.0,
+        };
+        PlateSetpoint {
+            mode: PlateMode::Manual,
+            pos_m: [stuck[0].unwrap_or(free(0)), stuck[1].unwrap_or(free(1))],
         }
     }
 
@@ -1128,11 +1293,20 @@ impl Autopilot {
         } else {
             self.params.land_speed
         };
-        Setpoint {
-            horizontal: Horizontal::Position {
+        // Without a position fix the vehicle cannot hold a point: it descends level.
+        let horizontal = if self.has_position() {
+            Horizontal::Position {
                 ne_m: self.land_ne,
                 vel_ff_mps: Vector2::zeros(),
-            },
+            }
+        } else {
+            Horizontal::Attitude {
+                roll_rad: 0.0,
+                pitch_rad: 0.0,
+            }
+        };
+        Setpoint {
+            horizontal,
             vertical: Vertical::ClimbRate(-rate),
             heading: Heading::Angle(self.target.yaw_rad),
             speed_limit_mps: None,

@@ -629,3 +629,228 @@ fn a_draining_battery_warns_then_returns_then_lands() {
     );
     assert_eq!(ap.landed_state(), LandedState::OnGround);
 }
+
+/// A vehicle hovering at `alt` m with failure injection allowed.
+fn airborne_with_failure_injection(alt: f64) -> Autopilot {
+    let mut ap = airborne_at(alt);
+    let params = ParamSet {
+        failure_en: 1,
+        ..ap.params().clone()
+    };
+    ap.set_params(params);
+    ap
+}
+
+fn inject(ap: &mut Autopilot, unit: FailureUnit, kind: FailureKind) -> Outcome {
+    ap.command(Command::InjectFailure { unit, kind })
+}
+
+#[test]
+fn failure_injection_is_denied_unless_sys_failure_en_allows_it() {
+    let mut ap = airborne_at(5.0);
+    let o = inject(&mut ap, FailureUnit::Gps, FailureKind::Off);
+    assert!(
+        matches!(o, Outcome::Denied(ref t) if t.contains("SYS_FAILURE_EN")),
+        "{o:?}"
+    );
+    assert!(ap.failures().none());
+    let mut ap = airborne_with_failure_injection(5.0);
+    assert_eq!(
+        inject(&mut ap, FailureUnit::Gps, FailureKind::Stuck),
+        Outcome::Unsupported
+    );
+    assert!(matches!(
+        inject(&mut ap, FailureUnit::Motor(7), FailureKind::Off),
+        Outcome::Denied(_)
+    ));
+    assert!(ap.failures().none());
+}
+
+#[test]
+fn without_gps_the_vehicle_descends_level_lands_and_refuses_position_modes() {
+    let mut ap = airborne_with_failure_injection(10.0);
+    let start = ap.state().pos_ned;
+    assert_eq!(
+        inject(&mut ap, FailureUnit::Gps, FailureKind::Off),
+        Outcome::Accepted
+    );
+    run(&mut ap, 0.01);
+    assert_eq!(ap.mode(), FlightMode::Auto(AutoMode::Land));
+    assert!(matches!(
+        ap.command(Command::SetMode(FlightMode::PosCtl)),
+        Outcome::Denied(_)
+    ));
+    assert!(matches!(
+        ap.command(Command::SetMode(FlightMode::Auto(AutoMode::Loiter))),
+        Outcome::Denied(_)
+    ));
+    assert!(run_until(&mut ap, 40.0, |a| a.landed_state() == LandedState::OnGround));
+    let s = ap.state();
+    let (roll, pitch, _) = s.euler();
+    assert!(roll.abs() < 0.01 && pitch.abs() < 0.01);
+    // Level all the way down: without wind it comes down where it was.
+    assert!(
+        (s.pos_ned.xy() - start.xy()).norm() < 0.5,
+        "{:?}",
+        s.pos_ned
+    );
+    assert!(run_until(&mut ap, 5.0, |a| !a.armed()));
+    assert!(matches!(
+        ap.command(Command::SetMode(FlightMode::PosCtl)),
+        Outcome::Denied(ref t) if t.contains("position fix")
+    ));
+    assert_eq!(
+        inject(&mut ap, FailureUnit::Gps, FailureKind::Ok),
+        Outcome::Accepted
+    );
+    assert_eq!(
+        ap.command(Command::SetMode(FlightMode::PosCtl)),
+        Outcome::Accepted
+    );
+    assert_eq!(ap.command(Command::Arm { force: false }), Outcome::Accepted);
+}
+
+#[test]
+fn a_plate_stuck_at_its_stop_stays_there_and_the_vehicle_still_flies_to_a_point() {
+    let mut ap = airborne_with_failure_injection(10.0);
+    let travel = ap.params().plate_travel;
+    ap.command(Command::SetPlates {
+        ep1_m: Some(travel),
+        ep2_m: None,
+        mode: Some(PlateMode::Manual),
+    });
+    run(&mut ap, 3.0);
+    assert!(ap.state().plate_at_stop[0]);
+    assert_eq!(
+        inject(&mut ap, FailureUnit::Plate(1), FailureKind::Stuck),
+        Outcome::Accepted
+    );
+    assert_eq!(
+        ap.failures().plate_stuck_m[0],
+        Some(ap.state().plate_pos_m.x)
+    );
+    // Told to move, and then to assist, the plate stays at its stop.
+    ap.command(Command::SetPlates {
+        ep1_m: Some(-0.1),
+        ep2_m: Some(0.05),
+        mode: None,
+    });
+    run(&mut ap, 2.0);
+    assert!((ap.state().plate_pos_m.x - travel).abs() < 1e-3);
+    assert!(
+        (ap.state().plate_pos_m.y - 0.05).abs() < 2e-3,
+        "the free plate follows"
+    );
+    ap.command(Command::SetPlates {
+        ep1_m: None,
+        ep2_m: None,
+        mode: Some(PlateMode::Assist),
+    });
+    let target = ap.local_frame().to_geo(&Vector3::new(20.0, 0.0, -10.0));
+    assert_eq!(
+        ap.command(Command::Reposition {
+            target: TargetPoint {
+                lat_deg: Some(target.lat_deg),
+                lon_deg: Some(target.lon_deg),
+                alt_amsl_m: Some(target.alt_amsl_m),
+            },
+            speed_mps: None,
+            yaw_rad: None,
+        }),
+        Outcome::Accepted
+    );
+    let mut worst_tilt: f64 = 0.0;
+    for _ in 0..20 {
+        run(&mut ap, 1.0);
+        let (roll, pitch, _) = ap.state().euler();
+        worst_tilt = worst_tilt.max(roll.abs()).max(pitch.abs());
+    }
+    let s = ap.state();
+    assert!(ap.armed() && worst_tilt < 0.7, "tilt {worst_tilt}");
+    assert!(
+        (s.pos_ned - Vector3::new(20.0, 0.0, -10.0)).norm() < 0.5,
+        "{:?}",
+        s.pos_ned
+    );
+    assert!((s.plate_pos_m.x - travel).abs() < 1e-3);
+}
+
+#[test]
+fn a_failed_motor_terminates_the_flight_and_the_vehicle_falls_to_the_ground() {
+    let mut ap = airborne_with_failure_injection(10.0);
+    assert_eq!(
+        inject(&mut ap, FailureUnit::Motor(1), FailureKind::Off),
+        Outcome::Accepted
+    );
+    assert!(!ap.armed(), "COM_ACT_FAIL_ACT 4 terminates at once");
+    let events: Vec<String> = ap.take_events().into_iter().map(|e| e.text).collect();
+    assert!(
+        events
+            .iter()
+            .any(|t| t == "Failsafe: motor failure, flight terminated"),
+        "{events:?}"
+    );
+    assert!(run_until(&mut ap, 10.0, |a| a.landed_state() == LandedState::OnGround));
+    let s = ap.state();
+    assert!(s.pos_ned.iter().all(|v| v.is_finite()) && s.pos_ned.z.abs() < 0.1);
+}
+
+#[test]
+fn with_com_act_fail_act_0_a_lost_motor_spins_the_vehicle_down_and_only_warns() {
+    let mut ap = airborne_with_failure_injection(10.0);
+    let params = ParamSet {
+        act_fail_act: 0,
+        ..ap.params().clone()
+    };
+    ap.set_params(params);
+    inject(&mut ap, FailureUnit::Motor(1), FailureKind::Off);
+    run(&mut ap, 2.0);
+    assert!(ap.armed());
+    let s = ap.state();
+    assert!(s.omega_frd.z.abs() > 10.0, "yaw rate {}", s.omega_frd.z);
+    assert!(-s.pos_ned.z < 8.0, "coming down: {}", -s.pos_ned.z);
+}
+
+#[test]
+fn the_failure_detector_terminates_a_flight_whose_attitude_is_lost() {
+    // Two neighbouring rotors gone: the vehicle flips, and the attitude detector acts.
+    let mut ap = airborne_with_failure_injection(10.0);
+    let params = ParamSet {
+        act_fail_act: 0,
+        ..ap.params().clone()
+    };
+    ap.set_params(params);
+    inject(&mut ap, FailureUnit::Motor(1), FailureKind::Off);
+    inject(&mut ap, FailureUnit::Motor(2), FailureKind::Off);
+    assert!(run_until(&mut ap, 3.0, |a| !a.armed()));
+    let events: Vec<String> = ap.take_events().into_iter().map(|e| e.text).collect();
+    assert!(
+        events
+            .iter()
+            .any(|t| t == "Failure detector: attitude failure, flight terminated"),
+        "{events:?}"
+    );
+    assert!(run_until(&mut ap, 10.0, |a| a.landed_state() == LandedState::OnGround));
+}
+
+#[test]
+fn with_fd_act_en_0_an_attitude_failure_is_only_reported() {
+    let mut ap = airborne_with_failure_injection(30.0);
+    let params = ParamSet {
+        act_fail_act: 0,
+        fd_act_en: 0,
+        ..ap.params().clone()
+    };
+    ap.set_params(params);
+    inject(&mut ap, FailureUnit::Motor(1), FailureKind::Off);
+    inject(&mut ap, FailureUnit::Motor(2), FailureKind::Off);
+    run(&mut ap, 1.5);
+    assert!(ap.armed());
+    let events: Vec<String> = ap.take_events().into_iter().map(|e| e.text).collect();
+    assert!(
+        events
+            .iter()
+            .any(|t| t == "Failure detector: attitude failure"),
+        "{events:?}"
+    );
+}

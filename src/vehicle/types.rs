@@ -51,6 +51,15 @@ impl FlightMode {
         )
     }
 
+    /// True for the modes that hold or fly to positions, and so need a position fix (LAND
+    /// does not: without one it descends level).
+    pub fn needs_position(self) -> bool {
+        matches!(
+            self,
+            FlightMode::PosCtl | FlightMode::Offboard | FlightMode::Auto(_)
+        ) && self != FlightMode::Auto(AutoMode::Land)
+    }
+
     /// A readable name, as PX4 spells it.
     pub fn name(self) -> &'static str {
         match self {
@@ -156,6 +165,13 @@ pub enum Command {
         ep2_m: Option<f64>,
         /// Plate mode (None = keep).
         mode: Option<PlateMode>,
+    },
+    /// Break (or mend) a motor, the GPS or a plate (MAV_CMD_INJECT_FAILURE).
+    InjectFailure {
+        /// What breaks.
+        unit: super::FailureUnit,
+        /// How.
+        kind: super::FailureKind,
     },
     /// Fly the mission (AUTO.MISSION), arming first if needed (PX4's MISSION_START).
     StartMission {
