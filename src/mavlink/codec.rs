@@ -103,6 +103,34 @@ pub enum Frame {
 }
 
 impl Frame {
+    /// The (system, component) an undecodable frame is addressed to, read from its raw
+    /// payload (None for decoded messages, whose targets the message itself carries).
+    pub fn raw_target(&self) -> Option<(u8, u8)> {
+        match self {
+            Frame::UndecodableCommand {
+                target_system,
+                target_component,
+                ..
+            }
+            | Frame::UndecodableMissionItem {
+                target_system,
+                target_component,
+                ..
+            }
+            | Frame::UndecodableParamSet {
+                target_system,
+                target_component,
+                ..
+            }
+            | Frame::UndecodableMissionRequest {
+                target_system,
+                target_component,
+                ..
+            } => Some((*target_system, *target_component)),
+            Frame::Message { .. } | Frame::Malformed { .. } => None,
+        }
+    }
+
     /// The system the frame is addressed to (0 = broadcast or no target field).
     pub fn target_system(&self) -> u8 {
         match self {

@@ -265,19 +265,20 @@ impl Node {
             Verdict::Unsigned => return self.unsigned_notice(),
             Verdict::BadSignature | Verdict::Stale => return,
         }
+        if let Some((sys, comp)) = frame.raw_target()
+            && !self.for_us(sys, comp)
+        {
+            self.counters.not_for_us += 1;
+            return;
+        }
         match frame {
             Frame::Message { header, msg, .. } => self.handle_message(link, header, msg),
             Frame::UndecodableCommand {
                 header,
                 command,
-                target_system,
-                target_component,
                 known_command,
+                ..
             } => {
-                if !self.for_us(target_system, target_component) {
-                    self.counters.not_for_us += 1;
-                    return;
-                }
                 self.counters.commands += 1;
                 self.out.push(Queued {
                     dest: Dest::Link(link),
@@ -300,15 +301,9 @@ impl Node {
                 command,
                 frame,
                 mission_type,
-                target_system,
-                target_component,
                 known_command,
                 ..
             } => {
-                if !self.for_us(target_system, target_component) {
-                    self.counters.not_for_us += 1;
-                    return;
-                }
                 let from = (header.system_id as u8, header.component_id);
                 self.mission.undecodable_item(
                     &mut self.ap,
@@ -323,29 +318,14 @@ impl Node {
                 self.flush_mission();
             }
             Frame::UndecodableParamSet {
-                header,
-                param_id,
-                target_system,
-                target_component,
+                header, param_id, ..
             } => {
-                if !self.for_us(target_system, target_component) {
-                    self.counters.not_for_us += 1;
-                    return;
-                }
                 let from = (header.system_id as u8, header.component_id);
                 for m in self.params.wrong_type(&self.ap, &param_id, from) {
                     self.send(Dest::Link(link), m);
                 }
             }
-            Frame::UndecodableMissionRequest {
-                header,
-                target_system,
-                target_component,
-            } => {
-                if !self.for_us(target_system, target_component) {
-                    self.counters.not_for_us += 1;
-                    return;
-                }
+            Frame::UndecodableMissionRequest { header, .. } => {
                 let to = (header.system_id as u8, header.component_id);
                 self.send(Dest::Link(link), mission::unsupported_type_ack(to));
             }
