@@ -218,6 +218,32 @@ fn a_bad_parameter_overlay_names_its_file_and_line() {
 }
 
 #[test]
+fn a_scenario_whose_physics_diverges_is_an_error_and_writes_nothing() {
+    // A yaw drag factor 6,000 times the paper's, with motors 1 and 3 at full thrust and 2 and
+    // 4 off: about 10⁶ rad/s² of yaw, past any sane body rate within 10 ms.
+    for model in ["paper", "multibody"] {
+        let text = format!(
+            "duration_s = 1\nmodel = \"{model}\"\n[params]\nSV_DRAG_FACTOR = 1.0\n\
+             [start]\naltitude_m = 10\n[[event]]\nt_s = 0.5\nthrusts_n = [12, 0, 12, 0]\n"
+        );
+        let (err, _) = failing_run(&text, None);
+        let msg = err.to_string();
+        let ScenarioError::Diverged(d) = err else {
+            panic!("{model}: {msg}");
+        };
+        assert!(d.time_s > 0.5 && d.time_s < 0.52, "{model}: {msg}");
+        assert!(
+            msg.contains("diverged at t = 0.5") && msg.contains("SIM_RATE_HZ"),
+            "{msg}"
+        );
+        // The same run through the library (no files) fails the same way.
+        let scenario = Scenario::from_toml_str(&text, "inline").unwrap();
+        let again = scenario::run(&scenario, &ParamSet::default()).expect_err("diverges");
+        assert_eq!(again.to_string(), msg);
+    }
+}
+
+#[test]
 fn a_missing_scenario_file_is_a_read_error() {
     let out = tempfile::tempdir().unwrap();
     let err = scenario::run_file(Path::new("no/such/file.toml"), out.path(), None, false)

@@ -209,7 +209,9 @@ pub fn base_mode(ap: &Autopilot) -> MavModeFlag {
 
 /// HEARTBEAT: PX4 identity, mode and state.
 pub fn heartbeat(ap: &Autopilot) -> MavMessage {
-    let system_status = if ap.in_failsafe() || !ap.failures().none() {
+    let system_status = if ap.diverged().is_some() {
+        MavState::MAV_STATE_EMERGENCY
+    } else if ap.in_failsafe() || !ap.failures().none() {
         MavState::MAV_STATE_CRITICAL
     } else if ap.armed() {
         MavState::MAV_STATE_ACTIVE
@@ -603,6 +605,7 @@ pub fn standard_mode(mode: FlightMode) -> MavStandardMode {
 /// chunks sharing the non-zero `id`, the last one NUL-terminated (MAVLink 2 multi-chunk).
 pub fn statustext(severity: Severity, text: &str, id: u16) -> Vec<MavMessage> {
     let severity = match severity {
+        Severity::Emergency => MavSeverity::MAV_SEVERITY_EMERGENCY,
         Severity::Critical => MavSeverity::MAV_SEVERITY_CRITICAL,
         Severity::Error => MavSeverity::MAV_SEVERITY_ERROR,
         Severity::Warning => MavSeverity::MAV_SEVERITY_WARNING,

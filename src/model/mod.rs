@@ -93,6 +93,53 @@ impl PlantState {
     }
 }
 
+/// Body rates beyond this, rad/s (about 95,000 rpm), mean the integration has gone unstable:
+/// no airframe turns that fast, and the next steps would overflow.
+pub const MAX_BODY_RATE_RADPS: f64 = 1.0e4;
+
+/// The moment the integration stopped making sense: parameters (very high gains, a huge
+/// yaw drag factor, a stiff rotor term, a near-massless plate) can ask more of fixed-step RK4
+/// than its step allows, and the state then grows without bound within a few steps. The
+/// plant keeps the last sane state and stops integrating; this says when and why.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Divergence {
+    /// Simulation time of the step that diverged, s.
+    pub time_s: f64,
+    /// What went out of bounds.
+    pub cause: DivergenceCause,
+    /// The integration rate, Hz.
+    pub rate_hz: f64,
+}
+
+/// What a [`Divergence`] saw.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum DivergenceCause {
+    /// A state value became NaN or infinite.
+    NotFinite,
+    /// The body rates passed [`MAX_BODY_RATE_RADPS`].
+    BodyRate,
+}
+
+impl std::fmt::Display for Divergence {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let what = match self.cause {
+            DivergenceCause::NotFinite => "the state became NaN or infinite".to_string(),
+            DivergenceCause::BodyRate => {
+                format!("the body rates passed {MAX_BODY_RATE_RADPS:.0} rad/s")
+            }
+        };
+        write!(
+            f,
+            "the physics diverged at t = {:.3} s ({what}): the parameters ask more than \
+             fixed-step RK4 at {:.0} Hz can integrate; lower the gains, SV_DRAG_FACTOR or \
+             SIM_ROTOR_J, or raise SIM_RATE_HZ",
+            self.time_s, self.rate_hz
+        )
+    }
+}
+
+impl std::error::Error for Divergence {}
+
 /// The simulated vehicle body: integrates its state one fixed step at a time.
 #[derive(Clone, Debug)]
 pub struct Plant {
@@ -109,6 +156,8 @@ pub struct Plant {
     on_ground: bool,
     dt_s: f64,
     steps: u64,
+    /// Set once the integration has diverged; the state is then frozen.
+    diverged: Option<Divergence>,
 }
 
 impl Plant {
@@ -128,11 +177,13 @@ impl Plant {
             on_ground: true,
             dt_s,
             steps: 0,
+            diverged: None,
         }
     }
 
     /// Places the vehicle at `pos_ned` with heading `yaw_rad`, at rest, motors at hover thrust
-    /// when airborne. On or below the ground it rests on the ground.
+    /// when airborne. On or below the ground it rests on the ground. A diverged plant
+    /// integrates again from there.
     pub fn place(&mut self, pos_ned: Vector3<f64>, yaw_rad: f64) {
         let mut pos = pos_ned;
         pos.z = pos.z.min(0.0);
@@ -145,6 +196,7 @@ impl Plant {
         };
         self.thrust_n = [hover; 4];
         self.accel_ned = Vector3::zeros();
+        self.diverged = None;
     }
 
     /// The fixed step, s.
@@ -172,8 +224,13 @@ impl Plant {
         self.variant = variant;
     }
 
-    /// Advances the plant by one fixed step under `input`.
+    /// Advances the plant by one fixed step under `input`. Once the integration has
+    /// diverged ([`Plant::diverged`]) only the clock advances.
     pub fn step(&mut self, input: &PlantInput) {
+        if self.diverged.is_some() {
+            self.steps += 1;
+            return;
+        }
         let dt = self.dt_s;
         let af = &self.airframe;
         // Motors: exact first-order response over the step, held constant inside RK4.
@@ -203,7 +260,8 @@ impl Plant {
             rotor_momentum: forces::rotor_momentum(af, &self.options, &self.thrust_n),
         };
         let (mass, options) = (&self.mass, &self.options);
-        let v0 = self.x.vel();
+        let before = self.x;
+        let v0 = before.vel();
         // One RK4 per variant, so that each integrates its own derivative inline.
         let x = &mut self.x;
         match self.variant {
@@ -222,9 +280,33 @@ impl Plant {
         }
         self.x.normalize_attitude();
         enforce_plate_stops(af, self.variant, &mut self.x);
+        if let Some(cause) = self.x.insane() {
+            self.diverge(before, cause);
+            return;
+        }
         self.accel_ned = (self.x.vel() - v0) / dt;
         self.ground_contact();
         self.steps += 1;
+    }
+
+    /// Freezes the plant at `last_sane`, motors and plate actuators off.
+    #[cold]
+    fn diverge(&mut self, last_sane: X, cause: DivergenceCause) {
+        self.diverged = Some(Divergence {
+            time_s: self.steps as f64 * self.dt_s,
+            cause,
+            rate_hz: 1.0 / self.dt_s,
+        });
+        self.x = last_sane;
+        self.thrust_n = [0.0; 4];
+        self.plate_force_n = [0.0; 2];
+        self.accel_ned = Vector3::zeros();
+        self.steps += 1;
+    }
+
+    /// When and why the integration diverged, if it has; the state is frozen from then on.
+    pub fn diverged(&self) -> Option<&Divergence> {
+        self.diverged.as_ref()
     }
 
     /// The ground at d = 0 holds the vehicle level and still until thrust lifts it: an
@@ -279,6 +361,12 @@ impl Plant {
     /// The raw integrator state (for tests and validation).
     pub fn raw(&self) -> &X {
         &self.x
+    }
+
+    /// Overwrites the integrator state (for the crate's tests of what follows a state).
+    #[cfg(test)]
+    pub(crate) fn set_raw(&mut self, x: X) {
+        self.x = x;
     }
 }
 

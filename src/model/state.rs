@@ -112,6 +112,26 @@ impl X {
         }
     }
 
+    /// Why this state cannot be integrated further, if it cannot: a value that is not finite,
+    /// or body rates past [`super::MAX_BODY_RATE_RADPS`].
+    #[inline]
+    pub(crate) fn insane(&self) -> Option<super::DivergenceCause> {
+        let a = self.array();
+        // x·0 is 0 for a finite x and NaN otherwise; four partial sums keep the chain short.
+        let mut acc = [0.0; 4];
+        for (i, v) in a.iter().enumerate() {
+            acc[i % 4] += v * 0.0;
+        }
+        let w = self.omega();
+        if !((acc[0] + acc[1]) + (acc[2] + acc[3]) == 0.0) {
+            Some(super::DivergenceCause::NotFinite)
+        } else if w.norm_squared() > super::MAX_BODY_RATE_RADPS * super::MAX_BODY_RATE_RADPS {
+            Some(super::DivergenceCause::BodyRate)
+        } else {
+            None
+        }
+    }
+
     /// The 17 reals, in the layout of the module documentation.
     #[inline]
     pub(crate) fn array(&self) -> &[f64; 17] {

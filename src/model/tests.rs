@@ -396,3 +396,73 @@ fn the_rotor_gyroscopic_term_couples_roll_rate_into_pitch() {
         "the term must change the motion"
     );
 }
+
+/// Spinning at 9,000 rad/s about z, the gyroscopic coupling of roll and pitch oscillates
+/// faster than RK4 at 1 kHz can follow, and the integration blows up within a few steps.
+fn spinning_too_fast(variant: Variant) -> Plant {
+    let mut p = airborne(variant, 1e-3);
+    p.x.set_omega(&Vector3::new(0.5, -0.5, 9_000.0));
+    p
+}
+
+#[test]
+fn a_diverging_integration_freezes_at_the_last_sane_state_and_says_so() {
+    for variant in VARIANTS {
+        let mut p = spinning_too_fast(variant);
+        let input = hover_input(&p);
+        let mut steps = 0;
+        while p.diverged().is_none() && steps < 100 {
+            p.step(&input);
+            steps += 1;
+        }
+        let d = *p
+            .diverged()
+            .unwrap_or_else(|| panic!("{variant:?} did not diverge"));
+        assert_eq!(d.cause, DivergenceCause::BodyRate, "{variant:?}");
+        assert_eq!(d.rate_hz, 1000.0);
+        assert!(
+            (d.time_s - (steps - 1) as f64 * 1e-3).abs() < 1e-12,
+            "{d:?}"
+        );
+        let frozen = *p.raw();
+        assert!(frozen.insane().is_none(), "{variant:?}: {frozen:?}");
+        assert!(frozen.omega().norm() <= MAX_BODY_RATE_RADPS);
+        assert_eq!(p.state().thrust_n, [0.0; 4]);
+        // Later steps move only the clock.
+        let t = p.state().time_s;
+        run(&mut p, &input, 0.5);
+        assert_eq!(*p.raw(), frozen);
+        assert!((p.state().time_s - t - 0.5).abs() < 1e-9);
+        let message = d.to_string();
+        assert!(message.contains("SIM_RATE_HZ"), "{message}");
+        // Placing the vehicle again starts a fresh integration.
+        p.place(Vector3::new(0.0, 0.0, -10.0), 0.0);
+        assert!(p.diverged().is_none());
+        let hover = hover_input(&p);
+        run(&mut p, &hover, 0.1);
+        assert!(p.diverged().is_none());
+        assert!(p.state().vel_ned.norm() < 1e-6);
+    }
+}
+
+#[test]
+fn a_state_value_that_is_not_finite_makes_the_state_insane() {
+    let sane = *airborne(Variant::Paper, 1e-3).raw();
+    assert_eq!(sane.insane(), None);
+    for i in 0..17 {
+        for bad in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
+            let mut x = sane;
+            x.0[i] = bad;
+            assert_eq!(
+                x.insane(),
+                Some(DivergenceCause::NotFinite),
+                "x[{i}] = {bad}"
+            );
+        }
+    }
+    let mut fast = sane;
+    fast.set_omega(&Vector3::new(0.0, 0.0, -MAX_BODY_RATE_RADPS * 1.01));
+    assert_eq!(fast.insane(), Some(DivergenceCause::BodyRate));
+    fast.set_omega(&Vector3::new(0.0, 0.0, -MAX_BODY_RATE_RADPS * 0.99));
+    assert_eq!(fast.insane(), None);
+}

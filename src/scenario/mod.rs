@@ -14,6 +14,7 @@ pub use format::{Action, DEFAULT_OUTPUT_RATE_HZ, Event, ParamOverride, Scenario,
 pub use output::{CsvSink, DECIMALS, PlotData, csv_header, push_fixed, push_row, render_svg};
 pub use runner::{COLUMNS, PROGRESS_EVERY_STEPS, Plan, Row, Trace, plan, run, simulate};
 
+use crate::model::Divergence;
 use crate::params::{ParamFileError, ParamSet, parse_overlay};
 use std::fmt;
 use std::fs;
@@ -100,6 +101,9 @@ pub enum ScenarioError {
     /// The plot could not be drawn.
     #[error("cannot draw the plot: {0}")]
     Plot(String),
+    /// The physics diverged under the scenario's parameters (nothing is written).
+    #[error("{0}")]
+    Diverged(#[from] Divergence),
 }
 
 impl ScenarioError {
@@ -245,11 +249,10 @@ fn write_outputs(
         params,
         |row: &Row| {
             plot.push(row);
-            csv.row(row)
+            csv.row(row).map_err(write_err(tmp_trace))
         },
         |done| bar.update(done),
-    )
-    .map_err(write_err(tmp_trace))?;
+    )?;
     bar.finish();
     csv.finish().map_err(write_err(tmp_trace))?;
 

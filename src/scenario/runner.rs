@@ -6,6 +6,7 @@
 use super::ScenarioError;
 use super::format::{Action, Scenario};
 use crate::control::{Heading, Horizontal, PlateMode, PlateSetpoint, Setpoint, Vertical};
+use crate::model::Divergence;
 use crate::params::ParamSet;
 use crate::sim::FlightLoop;
 use nalgebra::{Vector2, Vector3};
@@ -250,11 +251,10 @@ pub fn run(scenario: &Scenario, params: &ParamSet) -> Result<Trace, ScenarioErro
         &resolved,
         |r: &Row| {
             rows.push(*r);
-            Ok::<(), std::convert::Infallible>(())
+            Ok::<(), ScenarioError>(())
         },
         |_| {},
-    )
-    .map_err(|e| match e {})?;
+    )?;
     Ok(Trace {
         rows,
         steps,
@@ -268,8 +268,9 @@ pub const PROGRESS_EVERY_STEPS: u64 = 1 << 14;
 
 /// Flies `scenario` with `params` already resolved (see [`Scenario::resolve_params`]),
 /// handing each row to `sink` and calling `progress(steps_done)` every
-/// [`PROGRESS_EVERY_STEPS`] steps. Stops at the sink's first error. Returns the steps taken.
-pub fn simulate<E>(
+/// [`PROGRESS_EVERY_STEPS`] steps. Stops at the sink's first error, or when the physics
+/// diverges ([`Divergence`]). Returns the steps taken.
+pub fn simulate<E: From<Divergence>>(
     scenario: &Scenario,
     params: &ParamSet,
     mut sink: impl FnMut(&Row) -> Result<(), E>,
@@ -350,6 +351,9 @@ pub fn simulate<E>(
                 }
                 fl.step_open_loop(t, &sp, &plates);
             }
+        }
+        if let Some(d) = fl.plant.diverged() {
+            return Err(E::from(*d));
         }
         last_open = is_open(&drive);
         if (k + 1) % PROGRESS_EVERY_STEPS == 0 {

@@ -129,6 +129,8 @@ pub struct Autopilot {
     failures: Failures,
     /// How long the attitude has been beyond the failure detector's limits, s.
     attitude_lost_s: f64,
+    /// The physics has diverged and the users have been told; the vehicle is frozen.
+    halted: bool,
 }
 
 impl Autopilot {
@@ -187,6 +189,7 @@ impl Autopilot {
             rally: Vec::new(),
             failures: Failures::default(),
             attitude_lost_s: 0.0,
+            halted: false,
         }
     }
 
@@ -275,6 +278,12 @@ impl Autopilot {
     /// The battery.
     pub fn battery(&self) -> &Battery {
         &self.battery
+    }
+
+    /// When and why the physics diverged, if it has: the vehicle is then frozen where it
+    /// was, disarmed, until svquad restarts.
+    pub fn diverged(&self) -> Option<&crate::model::Divergence> {
+        self.flight.plant.diverged()
     }
 
     /// True when a failsafe is acting.
@@ -601,6 +610,10 @@ impl Autopilot {
         if self.armed {
             return Outcome::Accepted;
         }
+        if self.halted {
+            // Not even forced: there is no vehicle left to fly.
+            return self.deny("Arming denied: the simulation diverged; restart svquad".into());
+        }
         if !force {
             if !self.landed {
                 return self.deny("Arming denied: vehicle is not landed".into());
@@ -918,10 +931,29 @@ impl Autopilot {
             let hold = Setpoint::hold(self.state().pos_ned, self.state().euler().2);
             self.flight.step_open_loop(idle, &hold, &plates);
         }
+        if !self.halted
+            && let Some(d) = self.flight.plant.diverged()
+        {
+            self.halt(d.to_string());
+        }
         self.last_ctrl = self.flight.last_output().thrust_cmd_n;
         self.battery.step(&self.state().thrust_n, dt);
         self.progress();
         self.update_landed(dt);
+    }
+
+    /// The physics diverged: disarms, and tells the users once. The plant stays frozen at its
+    /// last sane state.
+    #[cold]
+    fn halt(&mut self, why: String) {
+        self.halted = true;
+        self.say(
+            Severity::Emergency,
+            format!("Simulation halted: {why}. Restart svquad to fly again"),
+        );
+        if self.armed {
+            self.do_disarm("Disarmed: simulation halted");
+        }
     }
 
     /// True when the setpoint asks an armed vehicle on the ground to leave it.

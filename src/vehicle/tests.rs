@@ -854,3 +854,57 @@ fn with_fd_act_en_0_an_attitude_failure_is_only_reported() {
         "{events:?}"
     );
 }
+
+#[test]
+fn a_diverging_physics_halts_the_vehicle_disarmed_and_says_why() {
+    let mut ap = airborne_at(5.0);
+    ap.take_events();
+    // Spinning at 9,000 rad/s, the integration blows up within a few steps.
+    let mut x = *ap.flight.plant.raw();
+    x.set_omega(&Vector3::new(0.5, -0.5, 9_000.0));
+    ap.flight.plant.set_raw(x);
+    assert!(run_until(&mut ap, 0.1, |a| a.diverged().is_some()));
+    run(&mut ap, 0.01);
+    assert!(!ap.armed());
+    let events = ap.take_events();
+    let halted: Vec<_> = events
+        .iter()
+        .filter(|e| e.severity == Severity::Emergency)
+        .collect();
+    assert_eq!(halted.len(), 1, "{events:?}");
+    assert!(
+        halted[0]
+            .text
+            .starts_with("Simulation halted: the physics diverged at t = ")
+            && halted[0].text.contains("SIM_RATE_HZ"),
+        "{}",
+        halted[0].text
+    );
+    assert!(
+        events
+            .iter()
+            .any(|e| e.text == "Disarmed: simulation halted")
+    );
+    // Frozen where it was, telling nothing more, and it cannot be armed again.
+    let frozen = ap.state();
+    run(&mut ap, 1.0);
+    assert_eq!(ap.state().pos_ned, frozen.pos_ned);
+    assert_eq!(ap.state().attitude, frozen.attitude);
+    assert!((ap.time_s() - frozen.time_s - 1.0).abs() < 1e-9);
+    assert!(ap.take_events().is_empty());
+    let crate::mavlink::dialect::MavMessage::HEARTBEAT(hb) =
+        crate::mavlink::telemetry::heartbeat(&ap)
+    else {
+        unreachable!()
+    };
+    assert_eq!(
+        hb.system_status,
+        crate::mavlink::dialect::MavState::MAV_STATE_EMERGENCY
+    );
+    for force in [false, true] {
+        assert!(matches!(
+            ap.command(Command::Arm { force }),
+            Outcome::Denied(why) if why.contains("diverged")
+        ));
+    }
+}

@@ -247,6 +247,8 @@ pub struct Sticks {
 /// How grave a status message is (as MAV_SEVERITY).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Severity {
+    /// The system is unusable.
+    Emergency,
     /// A failure that needs action now.
     Critical,
     /// Something failed.

@@ -1614,3 +1614,64 @@ def test_duplicated_and_replayed_mission_items_leave_exactly_the_upload(sim, dia
     cur = wait_msg(conn, "MISSION_CURRENT", lambda c: c.mission_id == first_id, timeout=5)
     assert cur.total == len(mission)
     assert_alive(vehicle, conn)
+
+
+# --------------------------------------------------------------------------------------------
+# Parameters that make the physics diverge
+# --------------------------------------------------------------------------------------------
+
+
+def statustext_messages(conn, severity, timeout=10.0):
+    """Yields whole STATUSTEXT messages of ``severity``, reassembled from their chunks (MAVLink 2:
+    chunks share a non-zero id; the last one is shorter than the 50-byte field)."""
+    chunks = {}
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        st = conn.recv_match(type="STATUSTEXT", blocking=True, timeout=0.5)
+        if st is None or st.severity != severity or not is_from_vehicle(st):
+            continue
+        if st.id == 0:
+            yield st.text
+            continue
+        chunks.setdefault(st.id, []).append(st.text)
+        if len(st.text.encode()) < 50:
+            yield "".join(chunks.pop(st.id))
+
+
+@pytest.mark.timeout(90)
+def test_parameters_that_make_the_physics_diverge_halt_the_vehicle_and_say_why(sim, dialect):
+    """In flight, SV_DRAG_FACTOR 1.0 (6,000 times the paper's yaw drag) with SV_THR_MAX 200 and
+    a yaw command ask about 10⁷ rad/s² of yaw: fixed-step RK4 at 1 kHz cannot follow. The
+    vehicle must not fly on NaN: it halts its physics, disarms, says why in a STATUSTEXT of
+    severity EMERGENCY, reports MAV_STATE_EMERGENCY, keeps sending finite telemetry from where
+    it stopped, and denies arming, even forced."""
+    m = dialect
+    vehicle = sim(*FLIGHT)
+    conn = vehicle.connect()
+    home = arm_and_takeoff(conn, 5.0)
+    for name, value in (("SV_THR_MAX", 200.0), ("SV_DRAG_FACTOR", 1.0)):
+        conn.mav.param_set_send(1, 1, name.encode(), value, m.MAV_PARAM_TYPE_REAL32)
+        wait_msg(conn, "PARAM_VALUE", lambda p, n=name: p.param_id == n and p.param_value == value)
+    ack = command_int(conn, m.MAV_CMD_DO_REPOSITION, m.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT,
+                      -1, 0, 0, 90.0, home.latitude, home.longitude, 5.0)
+    assert_result(ack, m.MAV_RESULT_ACCEPTED)
+    text = next(statustext_messages(conn, m.MAV_SEVERITY_EMERGENCY), None)
+    assert text is not None, "no EMERGENCY STATUSTEXT"
+    assert text.startswith("Simulation halted: the physics diverged at t = "), text
+    assert "SIM_RATE_HZ" in text and text.endswith("Restart svquad to fly again"), text
+    hb = wait_msg(conn, "HEARTBEAT", lambda h: not is_armed(h), timeout=5)
+    assert hb.system_status == m.MAV_STATE_EMERGENCY
+    # Frozen where it stopped: the same finite attitude and position, time still running.
+    first = [wait_msg(conn, t) for t in ("ATTITUDE", "LOCAL_POSITION_NED")]
+    wait_time(conn, 1.0)
+    later = [wait_msg(conn, t) for t in ("ATTITUDE", "LOCAL_POSITION_NED")]
+    for a, b in zip(first, later):
+        fields = [f for f in a.get_fieldnames() if f != "time_boot_ms"]
+        values = [getattr(b, f) for f in fields]
+        assert all(math.isfinite(v) for v in values), b
+        assert values == [getattr(a, f) for f in fields], f"{a} -> {b}"
+        assert b.time_boot_ms > a.time_boot_ms
+    for force in (0, 2989):
+        ack = command_long(conn, m.MAV_CMD_COMPONENT_ARM_DISARM, 1, force)
+        assert_result(ack, m.MAV_RESULT_DENIED)
+    assert_alive(vehicle, conn)

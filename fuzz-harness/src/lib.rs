@@ -14,7 +14,13 @@
 //! A frame goes to link 0 or 1 by the low bit of its sequence number. Beyond "no panic", every
 //! input must keep the vehicle's state finite ([`check_state`]), every parameter of the type
 //! and within the range it is declared with ([`check_params`]), and everything the vehicle
-//! sends a frame that decodes again ([`check_outbox`]).
+//! sends a frame that decodes again ([`check_outbox`]). Parameters that ask more of the
+//! integrator than its step allows may halt the physics (the plant then freezes at its last
+//! sane state and the vehicle says so); they must never make it NaN.
+//!
+//! Two places run it: the cargo-fuzz target in `fuzz/` (see `scripts/fuzz`), and
+//! `tests/replay.rs` here, which replays the seed corpus and every past crash kept in
+//! `regressions/` as part of the ordinary test run.
 
 pub mod seeds;
 
