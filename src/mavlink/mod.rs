@@ -106,6 +106,8 @@ pub struct Counters {
     pub malformed: u64,
     /// Commands answered.
     pub commands: u64,
+    /// Setpoints dropped as invalid.
+    pub setpoints_ignored: u64,
 }
 
 /// One vehicle as a MAVLink autopilot.
@@ -123,10 +125,17 @@ pub struct Node {
     signing: Signing,
     /// Simulation time of the last "unsigned message ignored" notice, s.
     signing_notice_s: Option<f64>,
+    /// The last "Setpoint ignored" text sent, and when (simulation time, s).
+    setpoint_notice: Option<(String, f64)>,
 }
 
 /// Least simulation time between two notices that unsigned messages are being ignored, s.
 const SIGNING_NOTICE_EVERY_S: f64 = 10.0;
+
+/// Least simulation time between two identical "Setpoint ignored" notices, s: a client that
+/// streams a bad setpoint at 50 Hz is told once a second, not 50 times, and the other peers
+/// on the link are not flooded with its mistakes.
+const SETPOINT_NOTICE_EVERY_S: f64 = 1.0;
 
 /// The autopilot's component id.
 pub const COMPID: u8 = 1;
@@ -148,6 +157,7 @@ impl Node {
             counters: Counters::default(),
             signing: Signing::new(None, cfg.unix_start_us),
             signing_notice_s: None,
+            setpoint_notice: None,
             statustext_id: 0,
         }
     }
@@ -473,13 +483,23 @@ impl Node {
         }
     }
 
+    /// Tells the peers that a setpoint was dropped, and why; the same reason again within
+    /// [`SETPOINT_NOTICE_EVERY_S`] is only counted.
     fn report(&mut self, r: Result<(), String>) {
-        if let Err(e) = r {
-            self.say(
-                crate::vehicle::Severity::Warning,
-                &format!("Setpoint ignored: {e}"),
-            );
+        let Err(e) = r else {
+            return;
+        };
+        self.counters.setpoints_ignored += 1;
+        let text = format!("Setpoint ignored: {e}");
+        let now = self.ap.time_s();
+        if let Some((last, at)) = &self.setpoint_notice
+            && *last == text
+            && now - at < SETPOINT_NOTICE_EVERY_S
+        {
+            return;
         }
+        self.say(crate::vehicle::Severity::Warning, &text);
+        self.setpoint_notice = Some((text, now));
     }
 
     fn set_mode_message(&mut self, m: &SET_MODE_DATA) {

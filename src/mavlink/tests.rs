@@ -340,3 +340,56 @@ fn setup_signing_installs_a_key_once_and_only_a_signed_one_changes_it() {
     n.receive(0, frame, sig);
     assert!(!n.signing_required());
 }
+
+/// SET_ATTITUDE_TARGET asking for a thrust fraction outside 0 … 1 (refused with that reason).
+fn bad_thrust(thrust: f32) -> MavMessage {
+    MavMessage::SET_ATTITUDE_TARGET(SET_ATTITUDE_TARGET_DATA {
+        q: [1.0, 0.0, 0.0, 0.0],
+        thrust,
+        target_system: 1,
+        target_component: 1,
+        ..Default::default()
+    })
+}
+
+fn setpoint_notices(n: &mut Node) -> Vec<String> {
+    n.drain()
+        .filter_map(|q| match q.item {
+            Outgoing::Msg(MavMessage::STATUSTEXT(s)) => Some(s.text.to_str().ok()?.to_string()),
+            _ => None,
+        })
+        .filter(|t| t.starts_with("Setpoint ignored"))
+        .collect()
+}
+
+#[test]
+fn a_stream_of_bad_setpoints_is_reported_once_a_second_per_reason() {
+    let mut n = node();
+    n.drain().for_each(drop);
+    // 50 Hz of the same bad setpoint for 2.5 s: one notice at 0, 1 and 2 s.
+    let mut texts = Vec::new();
+    for _ in 0..125 {
+        send(&mut n, bad_thrust(2.0));
+        texts.extend(setpoint_notices(&mut n));
+        for _ in 0..20 {
+            n.step();
+        }
+    }
+    assert_eq!(texts.len(), 3, "{texts:?}");
+    assert!(
+        texts.iter().all(|t| t.contains("thrust 2 is outside")),
+        "{texts:?}"
+    );
+    // Another reason is told at once, and so is the first one again after it.
+    send(&mut n, bad_thrust(-3.0));
+    send(&mut n, bad_thrust(2.0));
+    send(&mut n, bad_thrust(2.0));
+    let texts = setpoint_notices(&mut n);
+    assert_eq!(texts.len(), 2, "{texts:?}");
+    assert!(
+        texts[0].contains("thrust -3") && texts[1].contains("thrust 2"),
+        "{texts:?}"
+    );
+    // Every one of them was counted.
+    assert_eq!(n.counters().setpoints_ignored, 128);
+}

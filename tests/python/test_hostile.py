@@ -83,6 +83,9 @@ from conftest import (
 SPEEDUP = "10"
 FLIGHT = ("--speedup", SPEEDUP)
 INF = float("inf")
+# Least simulation time between two identical "Setpoint ignored" notices, s (the vehicle's
+# SETPOINT_NOTICE_EVERY_S), with a margin.
+SETPOINT_NOTICE_EVERY_S = 1.05
 NON_FINITE = (NAN, INF, -INF)
 MISSION = 0
 
@@ -690,7 +693,8 @@ def test_non_finite_and_absurd_setpoints_are_dropped_and_the_vehicle_holds(sim, 
     field of SET_POSITION_TARGET_LOCAL_NED, SET_POSITION_TARGET_GLOBAL_INT and
     SET_ATTITUDE_TARGET (with a type mask that uses the field), and absurd finite values
     (positions 10^6 m and 10^9 m away, velocities and accelerations of 10^6, a yaw rate of
-    1e30 rad/s, invalid latitudes), are each dropped with a "Setpoint ignored" STATUSTEXT;
+    1e30 rad/s, invalid latitudes), are each dropped with a "Setpoint ignored" STATUSTEXT,
+    told once for three copies (the same reason at most once per second of simulation time);
     NaN in fields the mask ignores is accepted. The vehicle does not move off its hold
     point meanwhile (every LOCAL_POSITION_NED is checked), and a stream of nothing but NaN
     setpoints does not keep OFFBOARD alive: the offboard-loss failsafe (COM_OF_LOSS_T, set
@@ -735,12 +739,15 @@ def test_non_finite_and_absurd_setpoints_are_dropped_and_the_vehicle_holds(sim, 
         # The hold stream goes on meanwhile: a bad setpoint that were taken would show as a
         # missing "Setpoint ignored" (and a NaN one would poison the controller for good).
         for label, msg, expected in setpoint_cases(m, hold, hold_gpi, yaw):
+            # Past the previous case's notice, so that this one's reason is told even when it
+            # is the same text.
+            wait_time(conn, SETPOINT_NOTICE_EVERY_S)
             mark = replies.mark()
             for _ in range(3):
                 conn.mav.send(msg)
             sync(conn, replies)
             n = len(ignored_texts(replies, mark))
-            want = 0 if expected == IGNORED else 3
+            want = 0 if expected == IGNORED else 1
             if n != want:
                 failures.append(f"{label}: {n} 'Setpoint ignored' for 3 sent, expected {want}")
         wait_time(conn, 1.0)
