@@ -824,3 +824,23 @@ def _private_state_home(tmp_path, monkeypatch):
     (not through ``sim``) without ``--state-dir`` uses a default state directory of its own,
     never the user's ``~/.local/state/svquad`` (which a running svquad may hold locked)."""
     monkeypatch.setenv("XDG_STATE_HOME", str(tmp_path / "xdg-state"))
+
+
+def vehicle_texts(conn, since=0):
+    """Texts of the vehicle's STATUSTEXTs in the connection's log, from index ``since`` on."""
+    return [t.text for t in conn.svquad_statustexts[since:] if is_from_vehicle(t)]
+
+
+def wait_text(conn, pattern, since=0, timeout=5.0):
+    """The first vehicle STATUSTEXT (after index ``since`` of the log) matching ``pattern``."""
+    deadline = time.monotonic() + timeout
+    while True:
+        for text in vehicle_texts(conn, since):
+            if re.search(pattern, text):
+                return text
+        if time.monotonic() > deadline:
+            raise AssertionError(
+                f"no STATUSTEXT matching {pattern!r} within {timeout} s; "
+                f"got {vehicle_texts(conn, since)}"
+            )
+        drain(conn, 0.05)

@@ -40,9 +40,11 @@ from conftest import (
     px4_mode_of,
     send_gcs_heartbeat,
     set_mode,
+    vehicle_texts,
     wait_armed,
     wait_landed,
     wait_msg,
+    wait_text,
 )
 
 SPEEDUP = float(os.environ.get("SVQUAD_FAULT_SPEEDUP", "10"))
@@ -164,25 +166,6 @@ def wait_text_at(conn, pattern, within_s):
     raise AssertionError(
         f"no STATUSTEXT matching {pattern!r} within {within_s} s of simulation; saw {seen}"
     )
-
-
-def vehicle_texts(conn, since=0):
-    return [t.text for t in conn.svquad_statustexts[since:] if is_from_vehicle(t)]
-
-
-def wait_text(conn, pattern, since=0, timeout=5.0):
-    """The first vehicle STATUSTEXT (after index ``since`` of the log) matching ``pattern``."""
-    deadline = time.monotonic() + timeout
-    while True:
-        for text in vehicle_texts(conn, since):
-            if re.search(pattern, text):
-                return text
-        if time.monotonic() > deadline:
-            raise AssertionError(
-                f"no STATUSTEXT matching {pattern!r} within {timeout} s; "
-                f"got {vehicle_texts(conn, since)}"
-            )
-        drain(conn, 0.05)
 
 
 def reposition(conn, home, north_m, east_m, speed_mps=-1):

@@ -26,6 +26,7 @@ from collections import namedtuple
 import pytest
 from pymavlink import mavutil, mavwp
 
+from client_support import send_plan_item
 from conftest import (
     DIALECT_NAME,
     REPO,
@@ -187,26 +188,6 @@ def item_of(msg):
     )
 
 
-def send_item(conn, item, seq, mission_type):
-    conn.mav.mission_item_int_send(
-        1,
-        1,
-        seq,
-        int(item.frame),
-        int(item.command),
-        int(item.current),
-        int(item.autocontinue),
-        float(item.p1),
-        float(item.p2),
-        float(item.p3),
-        float(item.p4),
-        int(item.x),
-        int(item.y),
-        float(item.z),
-        mission_type=mission_type,
-    )
-
-
 def send_count(conn, n, mission_type=MISSION):
     conn.mav.mission_count_send(1, 1, n, mission_type=mission_type)
 
@@ -259,7 +240,7 @@ def upload(conn, items, mission_type=MISSION, stop_after=None, timeout=15.0):
         assert msg.mission_type == mission_type, msg
         if stop_after is not None and len(sent) >= stop_after and msg.seq not in sent:
             return None
-        send_item(conn, items[msg.seq], msg.seq, mission_type)
+        send_plan_item(conn, items[msg.seq], msg.seq, mission_type)
         sent.add(msg.seq)
     raise AssertionError(f"upload of {len(items)} items did not finish within {timeout} s")
 
@@ -697,7 +678,7 @@ def test_mission_acks_for_count_0_count_65535_order_and_unsupported_items(sim, d
     # Out of order: item 2 answering the request for item 0.
     send_count(conn, 3)
     wait_msg(conn, "MISSION_REQUEST_INT", lambda r: r.seq == 0, timeout=5)
-    send_item(conn, square[2], 2, MISSION)
+    send_plan_item(conn, square[2], 2, MISSION)
     assert wait_mission_ack(conn).type == m.MAV_MISSION_INVALID_SEQUENCE
     assert_same_items(download(conn)[0], square, "after an out-of-order item")
 

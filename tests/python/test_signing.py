@@ -33,8 +33,10 @@ from conftest import (
     drain,
     is_armed,
     is_from_vehicle,
+    vehicle_texts,
     wait_armed,
     wait_msg,
+    wait_text,
 )
 
 KEY = bytes(range(0x10, 0x30))  # 32 bytes, the vehicle's key
@@ -193,25 +195,6 @@ def signed_arm(conn, arm=True):
 
 def current_armed(conn):
     return is_armed(wait_msg(conn, "HEARTBEAT", timeout=5.0))
-
-
-def vehicle_texts(conn, since=0):
-    return [t.text for t in conn.svquad_statustexts[since:] if is_from_vehicle(t)]
-
-
-def wait_text(conn, pattern, since=0, timeout=5.0):
-    """The first vehicle STATUSTEXT after index ``since`` matching ``pattern``."""
-    deadline = time.monotonic() + timeout
-    while True:
-        for text in vehicle_texts(conn, since):
-            if re.search(pattern, text):
-                return text
-        if time.monotonic() > deadline:
-            raise AssertionError(
-                f"no STATUSTEXT matching {pattern!r} within {timeout} s; "
-                f"got {vehicle_texts(conn, since)}"
-            )
-        drain(conn, 0.1)
 
 
 def vehicle_frames(conn, wall_s):
