@@ -1,6 +1,7 @@
 //! Starting a vehicle: validated settings, bound sockets, the simulation thread.
 //!
-//! The only place that reads the wall clock for anything but pacing (SYSTEM_TIME's epoch).
+//! Reads the wall clock once, for SYSTEM_TIME's epoch; the simulation thread reads it for
+//! pacing and for mission upload retries.
 
 use crate::mavlink::signing::SecretKey;
 use crate::mavlink::{Node, NodeConfig};

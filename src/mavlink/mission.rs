@@ -5,7 +5,10 @@
 //! Sans-IO and on simulation time. An upload is bound to one partner (system and component):
 //! the vehicle asks that partner for each item in turn with MISSION_REQUEST_INT (addressed to
 //! the partner, which MAVProxy requires), asks again after [`RETRY_S`] of silence and gives up
-//! after [`MAX_RETRIES`] with MAV_MISSION_OPERATION_CANCELLED. Others trying to upload or clear
+//! after [`MAX_RETRIES`] with MAV_MISSION_OPERATION_CANCELLED. The partner lives on the wall
+//! clock, so when the caller tells the service the wall time ([`Service::set_wall_time`]) a
+//! retry also waits [`RETRY_S`] of wall time: at a speed-up of 100, half a second of simulation
+//! is 5 ms, far less than a client may take to answer. Others trying to upload or clear
 //! meanwhile get MAV_MISSION_DENIED. Items are checked as they arrive and the finished plan as
 //! a whole; any error ends the upload with the MISSION_ACK code that names the problem, and the
 //! stored plan stays as it was: items are staged and swapped in only on success. Plans are
@@ -28,7 +31,8 @@ use crate::vehicle::{
     AutoMode, Autopilot, Command, FlightMode, MissionState as DomainState, Outcome, Severity,
 };
 
-/// Silence from the uploading partner after which the item is requested again, s (sim time).
+/// Silence from the uploading partner after which the item is requested again, s: of
+/// simulation time, and of wall time too when the wall time is known.
 pub const RETRY_S: f64 = 0.5;
 /// Requests sent again before an upload is given up (5 s of silence in all, as PX4).
 pub const MAX_RETRIES: u32 = 10;
@@ -586,6 +590,8 @@ struct Upload {
     count: u16,
     staged: Vec<PlanItem>,
     last_request_s: f64,
+    /// Wall time of the last request, s, when the wall time is known.
+    last_request_wall_s: Option<f64>,
     retries: u32,
 }
 
@@ -613,6 +619,8 @@ pub struct Service {
     finished: Option<Finished>,
     outbox: Vec<(Dest, MavMessage)>,
     announced: Option<(u16, u16, MissionState)>,
+    /// The wall time, s, as last told by the caller (none in a purely simulated run).
+    wall_s: Option<f64>,
 }
 
 /// The answer to a mission message whose mission_type is no MAV_MISSION_TYPE: unsupported
@@ -934,6 +942,7 @@ impl Service {
             count: c.count,
             staged: Vec::with_capacity(usize::from(c.count)),
             last_request_s: ap.time_s(),
+            last_request_wall_s: self.wall_s,
             retries: 0,
         });
         self.reply(link, request(from, 0, kind));
@@ -1011,6 +1020,7 @@ impl Service {
         up.staged.push(item);
         up.retries = 0;
         up.last_request_s = now;
+        up.last_request_wall_s = self.wall_s;
         if up.staged.len() < usize::from(up.count) {
             let next = request(up.partner, up.staged.len() as u16, up.kind);
             let link = up.link;
@@ -1102,12 +1112,23 @@ impl Service {
         );
     }
 
+    /// Tells the service the wall time, s (any monotonic origin), so that upload retries wait
+    /// for a partner that answers in wall time. Without it, retries run on simulation time alone.
+    pub fn set_wall_time(&mut self, wall_s: f64) {
+        self.wall_s = Some(wall_s);
+    }
+
     /// One step: retries and timeouts of the upload, MISSION_ITEM_REACHED for every item the
     /// vehicle reached, and MISSION_CURRENT whenever the current item, count or state changes.
     pub fn step(&mut self, ap: &mut Autopilot) {
         let now = ap.time_s();
+        let wall = self.wall_s;
         if let Some(up) = self.upload.as_mut()
             && now - up.last_request_s >= RETRY_S
+            && match (wall, up.last_request_wall_s) {
+                (Some(w), Some(w0)) => w - w0 >= RETRY_S,
+                _ => true,
+            }
         {
             if up.retries >= MAX_RETRIES {
                 let why = format!(
@@ -1118,6 +1139,7 @@ impl Service {
             } else {
                 up.retries += 1;
                 up.last_request_s = now;
+                up.last_request_wall_s = wall;
                 let again = request(up.partner, up.staged.len() as u16, up.kind);
                 let link = up.link;
                 self.reply(link, again);

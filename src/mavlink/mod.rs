@@ -86,7 +86,7 @@ pub struct NodeConfig {
     pub home: GeoPoint,
     /// Heading at start, rad.
     pub home_yaw_rad: f64,
-    /// Unix time at boot, µs, for SYSTEM_TIME (the only wall-clock value, given from outside).
+    /// Unix time at boot, µs, for SYSTEM_TIME (given from outside, like all wall-clock values).
     pub unix_start_us: u64,
 }
 
@@ -576,6 +576,14 @@ impl Node {
         let r = self.mission.load_plans(&mut self.ap, plans);
         self.flush_mission();
         r
+    }
+
+    /// Tells the node the wall time, s since any fixed origin. Only the mission upload's retry
+    /// timer reads it (a client answers in wall time, whatever the speed-up); the vehicle and
+    /// everything else it does stay on simulation time. A node never told runs on simulation
+    /// time alone, as in tests and scenarios.
+    pub fn set_wall_time(&mut self, wall_s: f64) {
+        self.mission.set_wall_time(wall_s);
     }
 
     /// One fixed step: the autopilot and plant move, then the services queue what is due.

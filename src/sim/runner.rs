@@ -1,7 +1,9 @@
 //! The simulation thread: steps every vehicle at the fixed rate, paced to real time × speed-up
 //! (or as fast as possible), feeding inbound frames in and outbound frames out.
 //!
-//! The wall clock is read here, for pacing only; the vehicles see simulation time alone.
+//! The wall clock is read here, for pacing and for the one protocol timer that must wait for
+//! a client in wall time (mission upload retries, see [`Node::set_wall_time`]); the vehicles
+//! see simulation time alone.
 //! A transport link may serve one vehicle or several (a shared link carries every vehicle's
 //! traffic, and inbound frames go to the vehicles they are addressed to).
 
@@ -282,6 +284,10 @@ impl Runner {
         let mut last_report = Instant::now();
         let mut report_sim = self.sim_time_s();
         while !self.stop.load(Ordering::Relaxed) {
+            let wall_s = started.elapsed().as_secs_f64();
+            for v in &mut self.vehicles {
+                v.node.set_wall_time(wall_s);
+            }
             // Inbound first, so replies go out before the next steps.
             while let Ok(ev) = self.inbound.try_recv() {
                 self.handle(ev);

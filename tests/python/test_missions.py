@@ -212,13 +212,15 @@ def wait_mission_ack(conn, mission_type=MISSION, timeout=10.0):
     )
 
 
-def upload(conn, items, mission_type=MISSION, stop_after=None, timeout=15.0):
+def upload(conn, items, mission_type=MISSION, stop_after=None, timeout=15.0, start=True):
     """Uploads ``items`` answering each MISSION_REQUEST_INT; returns the final MISSION_ACK.
 
     With ``stop_after`` the uploader goes silent after sending that many items and the
-    function returns None (an upload cut off halfway).
+    function returns None (an upload cut off halfway). With ``start=False`` no MISSION_COUNT
+    is sent: the requests of an upload already under way are answered (to resume one).
     """
-    send_count(conn, len(items), mission_type)
+    if start:
+        send_count(conn, len(items), mission_type)
     deadline = time.monotonic() + timeout
     sent = set()
     while time.monotonic() < deadline:
@@ -584,16 +586,31 @@ def test_an_upload_cut_off_halfway_leaves_the_old_mission_flying(sim, dialect):
     reached_seq(conn, 1)
 
     assert upload(conn, other, stop_after=len(other) // 2) is None
-    # The vehicle asks again and again, then gives up; the square is still flown.
-    cancelled = wait_mission_ack(conn, timeout=30)
-    assert cancelled.type == m.MAV_MISSION_OPERATION_CANCELLED
-    got, _ = download(conn)
-    assert_same_items(got, square, "the mission after a cut-off upload")
+    # The vehicle asks again and again, then gives up (after 5 s of silence in wall time as
+    # well as in simulation time, so at a speed-up the square may be flown to its end
+    # meanwhile); the square is flown on all along.
     expected = expected_reached(square)
-    flight = watch(conn, disarmed_after(expected[-1]), timeout=120)
-    later = [r.seq for r in flight.reached]
+    cancelled, landed, later = None, False, []
+    deadline = time.monotonic() + 120
+    while cancelled is None or not landed:
+        assert time.monotonic() < deadline, f"cancelled {cancelled}, reached {later}"
+        msg = conn.recv_match(
+            type=["MISSION_ACK", "MISSION_ITEM_REACHED", "HEARTBEAT"], blocking=True, timeout=0.5
+        )
+        if msg is None or not is_from_vehicle(msg):
+            continue
+        kind = msg.get_type()
+        if kind == "MISSION_ACK" and msg.mission_type == MISSION and for_me(conn, msg):
+            cancelled = msg
+        elif kind == "MISSION_ITEM_REACHED":
+            later.append(msg.seq)
+        elif kind == "HEARTBEAT" and expected[-1] in later and not is_armed(msg):
+            landed = True
+    assert cancelled.type == m.MAV_MISSION_OPERATION_CANCELLED
     assert later == expected[len(expected) - len(later) :], f"{later} is not the rest of {expected}"
     assert later[-1] == len(square) - 1
+    got, _ = download(conn)
+    assert_same_items(got, square, "the mission after a cut-off upload")
 
 
 @pytest.mark.timeout(150)
@@ -740,9 +757,11 @@ def test_a_stalled_partner_is_asked_again_then_cancelled_and_others_are_denied(s
         assert (ack.target_system, ack.target_component) == (245, 190)
         other.mav.mission_clear_all_send(1, 1, mission_type=MISSION)
         assert wait_mission_ack(other, timeout=5).type == m.MAV_MISSION_DENIED
-        # Silence: the request for item 0 comes again, then the upload is cancelled.
+        # Silence: the request for item 0 comes again, then the upload is cancelled. The
+        # vehicle waits 5 s of silence on both clocks: its own, and the client's wall clock.
         requests = 0
-        deadline = time.monotonic() + 30
+        wall0 = time.monotonic()
+        deadline = wall0 + 30
         while True:
             assert time.monotonic() < deadline, f"no cancellation ({requests} requests)"
             msg = conn.recv_match(
@@ -757,8 +776,10 @@ def test_a_stalled_partner_is_asked_again_then_cancelled_and_others_are_denied(s
             assert msg.type == m.MAV_MISSION_OPERATION_CANCELLED, msg
             break
         elapsed = sim_now_s(conn) - t0
+        wall = time.monotonic() - wall0
         assert requests == 1 + UPLOAD_RETRIES, requests
-        assert 4.0 <= elapsed <= 8.0, f"cancelled after {elapsed:.1f} s of simulation time"
+        assert elapsed >= 4.0, f"cancelled after {elapsed:.1f} s of simulation time"
+        assert 4.5 <= wall <= 15.0, f"cancelled after {wall:.1f} s of wall time"
         assert_same_items(download(conn)[0], square, "after a stalled upload")
         # The other partner may upload now.
         assert upload(other, square[:2]).type == m.MAV_MISSION_ACCEPTED

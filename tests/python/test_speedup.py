@@ -1,16 +1,20 @@
 """A mission flown over pymavlink at 100x real time (issue 6): the clients stay connected and
-every item is reached in order, with simulation-time telemetry.
+every item is reached in order, with simulation-time telemetry; and an upload waits for a
+client that pauses in wall time.
 """
 
 import time
 from pathlib import Path
 
 import pytest
+from pymavlink import mavutil
 
 from conftest import arm, get_home, ground_distance_m, set_mode, wait_msg
 from test_missions import (
     MISSION,
+    assert_same_items,
     disarmed_after,
+    download,
     expected_reached,
     file_plans,
     quiet_telemetry,
@@ -44,3 +48,19 @@ def test_a_mission_flies_to_completion_at_100x_real_time(sim, dialect):
     assert ground_distance_m(landed.lat, landed.lon, home.latitude, home.longitude) < 3.0
     sim_s = (flight.last_position.time_boot_ms - t0_ms) / 1000
     assert sim_s / wall > 30, f"{sim_s:.0f} s of flight took {wall:.1f} s of wall time"
+
+
+@pytest.mark.timeout(60)
+def test_an_upload_waits_for_a_client_that_pauses_at_100x_real_time(sim):
+    # The vehicle's retry budget is 5 s of silence. A client that stops for a second of wall
+    # time has been silent for 100 s of simulation: the upload must wait for it all the same,
+    # because the client lives on the wall clock.
+    items = file_plans(REPO / "missions" / "square.waypoints")[MISSION]
+    conn = sim("--speedup", "100").connect()
+    quiet_telemetry(conn)
+    assert upload(conn, items, stop_after=3) is None
+    time.sleep(1.0)
+    ack = upload(conn, items, start=False)
+    assert ack.type == mavutil.mavlink.MAV_MISSION_ACCEPTED, ack
+    got, _ = download(conn)
+    assert_same_items(got, items, "mission after a paused upload")

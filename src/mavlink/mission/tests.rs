@@ -267,6 +267,53 @@ fn a_stalled_upload_is_retried_then_cancelled_and_the_old_plan_stays() {
 }
 
 #[test]
+fn when_the_wall_time_is_known_a_retry_also_waits_for_it() {
+    // At a high speed-up many seconds of simulation pass while a client takes a breath.
+    let mut n = node();
+    n.set_wall_time(100.0);
+    let items = plan(20.0, 3_000);
+    send(&mut n, 0, GCS, count(3, MISSION));
+    assert_eq!(requested(&replies(&mut n)), vec![0]);
+    send(&mut n, 0, GCS, wire(&items[0], 0, MISSION));
+    assert_eq!(requested(&replies(&mut n)), vec![1]);
+    // Far more than the whole retry budget of simulation time, within one wall RETRY_S:
+    // no request again, no cancel.
+    n.set_wall_time(100.0 + 0.9 * RETRY_S);
+    let got = steps(&mut n, 3.0 * RETRY_S * f64::from(MAX_RETRIES));
+    assert!(requested(&got).is_empty(), "{got:?}");
+    assert!(acks(&got).is_empty(), "{got:?}");
+    // Once RETRY_S of wall time has passed too, item 1 is asked for again, once.
+    n.set_wall_time(100.0 + RETRY_S);
+    let got = steps(&mut n, RETRY_S * f64::from(MAX_RETRIES));
+    assert_eq!(requested(&got), vec![1]);
+    // The client answers late, and the upload completes.
+    send(&mut n, 0, GCS, wire(&items[1], 1, MISSION));
+    assert_eq!(requested(&replies(&mut n)), vec![2]);
+    send(&mut n, 0, GCS, wire(&items[2], 2, MISSION));
+    assert_eq!(
+        acks(&replies(&mut n)),
+        vec![MavMissionResult::MAV_MISSION_ACCEPTED]
+    );
+    assert!(same(&download(&mut n, MISSION), &items));
+    // Wall time that runs on with the simulation changes nothing of the sim-time budget:
+    // silence is cancelled after MAX_RETRIES requests, as without a wall clock.
+    send(&mut n, 0, GCS, count(3, MISSION));
+    assert_eq!(requested(&replies(&mut n)), vec![0]);
+    let mut cancelled = Vec::new();
+    let mut wall = 100.0 + RETRY_S;
+    for _ in 0..2 * MAX_RETRIES + 4 {
+        wall += RETRY_S / 2.0;
+        n.set_wall_time(wall);
+        cancelled.extend(steps(&mut n, RETRY_S / 2.0));
+    }
+    assert_eq!(requested(&cancelled), vec![0; MAX_RETRIES as usize]);
+    assert_eq!(
+        acks(&cancelled),
+        vec![MavMissionResult::MAV_MISSION_OPERATION_CANCELLED]
+    );
+}
+
+#[test]
 fn count_zero_clears_and_too_many_items_are_refused_for_lack_of_space() {
     let mut n = node();
     let old = plan(5.0, 500);
