@@ -25,6 +25,21 @@ pub struct BenchConfig {
     pub fleets: Vec<usize>,
     /// Simulated seconds per fleet figure.
     pub fleet_seconds: f64,
+    /// The measurements to run; empty for all.
+    pub only: Vec<Workload>,
+}
+
+/// One of the measurements.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum Workload {
+    /// Plant + controller, paper model.
+    Paper,
+    /// Plant + controller, multibody model.
+    Multibody,
+    /// The headless scenario with its CSV.
+    Headless,
+    /// The fleets.
+    Fleets,
 }
 
 fn rtf_line(name: &str, steps: u64, sim_s: f64, wall_s: f64) -> String {
@@ -146,12 +161,21 @@ fn fleet(n: usize, seconds: f64) -> String {
 
 /// Runs every measurement and returns the report, one figure per line.
 pub fn run(cfg: &BenchConfig) -> Result<String, scenario::ScenarioError> {
+    let wanted = |w| cfg.only.is_empty() || cfg.only.contains(&w);
     let mut out = String::new();
-    let _ = writeln!(out, "{}", flight_loop(0, cfg.seconds));
-    let _ = writeln!(out, "{}", flight_loop(1, cfg.seconds));
-    let _ = writeln!(out, "{}", headless(cfg.seconds)?);
-    for &n in &cfg.fleets {
-        let _ = writeln!(out, "{}", fleet(n, cfg.fleet_seconds));
+    if wanted(Workload::Paper) {
+        let _ = writeln!(out, "{}", flight_loop(0, cfg.seconds));
+    }
+    if wanted(Workload::Multibody) {
+        let _ = writeln!(out, "{}", flight_loop(1, cfg.seconds));
+    }
+    if wanted(Workload::Headless) {
+        let _ = writeln!(out, "{}", headless(cfg.seconds)?);
+    }
+    if wanted(Workload::Fleets) {
+        for &n in &cfg.fleets {
+            let _ = writeln!(out, "{}", fleet(n, cfg.fleet_seconds));
+        }
     }
     Ok(out)
 }

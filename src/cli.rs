@@ -46,6 +46,10 @@ pub enum Command {
         /// Simulated seconds for each fleet figure.
         #[arg(long, default_value_t = 10.0)]
         fleet_seconds: f64,
+        /// Only these measurements (all by default); one alone is what a profiler such as
+        /// `valgrind --tool=callgrind` should be pointed at.
+        #[arg(long, value_enum, value_delimiter = ',')]
+        only: Vec<crate::bench::Workload>,
     },
 }
 

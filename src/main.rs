@@ -28,11 +28,13 @@ fn main() -> Result<()> {
             seconds,
             fleets,
             fleet_seconds,
+            only,
         }) => {
             let cfg = svquad::bench::BenchConfig {
                 seconds,
                 fleets,
                 fleet_seconds,
+                only,
             };
             print!("{}", svquad::bench::run(&cfg)?);
             Ok(())
