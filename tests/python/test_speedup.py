@@ -9,7 +9,7 @@ from pathlib import Path
 import pytest
 from pymavlink import mavutil
 
-from conftest import arm, get_home, ground_distance_m, set_mode, wait_msg
+from conftest import arm, command_long, get_home, ground_distance_m, set_mode, wait_msg
 from test_missions import (
     MISSION,
     assert_same_items,
@@ -17,12 +17,30 @@ from test_missions import (
     download,
     expected_reached,
     file_plans,
-    quiet_telemetry,
     upload,
     watch,
 )
 
 REPO = Path(__file__).resolve().parents[2]
+
+# Streams these tests do not read. Stream rates are in simulation time, so at 100x the default
+# set is some 10,000 messages per wall second, more than pymavlink parses on a loaded 2-core
+# machine: its socket overflows and it misses the mission protocol's replies.
+UNREAD_STREAMS = (1, 24, 30, 31, 32, 36, 74, 141, 147, 53100)
+GLOBAL_POSITION_INT_US = 200_000  # 5 Hz of simulation time, 500 per wall second at 100x
+
+
+def sparse_telemetry(conn):
+    """Only what the tests read, GLOBAL_POSITION_INT at 5 Hz: every interval sent at once,
+    then each again with its COMMAND_ACK awaited (the first acks may drown in the flood)."""
+    m = mavutil.mavlink
+    intervals = [(i, -1) for i in UNREAD_STREAMS]
+    intervals.append((m.MAVLINK_MSG_ID_GLOBAL_POSITION_INT, GLOBAL_POSITION_INT_US))
+    for msg_id, us in intervals:
+        conn.mav.command_long_send(1, 1, m.MAV_CMD_SET_MESSAGE_INTERVAL, 0, msg_id, us, 0, 0, 0, 0, 0)
+    for msg_id, us in intervals:
+        ack = command_long(conn, m.MAV_CMD_SET_MESSAGE_INTERVAL, msg_id, us)
+        assert ack.result == m.MAV_RESULT_ACCEPTED, (msg_id, ack)
 
 
 @pytest.mark.timeout(120)
@@ -30,7 +48,7 @@ def test_a_mission_flies_to_completion_at_100x_real_time(sim, dialect):
     m = dialect
     items = file_plans(REPO / "missions" / "square.waypoints")[MISSION]
     conn = sim("--speedup", "100").connect()
-    quiet_telemetry(conn)
+    sparse_telemetry(conn)
     assert upload(conn, items).type == m.MAV_MISSION_ACCEPTED
     home = get_home(conn)
     arm(conn)
@@ -57,7 +75,7 @@ def test_an_upload_waits_for_a_client_that_pauses_at_100x_real_time(sim):
     # because the client lives on the wall clock.
     items = file_plans(REPO / "missions" / "square.waypoints")[MISSION]
     conn = sim("--speedup", "100").connect()
-    quiet_telemetry(conn)
+    sparse_telemetry(conn)
     assert upload(conn, items, stop_after=3) is None
     time.sleep(1.0)
     ack = upload(conn, items, start=False)
