@@ -285,7 +285,7 @@ impl Plant {
             return;
         }
         self.accel_ned = (self.x.vel() - v0) / dt;
-        self.ground_contact();
+        self.ground_contact(before.pos());
         self.steps += 1;
     }
 
@@ -310,14 +310,20 @@ impl Plant {
     }
 
     /// The ground at d = 0 holds the vehicle level and still until thrust lifts it: an
-    /// inelastic contact, so a landing neither bounces nor sinks.
-    fn ground_contact(&mut self) {
+    /// inelastic contact, so a landing neither bounces nor sinks, and friction, so that a
+    /// vehicle resting there stays where it was at the step's start (`pos_before`) whatever
+    /// the wind or the plates push it with.
+    fn ground_contact(&mut self, pos_before: Vector3<f64>) {
         if self.x.pos().z < 0.0 {
             self.on_ground = false;
             return;
         }
         let (_, _, yaw) = self.x.attitude().euler_angles();
-        let mut pos = self.x.pos();
+        let mut pos = if self.on_ground {
+            pos_before
+        } else {
+            self.x.pos()
+        };
         pos.z = 0.0;
         let plates = (self.x.plate_pos(), self.x.plate_vel());
         self.x = X::at_rest(pos, yaw);

@@ -261,6 +261,33 @@ fn the_ground_holds_the_vehicle_until_thrust_lifts_it() {
 }
 
 #[test]
+fn a_vehicle_resting_on_the_ground_stays_put_in_wind_and_while_its_plates_move() {
+    for v in VARIANTS {
+        let opts = ModelOptions {
+            drag_lin_per_s: 10.0,
+            wind_ned: Vector3::new(30.0, -40.0, 0.0),
+            ..ModelOptions::default()
+        };
+        let mut p = Plant::new(Airframe::default(), opts, v, 1e-3);
+        p.place(Vector3::new(3.0, -2.0, 0.0), 0.7);
+        let mut input = hover_input(&p);
+        input.thrust_cmd_n = input.thrust_cmd_n.map(|t| t * 0.5);
+        input.plate_force_n = [2.0, -2.0];
+        for _ in 0..5_000 {
+            p.step(&input);
+            let s = p.state();
+            assert!(s.on_ground && s.vel_ned.norm() == 0.0, "{v:?}");
+            assert_eq!(s.pos_ned, Vector3::new(3.0, -2.0, 0.0), "{v:?}");
+        }
+        // The plates did move, and thrust still lifts the vehicle off.
+        assert!(p.state().plate_at_stop.iter().all(|&b| b), "{v:?}");
+        input.thrust_cmd_n = input.thrust_cmd_n.map(|t| t * 3.0);
+        run(&mut p, &input, 0.5);
+        assert!(!p.state().on_ground, "{v:?}");
+    }
+}
+
+#[test]
 fn a_landing_neither_bounces_nor_sinks() {
     for v in VARIANTS {
         let mut p = plant(v, 1e-3);
