@@ -202,6 +202,17 @@ impl Decoder {
         self.reader.get_mut().bytes.extend_from_slice(bytes);
     }
 
+    /// Appends one whole datagram, after which nothing more of it will come. A false start
+    /// marker near its end announces more bytes than the datagram has left, and the framer
+    /// would wait for them and hold back the valid frames after the marker. So zeros follow
+    /// the datagram, enough for the longest frame: they hold no start marker, so they begin
+    /// no frame of their own; they complete the false candidate, which fails its CRC (as any
+    /// garbage does, but for a 1 in 65,536 chance), and framing resumes inside it.
+    pub fn push_datagram(&mut self, bytes: &[u8]) {
+        self.push(bytes);
+        self.push(&[0; mavlink_core::consts::MAX_FRAME_SIZE]);
+    }
+
     /// The next complete frame, or None when more bytes are needed. Garbage and frames with a
     /// bad CRC or an unknown message id are skipped by the framer.
     pub fn next_frame(&mut self) -> Option<Frame> {
@@ -423,6 +434,36 @@ mod tests {
         }
         let seen = count_frames(&mut Decoder::new(), &bytes, 7);
         assert!((28..=30).contains(&seen), "{seen}");
+    }
+
+    #[test]
+    fn in_a_datagram_a_false_start_reaching_past_its_end_holds_back_nothing() {
+        // MAVLink 1 and 2 markers whose announced lengths reach past the datagram's end.
+        for start in [
+            &[0xfe, 0xfd][..],
+            &[0xfd, 0xff, 0x00],
+            &[0x00, 0x13, 0xfd, 0xf0, 0x01],
+        ] {
+            let mut bytes = start.to_vec();
+            for _ in 0..3 {
+                bytes.extend(heartbeat_frame());
+            }
+            let mut d = Decoder::new();
+            d.push(&bytes);
+            assert!(
+                d.next_frame().is_none(),
+                "{start:?}: a stream waits for the rest"
+            );
+            let mut d = Decoder::new();
+            d.push_datagram(&bytes);
+            let mut seen = 0;
+            while let Some(f) = d.next_frame() {
+                assert!(matches!(f, Frame::Message { .. }), "{start:?}");
+                assert_eq!(d.last_raw(), &heartbeat_frame()[..]);
+                seen += 1;
+            }
+            assert_eq!(seen, 3, "{start:?}");
+        }
     }
 
     #[test]

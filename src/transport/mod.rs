@@ -115,11 +115,17 @@ impl InboundSink {
         }
     }
 
-    fn deliver(&self, link: usize, decoder: &mut Decoder, bytes: &[u8]) {
+    /// Frames `bytes` on `decoder` and queues what they hold. A datagram (`whole`) is framed
+    /// on its own, to its end; stream bytes may end inside a frame that the next ones finish.
+    fn deliver(&self, link: usize, decoder: &mut Decoder, bytes: &[u8], whole: bool) {
         self.stats
             .bytes_in
             .fetch_add(bytes.len() as u64, Ordering::Relaxed);
-        decoder.push(bytes);
+        if whole {
+            decoder.push_datagram(bytes);
+        } else {
+            decoder.push(bytes);
+        }
         while let Some(frame) = decoder.next_frame() {
             let raw = self.keep_raw.then(|| decoder.last_raw().to_vec());
             let signature = decoder.last_signature();
@@ -210,7 +216,7 @@ async fn udp_task(
                 peers.insert(from, Instant::now());
                 // A datagram holds whole frames: a fresh decoder per datagram keeps a bad
                 // datagram from holding back the next one.
-                sink.deliver(link, &mut Decoder::new(), &buf[..n]);
+                sink.deliver(link, &mut Decoder::new(), &buf[..n], true);
             }
             b = out.telemetry.recv() => match b {
                 Some(b) => send_all(&b, &peers, &sock),
@@ -313,7 +319,7 @@ async fn tcp_conn(
         loop {
             match rd.read(&mut buf).await {
                 Ok(0) | Err(_) => return,
-                Ok(n) => sink.deliver(link, &mut decoder, &buf[..n]),
+                Ok(n) => sink.deliver(link, &mut decoder, &buf[..n], false),
             }
         }
     });

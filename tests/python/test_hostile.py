@@ -305,7 +305,7 @@ def test_garbage_bad_crc_truncated_frames_and_unknown_ids_change_nothing(sim, di
     """Seeded random datagrams (also of 0 and 65,507 bytes), every harmful command with its
     CRC, length or message id broken or cut short, and well-formed frames of unknown message
     ids: none is acted on or answered, nothing changes, and a valid command is ACKed after all
-    of it, also inside a datagram of garbage."""
+    of it, also inside a datagram of garbage or after a false start marker."""
     m = dialect
     vehicle = sim("--speedup", "5")
     conn = vehicle.connect()
@@ -351,11 +351,15 @@ def test_garbage_bad_crc_truncated_frames_and_unknown_ids_change_nothing(sim, di
     # ... and right after a frame with a broken CRC, in the same datagram.
     bad = corruptions(raw_frame(m, harmful_messages(m, home)[0]), rng)[0]
     sock.sendto(bad + raw_frame(m, cmd), dest)
+    # ... and after false start markers (MAVLink 1 and 2) announcing more bytes than the
+    # datagram holds: the datagram ends, so they cannot be frames, and framing resumes.
+    sock.sendto(b"\xfe\xfd" + raw_frame(m, cmd), dest)
+    sock.sendto(b"\x00\xfd\xf0\x00" + raw_frame(m, cmd) + raw_frame(m, cmd), dest)
     sync(conn, replies)
     acks = replies.since(mark, "COMMAND_ACK")
     assert [(a.command, a.result) for a in acks] == [
         (m.MAV_CMD_REQUEST_MESSAGE, m.MAV_RESULT_ACCEPTED)
-    ] * 2, acks
+    ] * 5, acks
 
     after = snapshot(conn)
     assert_same_state(before, after, what="after broken frames")
