@@ -1052,6 +1052,16 @@ impl Autopilot {
     }
 
     /// Failsafes on simulation time: data link, offboard stream, sticks.
+    /// The mode a failsafe enters instead of `mode`: AUTO.LAND when `mode` needs a position
+    /// the vehicle does not have (it would only be left again at the next step).
+    fn failsafe_mode(&self, mode: FlightMode) -> FlightMode {
+        if mode.needs_position() && !self.has_position() {
+            FlightMode::Auto(AutoMode::Land)
+        } else {
+            mode
+        }
+    }
+
     fn failsafes(&mut self) {
         let now = self.time_s();
         if !self.armed || self.landed {
@@ -1081,11 +1091,11 @@ impl Autopilot {
             && self.params.dll_act != 0
         {
             self.dl_failsafe_active = true;
-            let mode = match self.params.dll_act {
+            let mode = self.failsafe_mode(match self.params.dll_act {
                 1 => FlightMode::Auto(AutoMode::Loiter),
                 2 => FlightMode::Auto(AutoMode::Rtl),
                 _ => FlightMode::Auto(AutoMode::Land),
-            };
+            });
             self.say(
                 Severity::Critical,
                 format!("Failsafe: data link lost, {}", mode.name()),
@@ -1102,11 +1112,11 @@ impl Autopilot {
                 _ => FlightMode::Auto(AutoMode::Loiter),
             };
             // Stick modes need sticks; without them the vehicle holds instead.
-            let mode = if mode.needs_sticks() && !self.sticks_fresh() {
+            let mode = self.failsafe_mode(if mode.needs_sticks() && !self.sticks_fresh() {
                 FlightMode::Auto(AutoMode::Loiter)
             } else {
                 mode
-            };
+            });
             self.say(
                 Severity::Critical,
                 format!("Failsafe: offboard lost, {}", mode.name()),
@@ -1114,11 +1124,12 @@ impl Autopilot {
             self.enter_mode(mode);
         }
         if self.mode.needs_sticks() && !self.sticks_fresh() {
+            let mode = self.failsafe_mode(FlightMode::Auto(AutoMode::Loiter));
             self.say(
                 Severity::Critical,
-                "Failsafe: manual control lost, AUTO.LOITER",
+                format!("Failsafe: manual control lost, {}", mode.name()),
             );
-            self.enter_mode(FlightMode::Auto(AutoMode::Loiter));
+            self.enter_mode(mode);
         }
     }
 
@@ -1199,6 +1210,7 @@ impl Autopilot {
                 return;
             }
         };
+        let mode = self.failsafe_mode(mode);
         self.say(
             Severity::Critical,
             format!("Failsafe: motor failure, {}", mode.name()),
@@ -1249,7 +1261,8 @@ impl Autopilot {
             (2, 2) | (3, 2) | (3, _) => Some(FlightMode::Auto(AutoMode::Land)),
             (2, _) => Some(FlightMode::Auto(AutoMode::Rtl)),
             _ => None,
-        };
+        }
+        .map(|m| self.failsafe_mode(m));
         let name = ["", "low", "critical", "emergency"][usize::from(level)];
         match action {
             Some(mode) if !landing && mode != self.mode => {

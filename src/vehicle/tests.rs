@@ -711,6 +711,53 @@ fn without_gps_the_vehicle_descends_level_lands_and_refuses_position_modes() {
 }
 
 #[test]
+fn without_gps_a_failsafe_that_asks_for_a_position_mode_lands_instead() {
+    // Battery critical asks for RTL, a lost motor (COM_ACT_FAIL_ACT 1) for LOITER: without
+    // a position both land, and the vehicle never leaves AUTO.LAND once it is there.
+    let mut ap = airborne_with_failure_injection(10.0);
+    inject(&mut ap, FailureUnit::Gps, FailureKind::Off);
+    run(&mut ap, 0.01);
+    assert_eq!(ap.mode(), FlightMode::Auto(AutoMode::Land));
+    let _ = ap.take_events();
+    let params = ParamSet {
+        bat_capacity: 30.0,
+        act_fail_act: 1,
+        ..ap.params().clone()
+    };
+    ap.set_params(params);
+    let mut texts = Vec::new();
+    let mut modes = vec![ap.mode()];
+    for k in 0..40_000 {
+        if k == 100 {
+            inject(&mut ap, FailureUnit::Motor(1), FailureKind::Off);
+        }
+        ap.step();
+        texts.extend(ap.take_events().into_iter().map(|e| e.text));
+        if modes.last() != Some(&ap.mode()) {
+            modes.push(ap.mode());
+        }
+        if !ap.armed() {
+            break;
+        }
+    }
+    assert_eq!(modes, vec![FlightMode::Auto(AutoMode::Land)], "{texts:?}");
+    assert!(
+        texts.iter().any(|t| t.starts_with("Battery critical")),
+        "{texts:?}"
+    );
+    assert!(
+        texts.iter().any(|t| t.contains("motor failure, AUTO.LAND")),
+        "{texts:?}"
+    );
+    assert!(
+        !texts
+            .iter()
+            .any(|t| t.contains("RTL") || t.contains("LOITER")),
+        "{texts:?}"
+    );
+}
+
+#[test]
 fn a_plate_stuck_at_its_stop_stays_there_and_the_vehicle_still_flies_to_a_point() {
     let mut ap = airborne_with_failure_injection(10.0);
     let travel = ap.params().plate_travel;
