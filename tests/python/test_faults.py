@@ -142,6 +142,20 @@ def newest_sim_time(conn, wall_s=0.5):
 TIMING_SLACK_S = 0.3
 
 
+def heartbeat_after(conn, text_s):
+    """The first HEARTBEAT sent after a STATUSTEXT that ``wait_text_at`` timed at ``text_s``.
+    One queued before it may still arrive after it (replies go out before telemetry), so this
+    reads on from telemetry stamped well after the text: it was sent within one batch of steps
+    (at most 0.2 s of simulation) after ``text_s``."""
+    wait_msg(
+        conn,
+        "LOCAL_POSITION_NED",
+        lambda p: p.time_boot_ms / 1000 >= text_s + 0.5,
+        timeout=wall(2),
+    )
+    return wait_msg(conn, "HEARTBEAT", timeout=wall(2))
+
+
 def wait_text_at(conn, pattern, within_s):
     """The first vehicle STATUSTEXT matching ``pattern`` within ``within_s`` seconds of
     simulation time, and the simulation time it came at (the newest timestamp received before
@@ -268,7 +282,7 @@ def test_data_link_loss_acts_as_nav_dll_act_after_com_dl_loss_t(
         f"failsafe {failsafe_s - last_heartbeat_s:.2f} s after the last heartbeat, "
         f"COM_DL_LOSS_T {DL_LOSS_T}"
     )
-    hb = wait_msg(conn, "HEARTBEAT", timeout=wall(2))
+    hb = heartbeat_after(conn, failsafe_s)
     assert hb.custom_mode == mode, f"mode {mode_name(hb.custom_mode)} after the failsafe"
     assert hb.system_status == m.MAV_STATE_CRITICAL
     at_failsafe = wait_msg(conn, "GLOBAL_POSITION_INT", timeout=wall(1))
@@ -391,7 +405,7 @@ def test_offboard_loss_acts_as_com_obl_rc_act_after_com_of_loss_t(
         f"failsafe {failsafe_s - last_setpoint_s:.2f} s after the last setpoint, "
         f"COM_OF_LOSS_T {OF_LOSS_T}"
     )
-    hb = wait_msg(conn, "HEARTBEAT", timeout=wall(2))
+    hb = heartbeat_after(conn, failsafe_s)
     assert hb.custom_mode == mode, f"mode {mode_name(hb.custom_mode)} after the failsafe"
     if action == 4:
         wait_disarmed_on_ground(conn, timeout=wall(30))

@@ -354,7 +354,10 @@ def test_mavproxy_wp_load_of_a_missions_file_then_flies_it_in_auto(sim, mavproxy
     since = time.monotonic()
     proxy.send(f"wp load {path}")
     proxy.wait_line(rf"Loaded {len(items)} waypoints from", 5, since=since)
-    proxy.wait_line(rf"Loaded {len(items)} waypoints in", 15, since=since)  # upload complete
+    # MAVProxy prints this as it sends the last item, before the vehicle has it: the new plan
+    # is in once the vehicle announces its item count in MISSION_CURRENT.
+    proxy.wait_line(rf"Loaded {len(items)} waypoints in", 15, since=since)
+    wait_msg(observer, "MISSION_CURRENT", lambda c: c.total == len(items), timeout=5)
     # The vehicle holds what MAVProxy sent (every file line, the home line included).
     observer.mav.mission_request_list_send(1, 1, 0)
     count = wait_msg(observer, "MISSION_COUNT", timeout=5).count
