@@ -1051,7 +1051,6 @@ impl Autopilot {
         }
     }
 
-    /// Failsafes on simulation time: data link, offboard stream, sticks.
     /// The mode a failsafe enters instead of `mode`: AUTO.LAND when `mode` needs a position
     /// the vehicle does not have (it would only be left again at the next step).
     fn failsafe_mode(&self, mode: FlightMode) -> FlightMode {
@@ -1062,6 +1061,7 @@ impl Autopilot {
         }
     }
 
+    /// Failsafes on simulation time: data link, offboard stream, sticks.
     fn failsafes(&mut self) {
         let now = self.time_s();
         if !self.armed || self.landed {

@@ -37,7 +37,9 @@ def sparse_telemetry(conn):
     intervals = [(i, -1) for i in UNREAD_STREAMS]
     intervals.append((m.MAVLINK_MSG_ID_GLOBAL_POSITION_INT, GLOBAL_POSITION_INT_US))
     for msg_id, us in intervals:
-        conn.mav.command_long_send(1, 1, m.MAV_CMD_SET_MESSAGE_INTERVAL, 0, msg_id, us, 0, 0, 0, 0, 0)
+        conn.mav.command_long_send(
+            1, 1, m.MAV_CMD_SET_MESSAGE_INTERVAL, 0, msg_id, us, 0, 0, 0, 0, 0
+        )
     for msg_id, us in intervals:
         ack = command_long(conn, m.MAV_CMD_SET_MESSAGE_INTERVAL, msg_id, us)
         assert ack.result == m.MAV_RESULT_ACCEPTED, (msg_id, ack)
