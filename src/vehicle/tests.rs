@@ -585,6 +585,29 @@ fn a_takeoff_sent_before_arming_waits_and_climbs_once_armed() {
     assert!((ap.alt_above_home_m() - 7.0).abs() < 0.25);
 }
 
+/// Steps `ap` at most `steps` times, until it disarms, calling `before_step(ap, k)` before
+/// step `k`: the modes it was in, in turn (the first included), and every text it said.
+fn fly_recording(
+    ap: &mut Autopilot,
+    steps: usize,
+    mut before_step: impl FnMut(&mut Autopilot, usize),
+) -> (Vec<FlightMode>, Vec<String>) {
+    let mut modes = vec![ap.mode()];
+    let mut texts = Vec::new();
+    for k in 0..steps {
+        before_step(ap, k);
+        ap.step();
+        texts.extend(ap.take_events().into_iter().map(|e| e.text));
+        if modes.last() != Some(&ap.mode()) {
+            modes.push(ap.mode());
+        }
+        if !ap.armed() {
+            break;
+        }
+    }
+    (modes, texts)
+}
+
 #[test]
 fn a_draining_battery_warns_then_returns_then_lands() {
     // A small pack: hover draws about 11 A, so 30 mAh lasts about ten seconds.
@@ -599,18 +622,7 @@ fn a_draining_battery_warns_then_returns_then_lands() {
         alt_amsl_m: Some(498.0),
         yaw_rad: None,
     });
-    let mut modes = Vec::new();
-    let mut texts = Vec::new();
-    for _ in 0..60_000 {
-        ap.step();
-        texts.extend(ap.take_events().into_iter().map(|e| e.text));
-        if modes.last() != Some(&ap.mode()) {
-            modes.push(ap.mode());
-        }
-        if !ap.armed() {
-            break;
-        }
-    }
+    let (modes, texts) = fly_recording(&mut ap, 60_000, |_, _| {});
     assert!(
         texts.iter().any(|t| t.starts_with("Battery low")),
         "{texts:?}"
@@ -725,21 +737,11 @@ fn without_gps_a_failsafe_that_asks_for_a_position_mode_lands_instead() {
         ..ap.params().clone()
     };
     ap.set_params(params);
-    let mut texts = Vec::new();
-    let mut modes = vec![ap.mode()];
-    for k in 0..40_000 {
+    let (modes, texts) = fly_recording(&mut ap, 40_000, |ap, k| {
         if k == 100 {
-            inject(&mut ap, FailureUnit::Motor(1), FailureKind::Off);
+            inject(ap, FailureUnit::Motor(1), FailureKind::Off);
         }
-        ap.step();
-        texts.extend(ap.take_events().into_iter().map(|e| e.text));
-        if modes.last() != Some(&ap.mode()) {
-            modes.push(ap.mode());
-        }
-        if !ap.armed() {
-            break;
-        }
-    }
+    });
     assert_eq!(modes, vec![FlightMode::Auto(AutoMode::Land)], "{texts:?}");
     assert!(
         texts.iter().any(|t| t.starts_with("Battery critical")),
