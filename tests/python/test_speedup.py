@@ -26,7 +26,18 @@ REPO = Path(__file__).resolve().parents[2]
 # Streams these tests do not read. Stream rates are in simulation time, so at 100x the default
 # set is some 10,000 messages per wall second, more than pymavlink parses on a loaded 2-core
 # machine: its socket overflows and it misses the mission protocol's replies.
-UNREAD_STREAMS = (1, 24, 30, 31, 32, 36, 74, 141, 147, 53100)
+UNREAD_STREAMS = (
+    "SYS_STATUS",
+    "GPS_RAW_INT",
+    "ATTITUDE",
+    "ATTITUDE_QUATERNION",
+    "LOCAL_POSITION_NED",
+    "SERVO_OUTPUT_RAW",
+    "VFR_HUD",
+    "ALTITUDE",
+    "BATTERY_STATUS",
+    "PLATE_STATUS",
+)
 GLOBAL_POSITION_INT_US = 200_000  # 5 Hz of simulation time, 500 per wall second at 100x
 
 
@@ -34,7 +45,7 @@ def sparse_telemetry(conn):
     """Only what the tests read, GLOBAL_POSITION_INT at 5 Hz: every interval sent at once,
     then each again with its COMMAND_ACK awaited (the first acks may drown in the flood)."""
     m = mavutil.mavlink
-    intervals = [(i, -1) for i in UNREAD_STREAMS]
+    intervals = [(getattr(m, f"MAVLINK_MSG_ID_{name}"), -1) for name in UNREAD_STREAMS]
     intervals.append((m.MAVLINK_MSG_ID_GLOBAL_POSITION_INT, GLOBAL_POSITION_INT_US))
     for msg_id, us in intervals:
         conn.mav.command_long_send(
