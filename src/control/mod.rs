@@ -176,7 +176,8 @@ fn euler_zyx(w: f64, i: f64, j: f64, k: f64, r22: f64) -> (Vector3<f64>, (f64, f
         let yaw = trig::atan2(r10, r00);
         let norm = (r00 * r00 + r10 * r10).sqrt();
         let sin_cos = if norm > 0.0 {
-            (r10 / norm, r00 / norm)
+            let inv = 1.0 / norm;
+            (r10 * inv, r00 * inv)
         } else {
             yaw.sin_cos()
         };
@@ -284,8 +285,7 @@ impl Controller {
         .into_iter()
         .chain(self.plates.iter_mut().map(|p| (p, cfg.plate)))
         {
-            pid.gains = g;
-            pid.integral_limit = lim;
+            pid.configure(g, lim);
         }
         self.cfg = cfg;
     }
@@ -472,10 +472,12 @@ impl Controller {
     /// `yaw_sin_cos` is the sine and cosine of the heading.
     fn tilt_for(&self, accel: Vector2<f64>, yaw_sin_cos: (f64, f64)) -> (f64, f64) {
         let (s, c) = yaw_sin_cos;
-        let g = self.cfg.gravity_mps2;
+        // 1/g does not wait for the acceleration, so no division is left on the way from
+        // the measurement to the motors.
+        let inv_g = 1.0 / self.cfg.gravity_mps2;
         let lim = self.cfg.att_limit_rad;
-        let pitch = -(accel.x * c + accel.y * s) / g;
-        let roll = (-accel.x * s + accel.y * c) / g;
+        let pitch = -(accel.x * c + accel.y * s) * inv_g;
+        let roll = (-accel.x * s + accel.y * c) * inv_g;
         (roll.clamp(-lim, lim), pitch.clamp(-lim, lim))
     }
 

@@ -22,21 +22,47 @@ impl Gains {
 /// (setpoint rate minus measured rate), so setpoint steps cause no derivative kick.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Pid {
-    /// The gains in use; may be changed between updates.
-    pub gains: Gains,
-    /// Bound of the integral term's contribution, in output units.
-    pub integral_limit: f64,
+    gains: Gains,
+    integral_limit: f64,
+    /// The integral's own bound, `integral_limit / gains.i` (0 when `gains.i` is 0): kept
+    /// with the gains, so that an update divides by nothing.
+    integral_bound: f64,
     integral: f64,
 }
 
 impl Pid {
     /// A PID at rest with `gains` and an integral contribution bounded by `integral_limit`.
     pub fn new(gains: Gains, integral_limit: f64) -> Pid {
-        Pid {
+        let mut pid = Pid {
             gains,
             integral_limit,
+            integral_bound: 0.0,
             integral: 0.0,
-        }
+        };
+        pid.configure(gains, integral_limit);
+        pid
+    }
+
+    /// Takes new gains and a new bound of the integral term's contribution (in output
+    /// units), keeping the integral.
+    pub fn configure(&mut self, gains: Gains, integral_limit: f64) {
+        self.gains = gains;
+        self.integral_limit = integral_limit;
+        self.integral_bound = if gains.i == 0.0 {
+            0.0
+        } else {
+            integral_limit / gains.i
+        };
+    }
+
+    /// The gains in use.
+    pub fn gains(&self) -> Gains {
+        self.gains
+    }
+
+    /// The bound of the integral term's contribution, in output units.
+    pub fn integral_limit(&self) -> f64 {
+        self.integral_limit
     }
 
     /// Output for `error` and `rate_error` after accumulating `error·dt` in the integral.
@@ -51,7 +77,7 @@ impl Pid {
             self.integral = 0.0;
             return;
         }
-        let bound = self.integral_limit / self.gains.i;
+        let bound = self.integral_bound;
         self.integral = (self.integral + error * dt_s).clamp(-bound, bound);
     }
 
@@ -86,5 +112,20 @@ mod tests {
         assert!((pid.integral_term() - 0.5).abs() < 1e-12);
         pid.reset();
         assert_eq!(pid.integral_term(), 0.0);
+    }
+
+    #[test]
+    fn new_gains_and_limits_move_the_integrals_bound() {
+        let mut pid = Pid::new(Gains::new(0.0, 3.0, 0.0), 0.5);
+        pid.configure(Gains::new(0.0, 2.0, 0.0), 1.0);
+        for _ in 0..1000 {
+            pid.update(-10.0, 0.0, 0.01);
+        }
+        assert!((pid.integral_term() + 1.0).abs() < 1e-12);
+        assert_eq!(pid.integral_limit(), 1.0);
+        // No integral gain: nothing accumulates.
+        pid.configure(Gains::new(1.0, 0.0, 0.0), 1.0);
+        assert_eq!(pid.update(2.0, 0.0, 0.01), 2.0);
+        assert_eq!(pid.gains(), Gains::new(1.0, 0.0, 0.0));
     }
 }

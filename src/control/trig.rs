@@ -40,13 +40,16 @@ fn atan_unit(t: f64) -> f64 {
 }
 
 /// atan(u)/u for z = u² ≤ 1/256: the series 1 − z/3 + z²/5 − … up to z⁶, which leaves an
-/// error below u¹⁴/15, under a hundredth of the last place.
+/// error below u¹⁴/15, under a hundredth of the last place. Evaluated by Estrin's scheme
+/// (pairs of terms, then powers z², z⁴) rather than Horner's: three multiplications deep
+/// instead of six, since every controller step waits for it.
 #[inline]
 fn atan_series(z: f64) -> f64 {
-    1.0 + z
-        * (-1.0 / 3.0
-            + z * (1.0 / 5.0
-                + z * (-1.0 / 7.0 + z * (1.0 / 9.0 + z * (-1.0 / 11.0 + z * (1.0 / 13.0))))))
+    let z2 = z * z;
+    let z4 = z2 * z2;
+    let low = (1.0 - z * (1.0 / 3.0)) + z2 * (1.0 / 5.0 - z * (1.0 / 7.0));
+    let high = (1.0 / 9.0 - z * (1.0 / 11.0)) + z2 * (1.0 / 13.0);
+    low + z4 * high
 }
 
 /// The angle of the point (x, y) from the x axis, in (−π, π], as [`f64::atan2`].

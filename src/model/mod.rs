@@ -284,7 +284,7 @@ impl Plant {
             self.diverge(before, cause);
             return;
         }
-        self.accel_ned = (self.x.vel() - v0) / dt;
+        self.accel_ned = (self.x.vel() - v0) * (1.0 / dt);
         self.ground_contact(before.pos());
         self.steps += 1;
     }

@@ -102,10 +102,13 @@ fn solve_reduced(
     );
     let det = a00 * a11 - a01 * a01;
     let omega_dot = if det != 0.0 && a22 != 0.0 {
+        // The matrix depends on the plates alone, so its inverses are ready before the
+        // right-hand side is, and the rates' chain from stage to stage has no division.
+        let (inv_det, inv_a22) = (1.0 / det, 1.0 / a22);
         Vector3::new(
-            (a11 * rhs.x - a01 * rhs.y) / det,
-            (a00 * rhs.y - a01 * rhs.x) / det,
-            rhs.z / a22,
+            (a11 * rhs.x - a01 * rhs.y) * inv_det,
+            (a00 * rhs.y - a01 * rhs.x) * inv_det,
+            rhs.z * inv_a22,
         )
     } else {
         Vector3::zeros()

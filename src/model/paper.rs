@@ -52,10 +52,13 @@ pub(crate) fn derivative(
     let ir = mc.inertia_retracted;
     let (ix, iy, iz) = (ir.x + a, ir.y + b, ir.z + (a + b));
     let (hx, hy, hz) = (ix * p, iy * q, iz * r);
+    // The plates, and so I⁻¹, are known before the body rates are: dividing first keeps the
+    // divisions off the chain that carries the rates from one RK4 stage to the next.
+    let inv_i = [1.0 / ix, 1.0 / iy, 1.0 / iz];
     let omega_dot = [
-        (tau[0] - (q * hz - r * hy)) / ix,
-        (tau[1] - (r * hx - p * hz)) / iy,
-        (tau[2] - (p * hy - q * hx)) / iz,
+        (tau[0] - (q * hz - r * hy)) * inv_i[0],
+        (tau[1] - (r * hx - p * hz)) * inv_i[1],
+        (tau[2] - (p * hy - q * hx)) * inv_i[2],
     ];
 
     let plate_acc = plate_accel(af, x, u.plate_accel_cmd);

@@ -106,10 +106,20 @@ impl X {
 
     /// Brings the quaternion back to unit length after a step.
     pub fn normalize_attitude(&mut self) {
-        let n = self.quat_raw().norm();
-        if n > 0.0 {
-            self.0.fixed_rows_mut::<4>(6).scale_mut(1.0 / n);
-        }
+        let n2 = self.quat_raw().norm_squared();
+        let e = n2 - 1.0;
+        // The kinematics keep |q| = 1 and RK4 misses that by about (|ω|·dt)⁶/72 a step, a
+        // rounding error in any real flight. There 1 − e/2, one Newton step from 1, is 1/|q|
+        // within (3/8)·e², under half a unit in the last place for |e| < 10⁻⁸, and needs no
+        // square root or division.
+        let scale = if e.abs() < 1e-8 {
+            1.0 - 0.5 * e
+        } else if n2 > 0.0 {
+            1.0 / n2.sqrt()
+        } else {
+            return;
+        };
+        self.0.fixed_rows_mut::<4>(6).scale_mut(scale);
     }
 
     /// Why this state cannot be integrated further, if it cannot: a value that is not finite,
@@ -234,5 +244,36 @@ pub(crate) fn rk4(x: &mut X, dt: f64, f: impl Fn(&X) -> X) {
     let h = dt / 6.0;
     for (i, xi) in x.array_mut().iter_mut().enumerate() {
         *xi += (k1[i] + (k2[i] + k3[i]) * 2.0 + k4[i]) * h;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn normalising_brings_the_attitude_to_unit_length_whatever_it_was_off_by() {
+        let q = UnitQuaternion::from_euler_angles(0.3, -0.2, 2.0);
+        // From rounding-sized errors (the one-step path) to gross ones (square root).
+        for e in [0.0_f64, 1e-16, -3e-12, 9e-9, -9e-9, 1.1e-8, 1e-6, -0.2, 3.0] {
+            let mut x = X::at_rest(Vector3::zeros(), 0.0);
+            let f = (1.0 + e).sqrt();
+            for (i, v) in [q.w, q.i, q.j, q.k].into_iter().enumerate() {
+                x.0[6 + i] = v * f;
+            }
+            x.normalize_attitude();
+            let n = x.quat_raw().norm();
+            assert!(
+                (n - 1.0).abs() <= 2.0 * f64::EPSILON,
+                "off by {e}: |q| = {n}"
+            );
+            let moved = (x.quat_raw().coords - q.coords).amax();
+            assert!(moved < 1e-15, "off by {e}: the rotation moved by {moved}");
+        }
+        // Nothing to scale: left as it is.
+        let mut x = X::at_rest(Vector3::zeros(), 0.0);
+        x.0.fixed_rows_mut::<4>(6).fill(0.0);
+        x.normalize_attitude();
+        assert_eq!(x.quat_raw().norm(), 0.0);
     }
 }
