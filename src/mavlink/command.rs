@@ -338,6 +338,13 @@ pub fn run(ctx: &mut Context<'_>, req: &Request) -> (MavResult, Vec<MavMessage>)
             (MavResult::MAV_RESULT_ACCEPTED, vec![autopilot_version()])
         }
         MAV_CMD_PREFLIGHT_STORAGE => param::storage_command(ctx, p[0]),
+        // param1: 0 asks nothing of the autopilot (PX4 accepts it), 1 reboots it; shutting
+        // down and the bootloader have nothing to simulate.
+        MAV_CMD_PREFLIGHT_REBOOT_SHUTDOWN => match p[0] {
+            0.0 => (MavResult::MAV_RESULT_ACCEPTED, Vec::new()),
+            1.0 => vehicle(ctx, Command::Reboot),
+            _ => (MavResult::MAV_RESULT_UNSUPPORTED, Vec::new()),
+        },
         MAV_CMD_MISSION_START | MAV_CMD_DO_SET_MISSION_CURRENT | MAV_CMD_DO_PAUSE_CONTINUE => {
             mission::command(ctx, req)
         }

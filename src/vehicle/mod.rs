@@ -281,7 +281,7 @@ impl Autopilot {
     }
 
     /// When and why the physics diverged, if it has: the vehicle is then frozen where it
-    /// was, disarmed, until svquad restarts.
+    /// was, disarmed, until it is rebooted ([`Command::Reboot`]) or svquad restarts.
     pub fn diverged(&self) -> Option<&crate::model::Divergence> {
         self.flight.plant.diverged()
     }
@@ -586,7 +586,36 @@ impl Autopilot {
             Command::SetMissionCurrent { seq, reset_jumps } => {
                 self.set_mission_current(seq, reset_jumps)
             }
+            Command::Reboot => self.reboot(),
         }
+    }
+
+    /// Starts the vehicle again as a reboot of a real autopilot in SITL would: on the ground
+    /// where it booted, disarmed, in POSCTL, battery full, nothing broken, no failsafe, and the
+    /// physics running again if it had diverged. What a real autopilot keeps in its storage
+    /// is kept: the parameters, the mission (to be flown from its first item), the fence and
+    /// the rally points. The simulation clock runs on. Denied while armed, as PX4 does.
+    fn reboot(&mut self) -> Outcome {
+        if self.armed {
+            return self.deny("Reboot denied: disarm first".into());
+        }
+        let mut fresh = Autopilot::new(self.params.clone(), self.frame.origin, self.home_yaw_rad);
+        // The old flight loop carries the clock and the wind's noise sequence on.
+        std::mem::swap(&mut fresh.flight, &mut self.flight);
+        fresh
+            .flight
+            .plant
+            .place(Vector3::zeros(), self.home_yaw_rad);
+        fresh.flight.controller.reset();
+        fresh.flight.controller.reset_plates();
+        fresh.flight.set_failed_motors([false; 4]);
+        fresh.mission = Executor::new(self.mission.mission().clone(), 0);
+        fresh.fence = std::mem::take(&mut self.fence);
+        fresh.rally = std::mem::take(&mut self.rally);
+        fresh.events = std::mem::take(&mut self.events);
+        *self = fresh;
+        self.say(Severity::Notice, "Rebooted: disarmed at the boot position");
+        Outcome::Accepted
     }
 
     /// Refuses a request that the vehicle cannot even express as a [`Command`] (a bad mode
@@ -612,7 +641,7 @@ impl Autopilot {
         }
         if self.halted {
             // Not even forced: there is no vehicle left to fly.
-            return self.deny("Arming denied: the simulation diverged; restart svquad".into());
+            return self.deny("Arming denied: the simulation diverged; reboot the vehicle".into());
         }
         if !force {
             if !self.landed {
@@ -949,7 +978,7 @@ impl Autopilot {
         self.halted = true;
         self.say(
             Severity::Emergency,
-            format!("Simulation halted: {why}. Restart svquad to fly again"),
+            format!("Simulation halted: {why}. Reboot the vehicle to fly again"),
         );
         if self.armed {
             self.do_disarm("Disarmed: simulation halted");

@@ -905,6 +905,68 @@ fn with_fd_act_en_0_an_attitude_failure_is_only_reported() {
 }
 
 #[test]
+fn a_reboot_brings_a_diverged_vehicle_back_where_it_booted_and_keeps_what_is_stored() {
+    let mut ap = with_mission(vec![takeoff_item(5.0), waypoint_item(10.0, 0.0, 5.0)]);
+    ap.set_rally(vec![mission::RallyPoint {
+        lat_deg: 47.4,
+        lon_deg: 8.5,
+        alt_m: 20.0,
+        alt_ref: mission::AltRef::Home,
+    }]);
+    let mut p = ap.params().clone();
+    p.xy_cruise = 3.0;
+    ap.set_params(p.clone());
+    assert_eq!(
+        ap.command(Command::StartMission { first: None }),
+        Outcome::Accepted
+    );
+    assert!(run_until(&mut ap, 30.0, |a| a.state().pos_ned.x > 3.0));
+    assert!(matches!(
+        ap.command(Command::Reboot),
+        Outcome::Denied(why) if why == "Reboot denied: disarm first"
+    ));
+    // Spun up until the integration blows up: halted, disarmed, frozen 3 m out and 5 m up.
+    let mut x = *ap.flight.plant.raw();
+    x.set_omega(&Vector3::new(0.5, -0.5, 9_000.0));
+    ap.flight.plant.set_raw(x);
+    assert!(run_until(&mut ap, 0.1, |a| a.diverged().is_some() && !a.armed()));
+    run(&mut ap, 0.5);
+    let before = ap.time_s();
+    ap.take_events();
+
+    assert_eq!(ap.command(Command::Reboot), Outcome::Accepted);
+    assert!(
+        ap.take_events()
+            .iter()
+            .any(|e| e.text == "Rebooted: disarmed at the boot position")
+    );
+    assert!(ap.diverged().is_none() && !ap.armed());
+    assert_eq!(ap.mode(), FlightMode::PosCtl);
+    let s = ap.state();
+    assert_eq!(
+        (s.pos_ned, s.vel_ned, s.on_ground),
+        (Vector3::zeros(), Vector3::zeros(), true)
+    );
+    assert_eq!(ap.home(), zurich());
+    // The clock runs on; the parameters, the mission (from its start) and rally points stay.
+    assert!((ap.time_s() - before).abs() < 1e-9);
+    assert_eq!(ap.params(), &p);
+    assert_eq!(ap.mission().mission().len(), 2);
+    assert_eq!(
+        (ap.mission().current(), ap.mission().progress()),
+        (0, Progress::NotStarted)
+    );
+    assert_eq!(ap.rally().len(), 1);
+    // And it flies again: the mission from its takeoff.
+    assert_eq!(
+        ap.command(Command::StartMission { first: None }),
+        Outcome::Accepted
+    );
+    assert!(run_until(&mut ap, 30.0, |a| a.alt_above_home_m() > 4.5));
+    assert!(ap.armed() && ap.diverged().is_none() && ap.time_s() > before + 1.0);
+}
+
+#[test]
 fn a_diverging_physics_halts_the_vehicle_disarmed_and_says_why() {
     let mut ap = airborne_at(5.0);
     ap.take_events();

@@ -178,6 +178,9 @@ pub enum Command {
         /// Item to start at (None = the current item).
         first: Option<u16>,
     },
+    /// Start again as a reboot would (MAV_CMD_PREFLIGHT_REBOOT_SHUTDOWN): see
+    /// [`super::Autopilot::command`].
+    Reboot,
     /// Make a mission item the current one.
     SetMissionCurrent {
         /// The item's index.

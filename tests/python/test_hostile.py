@@ -1650,16 +1650,24 @@ def statustext_messages(conn, severity, timeout=10.0):
 
 
 @pytest.mark.timeout(90)
-def test_parameters_that_make_the_physics_diverge_halt_the_vehicle_and_say_why(sim, dialect):
+def test_parameters_that_make_the_physics_diverge_halt_the_vehicle_until_a_reboot(sim, dialect):
     """In flight, SV_DRAG_FACTOR 1.0 (6,000 times the paper's yaw drag) with SV_THR_MAX 200 and
     a yaw command ask about 10⁷ rad/s² of yaw: fixed-step RK4 at 1 kHz cannot follow. The
     vehicle must not fly on NaN: it halts its physics, disarms, says why in a STATUSTEXT of
     severity EMERGENCY, reports MAV_STATE_EMERGENCY, keeps sending finite telemetry from where
-    it stopped, and denies arming, even forced."""
+    it stopped, and denies arming, even forced. pymavlink's reboot_autopilot
+    (MAV_CMD_PREFLIGHT_REBOOT_SHUTDOWN, denied while armed) then brings it back to the ground
+    at home, and with the parameters put back it flies again."""
     m = dialect
     vehicle = sim(*FLIGHT)
     conn = vehicle.connect()
+    defaults = {}
+    for name in ("SV_THR_MAX", "SV_DRAG_FACTOR"):
+        conn.mav.param_request_read_send(1, 1, name.encode(), -1)
+        defaults[name] = wait_msg(conn, "PARAM_VALUE", lambda p, n=name: p.param_id == n).param_value
     home = arm_and_takeoff(conn, 5.0)
+    ack = command_long(conn, m.MAV_CMD_PREFLIGHT_REBOOT_SHUTDOWN, 1)
+    assert_result(ack, m.MAV_RESULT_DENIED)
     for name, value in (("SV_THR_MAX", 200.0), ("SV_DRAG_FACTOR", 1.0)):
         conn.mav.param_set_send(1, 1, name.encode(), value, m.MAV_PARAM_TYPE_REAL32)
         wait_msg(conn, "PARAM_VALUE", lambda p, n=name: p.param_id == n and p.param_value == value)
@@ -1669,7 +1677,7 @@ def test_parameters_that_make_the_physics_diverge_halt_the_vehicle_and_say_why(s
     text = next(statustext_messages(conn, m.MAV_SEVERITY_EMERGENCY), None)
     assert text is not None, "no EMERGENCY STATUSTEXT"
     assert text.startswith("Simulation halted: the physics diverged at t = "), text
-    assert "SIM_RATE_HZ" in text and text.endswith("Restart svquad to fly again"), text
+    assert "SIM_RATE_HZ" in text and text.endswith("Reboot the vehicle to fly again"), text
     hb = wait_msg(conn, "HEARTBEAT", lambda h: not is_armed(h), timeout=5)
     assert hb.system_status == m.MAV_STATE_EMERGENCY
     # Frozen where it stopped: the same finite attitude and position, time still running.
@@ -1685,4 +1693,17 @@ def test_parameters_that_make_the_physics_diverge_halt_the_vehicle_and_say_why(s
     for force in (0, 2989):
         ack = command_long(conn, m.MAV_CMD_COMPONENT_ARM_DISARM, 1, force)
         assert_result(ack, m.MAV_RESULT_DENIED)
+
+    for name, value in defaults.items():
+        conn.mav.param_set_send(1, 1, name.encode(), value, m.MAV_PARAM_TYPE_REAL32)
+        wait_msg(conn, "PARAM_VALUE", lambda p, n=name, v=value: p.param_id == n and p.param_value == v)
+    conn.reboot_autopilot()
+    ack = wait_msg(conn, "COMMAND_ACK", lambda a: a.command == m.MAV_CMD_PREFLIGHT_REBOOT_SHUTDOWN)
+    assert_result(ack, m.MAV_RESULT_ACCEPTED)
+    hb = wait_msg(conn, "HEARTBEAT", lambda h: h.system_status == m.MAV_STATE_STANDBY, timeout=5)
+    assert not is_armed(hb)
+    pos = wait_msg(conn, "GLOBAL_POSITION_INT", lambda p: p.time_boot_ms > later[0].time_boot_ms)
+    assert abs(pos.lat - home.latitude) <= 1 and abs(pos.lon - home.longitude) <= 1, pos
+    assert abs(pos.relative_alt) < 10 and (pos.vx, pos.vy, pos.vz) == (0, 0, 0), pos
+    arm_and_takeoff(conn, 5.0)
     assert_alive(vehicle, conn)

@@ -25,7 +25,7 @@ import time
 
 import pytest
 from mavsdk.asyncio import Autopilot, ComponentType, Configuration, Mavsdk, Vehicle
-from mavsdk.asyncio.plugins.action import ActionAsync
+from mavsdk.asyncio.plugins.action import ActionAsync, ActionError, ActionResult
 from mavsdk.asyncio.plugins.mavlink_direct import MavlinkDirectAsync, MavlinkMessage
 from mavsdk.asyncio.plugins.mission import MissionAsync, MissionItem, MissionPlan
 from mavsdk.asyncio.plugins.mission_raw import MissionItem as RawItem
@@ -659,6 +659,43 @@ def test_param_get_set_float_and_int_and_get_all_matches_param_count(sim, dialec
     nav_dll_act = vehicle_param(observer, "NAV_DLL_ACT")
     assert nav_dll_act.param_type == dialect.MAV_PARAM_TYPE_INT32
     assert struct.unpack("<i", struct.pack("<f", nav_dll_act.param_value))[0] == 2
+    assert vehicle_param(observer, "NAV_ACC_RAD").param_value == pytest.approx(3.5)
+
+
+@pytest.mark.timeout(60)
+def test_action_reboot_is_denied_while_armed_and_starts_the_vehicle_again_when_disarmed(
+    sim, dialect, tmp_path
+):
+    vehicle, api_port = start_vehicle(sim, tmp_path)
+    observer = vehicle.connect()
+
+    async def body():
+        async with connected(api_port) as (system, _):
+            telemetry, action, param = (
+                TelemetryAsync(system),
+                ActionAsync(system),
+                ParamAsync(system),
+            )
+            await wait_for(telemetry.health_all_ok, bool, 5, "health_all_ok")
+            await param.set_param_float("NAV_ACC_RAD", 3.5)
+            await action.arm()
+            await wait_for(telemetry.armed, bool, 5, "armed")
+            with pytest.raises(ActionError) as denied:
+                await action.reboot()
+            assert denied.value.result == ActionResult.COMMAND_DENIED, denied.value
+            await action.disarm()
+            await wait_for(telemetry.armed, lambda a: not a, 5, "disarmed")
+            await action.reboot()
+
+    run(body(), 45)
+    # The vehicle said so, and kept its parameters.
+    texts = []
+    deadline = time.monotonic() + 5
+    while time.monotonic() < deadline and not any(t.startswith("Rebooted") for t in texts):
+        st = observer.recv_match(type="STATUSTEXT", blocking=True, timeout=0.5)
+        if st is not None:
+            texts.append(st.text)
+    assert "Rebooted: disarmed at the boot position" in texts, texts
     assert vehicle_param(observer, "NAV_ACC_RAD").param_value == pytest.approx(3.5)
 
 
