@@ -9,7 +9,8 @@
 //! | 0 | 2 | fix the checksums of the frames in the stream first ([`fix_checksums`]) |
 //! | 0 | 3–5 | steps after each frame: 0, 1, 2, 4, 8, 16, 32 or 64 |
 //! | 0 | 6–7 | steps after the stream: 0, 10, 100 or 1000 |
-//! | 1 | all | bytes per push into the decoder (0: the whole stream at once) |
+//! | 1 | 0–6 | bytes per piece of the stream (0: the whole stream as one piece) |
+//! | 1 | 7 | the pieces are UDP datagrams ([`Decoder::push_datagram`]) rather than pieces of a TCP stream ([`Decoder::push`]) |
 //!
 //! A frame goes to link 0 or 1 by the low bit of its sequence number. Beyond "no panic", every
 //! input must keep the vehicle's state finite ([`check_state`]), every parameter of the type
@@ -118,6 +119,49 @@ impl Start {
     }
 }
 
+/// How the stream reaches the decoder, by the second control byte: in pieces of a given size,
+/// as a TCP link receives them or as UDP datagrams.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Pieces {
+    /// Bytes per piece; 0 for the whole stream as one piece.
+    pub size: u8,
+    /// Each piece is a datagram.
+    pub datagrams: bool,
+}
+
+impl Pieces {
+    /// The pieces that control byte `chunk` chooses.
+    pub fn from_control(chunk: u8) -> Pieces {
+        Pieces {
+            size: chunk & 0x7f,
+            datagrams: chunk & 0x80 != 0,
+        }
+    }
+
+    /// Its control byte.
+    pub fn bits(self) -> u8 {
+        (self.size & 0x7f) | (u8::from(self.datagrams) << 7)
+    }
+
+    /// `stream` cut into its pieces.
+    pub fn split(self, stream: &[u8]) -> std::slice::Chunks<'_, u8> {
+        let size = match self.size {
+            0 => stream.len().max(1),
+            n => usize::from(n),
+        };
+        stream.chunks(size)
+    }
+
+    /// Hands one piece to `decoder` as its link would.
+    pub fn push(self, decoder: &mut Decoder, piece: &[u8]) {
+        if self.datagrams {
+            decoder.push_datagram(piece);
+        } else {
+            decoder.push(piece);
+        }
+    }
+}
+
 /// Runs one fuzz input (see the module documentation for its layout).
 pub fn run(data: &[u8]) {
     let [ctl, chunk, stream @ ..] = data else {
@@ -129,15 +173,12 @@ pub fn run(data: &[u8]) {
     if ctl & 4 != 0 {
         fix_checksums(&mut bytes);
     }
-    let chunk = match *chunk {
-        0 => bytes.len().max(1),
-        n => usize::from(n),
-    };
+    let pieces = Pieces::from_control(*chunk);
     let mut node = Start::from_control(*ctl).node();
     let mut decoder = Decoder::new();
     let mut scratch = Vec::new();
-    for piece in bytes.chunks(chunk) {
-        decoder.push(piece);
+    for piece in pieces.split(&bytes) {
+        pieces.push(&mut decoder, piece);
         while let Some(frame) = decoder.next_frame() {
             node.handle(link_of(decoder.last_raw()), frame);
             check_params(&node);

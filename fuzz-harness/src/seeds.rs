@@ -410,6 +410,7 @@ pub fn manual_control(x: i16, y: i16, z: i16, r: i16) -> MavMessage {
 }
 
 /// One seed input: its file name and its bytes (control bytes, then the stream).
+#[derive(Clone, Debug)]
 pub struct Seed {
     /// File name in the corpus directory.
     pub name: String,
@@ -431,13 +432,17 @@ impl Seed {
         }
     }
 
-    /// True when the stream decodes to exactly the frames it was built from.
+    /// True when the stream, in the pieces its control byte says, decodes to exactly the
+    /// frames it was built from.
     pub fn frames_decode(&self) -> bool {
         let mut d = ::svquad::mavlink::codec::Decoder::new();
-        d.push(&self.bytes[2..]);
+        let pieces = crate::Pieces::from_control(self.bytes[1]);
         let mut n = 0;
-        while d.next_frame().is_some() {
-            n += 1;
+        for piece in pieces.split(&self.bytes[2..]) {
+            pieces.push(&mut d, piece);
+            while d.next_frame().is_some() {
+                n += 1;
+            }
         }
         n == self.frames
     }
@@ -828,6 +833,32 @@ pub fn corpus() -> Vec<Seed> {
         7,
         &bytes,
         3,
+    ));
+
+    // UDP datagrams that each begin with a false start marker announcing more bytes than the
+    // datagram has: as a stream, the framer would wait for them and hold back the frames.
+    let reads = [
+        param_read("SV_EP_P", -1),
+        param_read("SV_EP_I", -1),
+        param_read("SV_EP_D", -1),
+    ];
+    let frames = stream(GCS, &reads);
+    let len = frames.len() / reads.len();
+    let false_start = [0xfd, 0xf0, 0x00];
+    let bytes: Vec<u8> = frames
+        .chunks(len)
+        .flat_map(|f| false_start.iter().chain(f).copied())
+        .collect();
+    let pieces = crate::Pieces {
+        size: u8::try_from(false_start.len() + len).expect("a short frame"),
+        datagrams: true,
+    };
+    seeds.push(Seed::of(
+        "datagrams-with-false-starts",
+        control(Start::Flying, false, 1, 1),
+        pieces.bits(),
+        &bytes,
+        reads.len(),
     ));
     seeds
 }

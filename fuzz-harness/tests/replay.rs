@@ -37,3 +37,14 @@ fn every_past_crash_keeps_the_invariants() {
         }
     }
 }
+
+#[test]
+fn the_datagram_seed_decodes_only_as_datagrams() {
+    let seed = seeds::corpus()
+        .into_iter()
+        .find(|s| s.name == "datagrams-with-false-starts")
+        .expect("the datagram seed");
+    let mut as_stream = seed.clone();
+    as_stream.bytes[1] &= 0x7f;
+    assert!(seed.frames_decode() && !as_stream.frames_decode());
+}
