@@ -915,6 +915,7 @@ fn a_reboot_brings_a_diverged_vehicle_back_where_it_booted_and_keeps_what_is_sto
     }]);
     let mut p = ap.params().clone();
     p.xy_cruise = 3.0;
+    p.failure_en = 1;
     ap.set_params(p.clone());
     assert_eq!(
         ap.command(Command::StartMission { first: None }),
@@ -931,6 +932,15 @@ fn a_reboot_brings_a_diverged_vehicle_back_where_it_booted_and_keeps_what_is_sto
     ap.flight.plant.set_raw(x);
     assert!(run_until(&mut ap, 0.1, |a| a.diverged().is_some() && !a.armed()));
     run(&mut ap, 0.5);
+    // Broken parts too, all to be mended by the reboot.
+    for (unit, kind) in [
+        (FailureUnit::Gps, FailureKind::Off),
+        (FailureUnit::Motor(2), FailureKind::Off),
+        (FailureUnit::Plate(1), FailureKind::Stuck),
+    ] {
+        assert_eq!(inject(&mut ap, unit, kind), Outcome::Accepted);
+    }
+    assert!(!ap.failures().none());
     let before = ap.time_s();
     ap.take_events();
 
@@ -941,6 +951,7 @@ fn a_reboot_brings_a_diverged_vehicle_back_where_it_booted_and_keeps_what_is_sto
             .any(|e| e.text == "Rebooted: disarmed at the boot position")
     );
     assert!(ap.diverged().is_none() && !ap.armed());
+    assert!(ap.failures().none() && ap.has_position() && !ap.in_failsafe());
     assert_eq!(ap.mode(), FlightMode::PosCtl);
     let s = ap.state();
     assert_eq!(
