@@ -293,6 +293,14 @@ def test_mavproxy_over_tcp_downloads_parameters_promptly_and_sets_one(sim, mavpr
     proxy.send("param show NAV_DLL_ACT")
     proxy.wait_line(r"^NAV_DLL_ACT\s+2(\.0)?$", 5, since=since)
 
+    # MAVProxy's 'reboot' (MAV_CMD_PREFLIGHT_REBOOT_SHUTDOWN) starts the vehicle again; what it
+    # stores stays.
+    since = time.monotonic()
+    proxy.send("reboot")
+    proxy.wait_line(r"PREFLIGHT_REBOOT_SHUTDOWN: ACCEPTED", 5, since=since)
+    proxy.wait_line(r"Rebooted: disarmed at the boot position", 5, since=since)
+    assert read_param(observer, "NAV_ACC_RAD").param_value == pytest.approx(3.5)
+
 
 @pytest.mark.timeout(90)
 def test_mavproxy_over_udp_modes_arm_takeoff_and_offboard(sim, mavproxy, tmp_path):
