@@ -108,7 +108,7 @@ impl X {
     pub fn normalize_attitude(&mut self) {
         let n2 = self.quat_raw().norm_squared();
         let e = n2 - 1.0;
-        // The kinematics keep |q| = 1 and RK4 misses that by about (|ω|·dt)⁶/72 a step, a
+        // The kinematics keep |q| = 1 and RK4 misses that by about (|ω|·dt/2)⁶/72 a step, a
         // rounding error in any real flight. There 1 − e/2, one Newton step from 1, is 1/|q|
         // within (3/8)·e², under half a unit in the last place for |e| < 10⁻⁸, and needs no
         // square root or division.
