@@ -40,7 +40,7 @@ from mavsdk.asyncio.plugins.param import ParamAsync
 from mavsdk.asyncio.plugins.telemetry import FixType, FlightMode, LandedState, TelemetryAsync
 
 from client_support import free_port, isolate_home, isolation_args
-from conftest import DIALECT_XML, wait_msg
+from conftest import DIALECT_XML, wait_msg, wait_text
 
 
 @pytest.fixture(autouse=True)
@@ -689,13 +689,7 @@ def test_action_reboot_is_denied_while_armed_and_starts_the_vehicle_again_when_d
 
     run(body(), 45)
     # The vehicle said so, and kept its parameters.
-    texts = []
-    deadline = time.monotonic() + 5
-    while time.monotonic() < deadline and not any(t.startswith("Rebooted") for t in texts):
-        st = observer.recv_match(type="STATUSTEXT", blocking=True, timeout=0.5)
-        if st is not None:
-            texts.append(st.text)
-    assert "Rebooted: disarmed at the boot position" in texts, texts
+    wait_text(observer, r"^Rebooted: disarmed at the boot position$")
     assert vehicle_param(observer, "NAV_ACC_RAD").param_value == pytest.approx(3.5)
 
 
