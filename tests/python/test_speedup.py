@@ -24,8 +24,9 @@ from test_missions import (
 REPO = Path(__file__).resolve().parents[2]
 
 # Streams these tests do not read. Stream rates are in simulation time, so at 100x the default
-# set is some 10,000 messages per wall second, more than pymavlink parses on a loaded 2-core
-# machine: its socket overflows and it misses the mission protocol's replies.
+# set is some 21,000 messages per wall second (about 210 per simulated second), more than
+# pymavlink parses on a loaded 2-core machine: its socket overflows and it misses the mission
+# protocol's replies.
 UNREAD_STREAMS = (
     "SYS_STATUS",
     "GPS_RAW_INT",
