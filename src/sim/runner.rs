@@ -275,8 +275,8 @@ impl Runner {
         self.steps += 1;
     }
 
-    /// Runs until the stop flag is set, the duration is reached or the inbound queue closes;
-    /// flushes the log and says what was done.
+    /// Runs until the stop flag is set or the duration is reached; flushes the log and says
+    /// what was done.
     pub fn run(mut self) -> RunStats {
         let started = Instant::now();
         let mut wall0 = Instant::now();
@@ -346,20 +346,19 @@ impl Runner {
                         .saturating_duration_since(Instant::now())
                 }
             };
+            // A closed queue (a run with no links at all) only means nothing will arrive:
+            // the run goes on to its duration or its stop.
+            let wait = wait.min(Duration::from_millis(50));
             let got = if wait.is_zero() {
-                match self.inbound.try_recv() {
-                    Ok(ev) => Some(ev),
-                    Err(std::sync::mpsc::TryRecvError::Empty) => None,
-                    Err(std::sync::mpsc::TryRecvError::Disconnected) => break,
-                }
+                self.inbound.try_recv().ok()
             } else {
-                match self
-                    .inbound
-                    .recv_timeout(wait.min(Duration::from_millis(50)))
-                {
+                match self.inbound.recv_timeout(wait) {
                     Ok(ev) => Some(ev),
                     Err(RecvTimeoutError::Timeout) => None,
-                    Err(RecvTimeoutError::Disconnected) => break,
+                    Err(RecvTimeoutError::Disconnected) => {
+                        std::thread::sleep(wait);
+                        None
+                    }
                 }
             };
             if let Some(ev) = got {

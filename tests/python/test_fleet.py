@@ -72,8 +72,10 @@ def test_each_vehicle_of_a_fleet_has_its_own_links_and_system_id(sim):
             conn.close()
 
 
+# With no link at all nothing can ever arrive; the run must still go on to its duration.
 @pytest.mark.timeout(60)
-def test_a_bounded_run_stops_by_itself_and_reports_what_it_did(tmp_path):
+@pytest.mark.parametrize("links", [["--udp", "127.0.0.1:0"], []], ids=["one-link", "no-links"])
+def test_a_bounded_run_stops_by_itself_and_reports_what_it_did(tmp_path, links):
     binary = binary_path()
     out = subprocess.run(
         [
@@ -84,8 +86,9 @@ def test_a_bounded_run_stops_by_itself_and_reports_what_it_did(tmp_path):
             "off",
             "--tcp",
             "off",
-            "--udp",
-            "127.0.0.1:0",
+            *links,
+            "--state-dir",
+            str(tmp_path),
             "--count",
             "5",
             "--speedup",
