@@ -1,12 +1,18 @@
 //! `svquad bench`: speed figures anyone can reproduce with one command.
 //!
 //! Measures, without sockets: one vehicle's plant + controller step for each model variant
-//! (steps per second and real-time factor at the configured rate), a headless scenario with
-//! its CSV written at 50 Hz, and fleets of complete vehicles (autopilot, telemetry built and
-//! encoded as it would go on the wire). The wall clock is read here to time the runs.
+//! (steps per second and real-time factor at the configured rate), one complete vehicle
+//! flown through its autopilot by MAVLink commands, a headless scenario with its CSV written
+//! at 50 Hz, and fleets of complete vehicles (autopilot, telemetry built and encoded as it
+//! would go on the wire). The wall clock is read here to time the runs.
 
 use crate::control::{PlateMode, PlateSetpoint, Setpoint};
-use crate::mavlink::codec::encode;
+use crate::mavlink::codec::{Frame, encode};
+use crate::mavlink::dialect::mavlink_core::{MavHeader, MavlinkVersion};
+use crate::mavlink::dialect::{
+    COMMAND_LONG_DATA, HEARTBEAT_DATA, MavAutopilot, MavCmd, MavMessage, MavModeFlag, MavState,
+    MavType,
+};
 use crate::mavlink::{Node, NodeConfig, Outgoing};
 use crate::params::ParamSet;
 use crate::scenario;
@@ -15,6 +21,22 @@ use crate::vehicle::geo::DEFAULT_HOME;
 use nalgebra::Vector3;
 use std::fmt::Write as _;
 use std::time::Instant;
+
+/// Why a measurement could not be made.
+#[derive(Debug, thiserror::Error)]
+pub enum BenchError {
+    /// The headless scenario failed.
+    #[error(transparent)]
+    Scenario(#[from] scenario::ScenarioError),
+    /// The vehicle the autopilot was told to fly did not fly, so its figure would mean nothing.
+    #[error("the benchmark's vehicle did not fly (armed: {armed}, {alt_m:.1} m above home)")]
+    DidNotFly {
+        /// Armed at the end of the run.
+        armed: bool,
+        /// Altitude above home at the end of the run, m.
+        alt_m: f64,
+    },
+}
 
 /// What to measure and for how long.
 #[derive(Clone, Debug)]
@@ -36,6 +58,8 @@ pub enum Workload {
     Paper,
     /// Plant + controller, multibody model.
     Multibody,
+    /// One complete vehicle flown through its autopilot, telemetry encoded.
+    Vehicle,
     /// The headless scenario with its CSV.
     Headless,
     /// The fleets.
@@ -82,6 +106,139 @@ fn flight_loop(model: i32, seconds: f64) -> String {
     let wall = started.elapsed().as_secs_f64();
     let name = if model == 1 { "multibody" } else { "paper" };
     rtf_line(&format!("plant + controller, {name}"), steps, seconds, wall)
+}
+
+/// A ground station's heartbeat, or a COMMAND_LONG to vehicle 1, as a frame from 255/190.
+fn gcs_frame(msg: MavMessage) -> Frame {
+    Frame::Message {
+        header: MavHeader {
+            system_id: 255,
+            component_id: 190,
+            sequence: 0,
+        },
+        version: MavlinkVersion::V2,
+        msg,
+    }
+}
+
+fn command_long(command: MavCmd, p: [f32; 7]) -> MavMessage {
+    let [param1, param2, param3, param4, param5, param6, param7] = p;
+    MavMessage::COMMAND_LONG(COMMAND_LONG_DATA {
+        param1,
+        param2,
+        param3,
+        param4,
+        param5,
+        param6,
+        param7,
+        command,
+        target_system: 1,
+        target_component: 1,
+        confirmation: 0,
+    })
+}
+
+/// Sends what `node` queued through the encoder, as a link would; returns the frame count.
+fn encode_outbox(node: &mut Node, bytes: &mut Vec<u8>) -> u64 {
+    let header = node.header();
+    let mut frames = 0;
+    for q in node.drain() {
+        if let Outgoing::Msg(m) = &q.item {
+            encode(bytes, header, m);
+            frames += 1;
+        }
+    }
+    if bytes.len() > (1 << 19) {
+        bytes.clear();
+    }
+    frames
+}
+
+/// One complete vehicle as `svquad run` steps it, without sockets: a ground station on one
+/// link arms it, takes off and sends it to a new point every 5 s (DO_REPOSITION), beating
+/// its heartbeat at 1 Hz; the default telemetry streams are built and encoded.
+fn vehicle(seconds: f64) -> Result<String, BenchError> {
+    let mut node = Node::new(NodeConfig {
+        sysid: 1,
+        params: ParamSet::default(),
+        home: DEFAULT_HOME,
+        home_yaw_rad: 0.0,
+        unix_start_us: 0,
+    });
+    let link = node.add_link();
+    let dt = node.autopilot().flight().dt_s();
+    let steps = (seconds / dt).round() as u64;
+    let per_second = (1.0 / dt).round() as u64;
+    let per_leg = 5 * per_second;
+    let heartbeat = MavMessage::HEARTBEAT(HEARTBEAT_DATA {
+        custom_mode: 0,
+        mavtype: MavType::MAV_TYPE_GCS,
+        autopilot: MavAutopilot::MAV_AUTOPILOT_INVALID,
+        base_mode: MavModeFlag::empty(),
+        system_status: MavState::MAV_STATE_ACTIVE,
+        mavlink_version: 3,
+    });
+    let nan = f32::NAN;
+    let mut bytes = Vec::with_capacity(1 << 20);
+    let mut frames = 0u64;
+    let started = Instant::now();
+    for k in 0..steps {
+        if k % per_second == 0 {
+            node.handle(link, gcs_frame(heartbeat.clone()));
+        }
+        if k == 0 {
+            // AUTO.LOITER (PX4 main mode 4, sub mode 3), arm, take off to MIS_TAKEOFF_ALT.
+            let set_mode = [1.0, 4.0, 3.0, 0.0, 0.0, 0.0, 0.0];
+            node.handle(
+                link,
+                gcs_frame(command_long(MavCmd::MAV_CMD_DO_SET_MODE, set_mode)),
+            );
+            let arm = [1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0];
+            node.handle(
+                link,
+                gcs_frame(command_long(MavCmd::MAV_CMD_COMPONENT_ARM_DISARM, arm)),
+            );
+            let takeoff = [nan; 7];
+            node.handle(
+                link,
+                gcs_frame(command_long(MavCmd::MAV_CMD_NAV_TAKEOFF, takeoff)),
+            );
+        } else if k % per_leg == 0 {
+            let a = (k / per_leg) as f64;
+            let ap = node.autopilot();
+            let to = ap
+                .local_frame()
+                .to_geo(&Vector3::new(10.0 * a.sin(), 10.0 * a.cos(), -10.0));
+            let reposition = [
+                nan,
+                nan,
+                nan,
+                nan,
+                to.lat_deg as f32,
+                to.lon_deg as f32,
+                to.alt_amsl_m as f32,
+            ];
+            let cmd = command_long(MavCmd::MAV_CMD_DO_REPOSITION, reposition);
+            node.handle(link, gcs_frame(cmd));
+        }
+        node.step();
+        frames += encode_outbox(&mut node, &mut bytes);
+    }
+    let wall = started.elapsed().as_secs_f64();
+    // A vehicle that never flew would make a flattering figure. Within 5 s it has taken off
+    // (to MIS_TAKEOFF_ALT, 2.5 m by default), and from then on it flies between 10 m points.
+    let ap = node.autopilot();
+    if steps >= per_leg && (!ap.armed() || ap.alt_above_home_m() < 1.0) {
+        return Err(BenchError::DidNotFly {
+            armed: ap.armed(),
+            alt_m: ap.alt_above_home_m(),
+        });
+    }
+    Ok(format!(
+        "{}, {:.0} frames/s of simulation",
+        rtf_line("one vehicle, autopilot + telemetry", steps, seconds, wall),
+        frames as f64 / seconds
+    ))
 }
 
 /// A headless scenario (hover with the plates moving), CSV at 50 Hz, into a temporary folder.
@@ -137,16 +294,7 @@ fn fleet(n: usize, seconds: f64) -> String {
     for _ in 0..steps {
         for node in &mut nodes {
             node.step();
-            let header = node.header();
-            for q in node.drain() {
-                if let Outgoing::Msg(m) = &q.item {
-                    encode(&mut bytes, header, m);
-                    frames += 1;
-                }
-            }
-            if bytes.len() > (1 << 19) {
-                bytes.clear();
-            }
+            frames += encode_outbox(node, &mut bytes);
         }
     }
     let wall = started.elapsed().as_secs_f64();
@@ -160,7 +308,7 @@ fn fleet(n: usize, seconds: f64) -> String {
 }
 
 /// Runs every measurement and returns the report, one figure per line.
-pub fn run(cfg: &BenchConfig) -> Result<String, scenario::ScenarioError> {
+pub fn run(cfg: &BenchConfig) -> Result<String, BenchError> {
     let wanted = |w| cfg.only.is_empty() || cfg.only.contains(&w);
     let mut out = String::new();
     if wanted(Workload::Paper) {
@@ -168,6 +316,9 @@ pub fn run(cfg: &BenchConfig) -> Result<String, scenario::ScenarioError> {
     }
     if wanted(Workload::Multibody) {
         let _ = writeln!(out, "{}", flight_loop(1, cfg.seconds));
+    }
+    if wanted(Workload::Vehicle) {
+        let _ = writeln!(out, "{}", vehicle(cfg.seconds)?);
     }
     if wanted(Workload::Headless) {
         let _ = writeln!(out, "{}", headless(cfg.seconds)?);
