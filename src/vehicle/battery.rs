@@ -46,11 +46,16 @@ impl Battery {
 
     /// Draws the current for rotor thrusts `thrust_n` over `dt_s`.
     pub fn step(&mut self, thrust_n: &[f64; 4], dt_s: f64) {
-        let power_w: f64 = thrust_n
+        // T^1.5 as T·√T: a square root instead of a call to pow, every step and rotor.
+        let per_rotor = (2.0 * AIR_DENSITY * DISC_AREA_M2).sqrt() * EFFICIENCY;
+        let power_w = thrust_n
             .iter()
-            .map(|t| t.max(0.0).powf(1.5) / (2.0 * AIR_DENSITY * DISC_AREA_M2).sqrt())
+            .map(|t| {
+                let t = t.max(0.0);
+                t * t.sqrt()
+            })
             .sum::<f64>()
-            / EFFICIENCY;
+            / per_rotor;
         self.current_a = AVIONICS_A + power_w / self.voltage_v().max(1.0);
         self.consumed_mah =
             (self.consumed_mah + self.current_a * dt_s / 3.6).min(self.capacity_mah);
@@ -90,6 +95,24 @@ impl Battery {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_current_is_the_momentum_theory_power_over_the_pack_voltage() {
+        let mut b = Battery::new(5000.0, 4, 4.2, 3.5);
+        // A reverse thrust (a failed or idle motor's command) draws nothing.
+        let thrust = [0.5, 4.63, 12.0, -1.0];
+        let volts = b.voltage_v();
+        b.step(&thrust, 1e-3);
+        let power: f64 = thrust.iter().map(|t| t.max(0.0).powf(1.5)).sum::<f64>()
+            / (2.0 * AIR_DENSITY * DISC_AREA_M2).sqrt()
+            / EFFICIENCY;
+        let expected = AVIONICS_A + power / volts;
+        assert!(
+            (b.current_a() - expected).abs() < 1e-13 * expected,
+            "{} A against {expected} A",
+            b.current_a()
+        );
+    }
 
     #[test]
     fn hover_drains_a_5000_mah_pack_in_tens_of_minutes() {
