@@ -8,16 +8,15 @@ mod config;
 mod mixer;
 mod pid;
 mod plates;
-mod trig;
 
 pub use config::{ControllerConfig, PositionProfile};
 pub use mixer::mix;
 pub use pid::{Gains, Pid};
 pub use plates::{PlateMode, PlateSetpoint};
 
-use crate::model::PlantState;
+use crate::model::{EulerAngles, PlantState};
 use nalgebra::{UnitQuaternion, Vector2, Vector3};
-use std::f64::consts::{FRAC_PI_2, PI};
+use std::f64::consts::PI;
 
 /// What the horizontal channel is asked to do.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -144,16 +143,32 @@ impl Measured {
         plate_pos_m: Vector2<f64>,
         plate_vel_mps: Vector2<f64>,
     ) -> Measured {
-        let (w, i, j, k) = (attitude.w, attitude.i, attitude.j, attitude.k);
-        // cos φ·cos θ is R₂₂ of R = Rz(ψ)·Ry(θ)·Rx(φ).
-        let r22 = 1.0 - 2.0 * (i * i + j * j);
-        let (euler_rad, yaw_sin_cos) = euler_zyx(w, i, j, k, r22);
+        Measured::with_angles(
+            pos_ned,
+            vel_ned,
+            &EulerAngles::of(attitude),
+            omega_frd,
+            plate_pos_m,
+            plate_vel_mps,
+        )
+    }
+
+    /// The same, with the attitude's angles already taken.
+    #[inline]
+    fn with_angles(
+        pos_ned: Vector3<f64>,
+        vel_ned: Vector3<f64>,
+        angles: &EulerAngles,
+        omega_frd: Vector3<f64>,
+        plate_pos_m: Vector2<f64>,
+        plate_vel_mps: Vector2<f64>,
+    ) -> Measured {
         Measured {
             pos_ned,
             vel_ned,
-            euler_rad,
-            yaw_sin_cos,
-            tilt_cos: r22,
+            euler_rad: angles.rad,
+            yaw_sin_cos: angles.yaw_sin_cos,
+            tilt_cos: angles.tilt_cos,
             omega_frd,
             plate_pos_m,
             plate_vel_mps,
@@ -161,48 +176,12 @@ impl Measured {
     }
 }
 
-/// Roll, pitch, yaw (ZYX) of the unit quaternion (w, i, j, k), whose rotation matrix has
-/// R₂₂ = `r22`, and the sine and cosine of the yaw. The angles are those of nalgebra's
-/// `euler_angles`, from the few matrix entries they need and without its divisions by cos θ
-/// (atan2 does not need them), with the faster [`trig::atan2`]; at gimbal lock
-/// (|R₂₀| = 1) yaw is 0, as there.
-fn euler_zyx(w: f64, i: f64, j: f64, k: f64, r22: f64) -> (Vector3<f64>, (f64, f64)) {
-    let r20 = 2.0 * (i * k - w * j);
-    if r20.abs() < 1.0 {
-        // (R₀₀, R₁₀) = cos θ·(cos ψ, sin ψ), with cos θ > 0.
-        let r00 = 1.0 - 2.0 * (j * j + k * k);
-        let r10 = 2.0 * (i * j + w * k);
-        let r21 = 2.0 * (j * k + w * i);
-        let yaw = trig::atan2(r10, r00);
-        let norm = (r00 * r00 + r10 * r10).sqrt();
-        let sin_cos = if norm > 0.0 {
-            let inv = 1.0 / norm;
-            (r10 * inv, r00 * inv)
-        } else {
-            yaw.sin_cos()
-        };
-        (
-            Vector3::new(trig::atan2(r21, r22), -r20.asin(), yaw),
-            sin_cos,
-        )
-    } else {
-        let r01 = 2.0 * (i * j - w * k);
-        let r02 = 2.0 * (i * k + w * j);
-        let euler = if r20 <= -1.0 {
-            Vector3::new(r01.atan2(r02), FRAC_PI_2, 0.0)
-        } else {
-            Vector3::new(-(-r01).atan2(-r02), -FRAC_PI_2, 0.0)
-        };
-        (euler, (0.0, 1.0))
-    }
-}
-
 impl From<&PlantState> for Measured {
     fn from(s: &PlantState) -> Measured {
-        Measured::new(
+        Measured::with_angles(
             s.pos_ned,
             s.vel_ned,
-            &s.attitude,
+            &s.angles,
             s.omega_frd,
             s.plate_pos_m,
             s.plate_vel_mps,

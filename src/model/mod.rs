@@ -6,14 +6,17 @@
 //! rigid-multibody model. Integration is fixed-step RK4, so runs are deterministic.
 
 mod airframe;
+mod attitude;
 mod env;
 mod forces;
 mod multibody;
 mod paper;
 mod state;
+mod trig;
 
 use airframe::MassConstants;
 pub use airframe::{Airframe, ModelOptions};
+pub use attitude::EulerAngles;
 pub use env::Environment;
 pub use state::X;
 
@@ -65,6 +68,8 @@ pub struct PlantState {
     pub accel_ned: Vector3<f64>,
     /// Attitude, body FRD to world NED.
     pub attitude: UnitQuaternion<f64>,
+    /// The attitude's Euler angles.
+    pub angles: EulerAngles,
     /// Body rates, FRD, rad/s.
     pub omega_frd: Vector3<f64>,
     /// Plate positions along their travel (EP1 along +y, EP2 along +x), m.
@@ -89,7 +94,8 @@ pub struct PlantState {
 impl PlantState {
     /// Roll, pitch, yaw (ZYX Euler angles), rad.
     pub fn euler(&self) -> (f64, f64, f64) {
-        self.attitude.euler_angles()
+        let a = self.angles.rad;
+        (a.x, a.y, a.z)
     }
 }
 
@@ -158,19 +164,23 @@ pub struct Plant {
     steps: u64,
     /// Set once the integration has diverged; the state is then frozen.
     diverged: Option<Divergence>,
+    /// What [`Plant::state`] hands out: taken once per step (and on every change made from
+    /// outside), since the autopilot, telemetry and the controller all read it.
+    state: PlantState,
 }
 
 impl Plant {
     /// A plant at rest on the ground at the origin, heading north, plates retracted.
     pub fn new(airframe: Airframe, options: ModelOptions, variant: Variant, dt_s: f64) -> Plant {
         let env = Environment::new(&options);
-        Plant {
+        let x = X::at_rest(Vector3::zeros(), 0.0);
+        let mut plant = Plant {
             mass: MassConstants::of(&airframe),
             airframe,
             options,
             variant,
             env,
-            x: X::at_rest(Vector3::zeros(), 0.0),
+            x,
             thrust_n: [0.0; 4],
             plate_force_n: [0.0; 2],
             accel_ned: Vector3::zeros(),
@@ -178,7 +188,26 @@ impl Plant {
             dt_s,
             steps: 0,
             diverged: None,
-        }
+            state: PlantState {
+                time_s: 0.0,
+                pos_ned: x.pos(),
+                vel_ned: x.vel(),
+                accel_ned: Vector3::zeros(),
+                attitude: UnitQuaternion::identity(),
+                angles: EulerAngles::LEVEL,
+                omega_frd: x.omega(),
+                plate_pos_m: x.plate_pos(),
+                plate_vel_mps: x.plate_vel(),
+                plate_at_stop: [false; 2],
+                thrust_n: [0.0; 4],
+                plate_force_n: [0.0; 2],
+                com_frd: Vector3::zeros(),
+                inertia_diag: Vector3::zeros(),
+                on_ground: true,
+            },
+        };
+        plant.refresh();
+        plant
     }
 
     /// Places the vehicle at `pos_ned` with heading `yaw_rad`, at rest, motors at hover thrust
@@ -197,6 +226,7 @@ impl Plant {
         self.thrust_n = [hover; 4];
         self.accel_ned = Vector3::zeros();
         self.diverged = None;
+        self.refresh();
     }
 
     /// The fixed step, s.
@@ -222,6 +252,7 @@ impl Plant {
         self.airframe = airframe;
         self.options = options;
         self.variant = variant;
+        self.refresh();
     }
 
     /// Advances the plant by one fixed step under `input`. Once the integration has
@@ -229,6 +260,7 @@ impl Plant {
     pub fn step(&mut self, input: &PlantInput) {
         if self.diverged.is_some() {
             self.steps += 1;
+            self.state.time_s = self.time_s();
             return;
         }
         let dt = self.dt_s;
@@ -260,8 +292,8 @@ impl Plant {
             rotor_momentum: forces::rotor_momentum(af, &self.options, &self.thrust_n),
         };
         let (mass, options) = (&self.mass, &self.options);
-        let before = self.x;
-        let v0 = before.vel();
+        // Until the step ends, `self.state` is the state at its start.
+        let v0 = self.state.vel_ned;
         // One RK4 per variant, so that each integrates its own derivative inline.
         let x = &mut self.x;
         match self.variant {
@@ -281,27 +313,38 @@ impl Plant {
         self.x.normalize_attitude();
         enforce_plate_stops(af, self.variant, &mut self.x);
         if let Some(cause) = self.x.insane() {
-            self.diverge(before, cause);
+            self.diverge(cause);
             return;
         }
         self.accel_ned = (self.x.vel() - v0) * (1.0 / dt);
-        self.ground_contact(before.pos());
+        self.ground_contact(self.state.pos_ned);
         self.steps += 1;
+        self.refresh();
     }
 
-    /// Freezes the plant at `last_sane`, motors and plate actuators off.
+    /// Freezes the plant at the state the step started from (the last sane one, which
+    /// `self.state` still holds), motors and plate actuators off.
     #[cold]
-    fn diverge(&mut self, last_sane: X, cause: DivergenceCause) {
+    fn diverge(&mut self, cause: DivergenceCause) {
         self.diverged = Some(Divergence {
-            time_s: self.steps as f64 * self.dt_s,
+            time_s: self.time_s(),
             cause,
             rate_hz: 1.0 / self.dt_s,
         });
-        self.x = last_sane;
+        let s = &self.state;
+        self.x = X::of_parts(
+            s.pos_ned,
+            s.vel_ned,
+            &s.attitude,
+            s.omega_frd,
+            s.plate_pos_m,
+            s.plate_vel_mps,
+        );
         self.thrust_n = [0.0; 4];
         self.plate_force_n = [0.0; 2];
         self.accel_ned = Vector3::zeros();
         self.steps += 1;
+        self.refresh();
     }
 
     /// When and why the integration diverged, if it has; the state is frozen from then on.
@@ -318,7 +361,7 @@ impl Plant {
             self.on_ground = false;
             return;
         }
-        let (_, _, yaw) = self.x.attitude().euler_angles();
+        let yaw = attitude::yaw(&self.x.quat_raw());
         let mut pos = if self.on_ground {
             pos_before
         } else {
@@ -337,31 +380,57 @@ impl Plant {
         let lim = self.airframe.plate_travel_m;
         let p = pos_m.map(|r| r.clamp(-lim, lim));
         self.x.set_plates(p, Vector2::zeros());
+        self.refresh();
     }
 
     /// The current true state.
-    pub fn state(&self) -> PlantState {
-        let r = self.x.plate_pos();
+    #[inline]
+    pub fn state(&self) -> &PlantState {
+        &self.state
+    }
+
+    /// Simulation time, s.
+    fn time_s(&self) -> f64 {
+        self.steps as f64 * self.dt_s
+    }
+
+    /// Takes [`Plant::state`] from the integrator's state. The quaternion is of unit length
+    /// (renormalised after every step, and unit wherever it is set), so it is used as stored.
+    #[inline]
+    fn refresh(&mut self) {
+        let x = &self.x;
+        let r = x.plate_pos();
         let lim = self.airframe.plate_travel_m;
-        PlantState {
-            time_s: self.steps as f64 * self.dt_s,
-            pos_ned: self.x.pos(),
-            vel_ned: self.x.vel(),
-            accel_ned: self.accel_ned,
-            attitude: self.x.attitude(),
-            omega_frd: self.x.omega(),
-            plate_pos_m: r,
-            plate_vel_mps: self.x.plate_vel(),
-            plate_at_stop: [r[0].abs() >= lim, r[1].abs() >= lim],
-            thrust_n: self.thrust_n,
-            plate_force_n: self.plate_force_n,
-            com_frd: self.airframe.com_frd(r),
-            inertia_diag: match self.variant {
-                Variant::Paper => self.airframe.inertia_paper(r),
-                Variant::Multibody => self.airframe.inertia_about_com(r).diagonal(),
-            },
-            on_ground: self.on_ground,
-        }
+        let q = x.quat_raw();
+        let [p1, p2] = self.mass.com_per_travel;
+        let com = Vector3::new(p2 * r[1], p1 * r[0], 0.0);
+        let about_shell = self.mass.inertia_paper(r);
+        // Field by field, in place: the state is large enough that building it whole and
+        // moving it in costs a copy.
+        let s = &mut self.state;
+        s.time_s = self.steps as f64 * self.dt_s;
+        s.pos_ned = x.pos();
+        s.vel_ned = x.vel();
+        s.accel_ned = self.accel_ned;
+        s.attitude = UnitQuaternion::new_unchecked(q);
+        s.angles = EulerAngles::of(&q);
+        s.omega_frd = x.omega();
+        s.plate_pos_m = r;
+        s.plate_vel_mps = x.plate_vel();
+        s.plate_at_stop = [r[0].abs() >= lim, r[1].abs() >= lim];
+        s.thrust_n = self.thrust_n;
+        s.plate_force_n = self.plate_force_n;
+        s.com_frd = com;
+        s.inertia_diag = match self.variant {
+            Variant::Paper => about_shell,
+            // The parallel-axis shift to the COM, c = (cx, cy, 0), of the diagonal alone (the
+            // inertia about the shell centre has no products).
+            Variant::Multibody => {
+                let (xx, yy) = (com.x * com.x, com.y * com.y);
+                about_shell - Vector3::new(yy, xx, xx + yy) * self.mass.mass_kg
+            }
+        };
+        s.on_ground = self.on_ground;
     }
 
     /// The raw integrator state (for tests and validation).
@@ -373,6 +442,8 @@ impl Plant {
     #[cfg(test)]
     pub(crate) fn set_raw(&mut self, x: X) {
         self.x = x;
+        self.x.normalize_attitude();
+        self.refresh();
     }
 }
 

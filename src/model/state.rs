@@ -42,6 +42,24 @@ impl X {
         x
     }
 
+    /// The state of these parts, in the layout of the module documentation.
+    pub(crate) fn of_parts(
+        pos_ned: Vector3<f64>,
+        vel_ned: Vector3<f64>,
+        attitude: &UnitQuaternion<f64>,
+        omega_frd: Vector3<f64>,
+        plate_pos: Vector2<f64>,
+        plate_vel: Vector2<f64>,
+    ) -> X {
+        let mut x = X(SVector::zeros());
+        x.set_pos(&pos_ned);
+        x.set_vel(&vel_ned);
+        x.set_attitude(attitude);
+        x.set_omega(&omega_frd);
+        x.set_plates(plate_pos, plate_vel);
+        x
+    }
+
     /// Position NED, m.
     pub fn pos(&self) -> Vector3<f64> {
         self.0.fixed_rows::<3>(0).into()

@@ -428,7 +428,9 @@ fn the_rotor_gyroscopic_term_couples_roll_rate_into_pitch() {
 /// faster than RK4 at 1 kHz can follow, and the integration blows up within a few steps.
 fn spinning_too_fast(variant: Variant) -> Plant {
     let mut p = airborne(variant, 1e-3);
-    p.x.set_omega(&Vector3::new(0.5, -0.5, 9_000.0));
+    let mut x = *p.raw();
+    x.set_omega(&Vector3::new(0.5, -0.5, 9_000.0));
+    p.set_raw(x);
     p
 }
 
@@ -438,7 +440,9 @@ fn a_diverging_integration_freezes_at_the_last_sane_state_and_says_so() {
         let mut p = spinning_too_fast(variant);
         let input = hover_input(&p);
         let mut steps = 0;
+        let mut last_sane = *p.raw();
         while p.diverged().is_none() && steps < 100 {
+            last_sane = *p.raw();
             p.step(&input);
             steps += 1;
         }
@@ -452,6 +456,7 @@ fn a_diverging_integration_freezes_at_the_last_sane_state_and_says_so() {
             "{d:?}"
         );
         let frozen = *p.raw();
+        assert_eq!(frozen, last_sane, "{variant:?}");
         assert!(frozen.insane().is_none(), "{variant:?}: {frozen:?}");
         assert!(frozen.omega().norm() <= MAX_BODY_RATE_RADPS);
         assert_eq!(p.state().thrust_n, [0.0; 4]);
@@ -492,4 +497,74 @@ fn a_state_value_that_is_not_finite_makes_the_state_insane() {
     assert_eq!(fast.insane(), Some(DivergenceCause::BodyRate));
     fast.set_omega(&Vector3::new(0.0, 0.0, -MAX_BODY_RATE_RADPS * 0.99));
     assert_eq!(fast.insane(), None);
+}
+
+/// [`Plant::state`] as it would be taken afresh from the integrator's state, with the
+/// attitude's angles from nalgebra.
+fn assert_state_is_current(p: &Plant, what: &str) {
+    let (s, x, af) = (p.state(), p.raw(), p.airframe());
+    assert_eq!(s.time_s, p.steps as f64 * p.dt_s(), "{what}: time");
+    assert_eq!(
+        (s.pos_ned, s.vel_ned, s.omega_frd),
+        (x.pos(), x.vel(), x.omega()),
+        "{what}: motion"
+    );
+    assert_eq!(
+        (s.plate_pos_m, s.plate_vel_mps),
+        (x.plate_pos(), x.plate_vel()),
+        "{what}: plates"
+    );
+    assert!(
+        s.attitude.angle_to(&x.attitude()) < 1e-15,
+        "{what}: attitude"
+    );
+    let (roll, pitch, yaw) = x.attitude().euler_angles();
+    assert!(
+        (s.angles.rad - Vector3::new(roll, pitch, yaw)).amax() < 1e-13,
+        "{what}: angles {} against {roll} {pitch} {yaw}",
+        s.angles.rad
+    );
+    assert!(
+        (s.com_frd - af.com_frd(x.plate_pos())).norm() < 1e-15,
+        "{what}: COM"
+    );
+    let inertia = match p.variant() {
+        Variant::Paper => af.inertia_paper(x.plate_pos()),
+        Variant::Multibody => af.inertia_about_com(x.plate_pos()).diagonal(),
+    };
+    assert!((s.inertia_diag - inertia).norm() < 1e-15, "{what}: inertia");
+    assert_eq!(s.on_ground, p.on_ground, "{what}: ground");
+}
+
+#[test]
+fn the_state_is_current_after_every_step_and_every_change_from_outside() {
+    let mut p = plant(Variant::Paper, 1e-3);
+    assert_state_is_current(&p, "new");
+    p.place(Vector3::new(3.0, -2.0, -20.0), 1.2);
+    assert_state_is_current(&p, "placed");
+    // Unequal thrusts and a plate on the move: every angle changes.
+    let input = PlantInput {
+        thrust_cmd_n: [4.7, 4.6, 4.65, 4.62],
+        plate_force_n: [0.4, -0.3],
+    };
+    run(&mut p, &input, 0.5);
+    assert_state_is_current(&p, "flown");
+    assert!(p.state().angles.rad.iter().all(|a| a.abs() > 1e-4));
+    p.set_plates(Vector2::new(0.12, -0.08));
+    assert_state_is_current(&p, "plates moved");
+    let before = p.state().inertia_diag;
+    p.reconfigure(
+        Airframe::default(),
+        ModelOptions::default(),
+        Variant::Multibody,
+    );
+    assert_state_is_current(&p, "variant changed");
+    assert_ne!(p.state().inertia_diag, before);
+    run(&mut p, &input, 0.1);
+    assert_state_is_current(&p, "flown as a multibody");
+    // Frozen by a divergence, the clock still runs.
+    let mut p = spinning_too_fast(Variant::Paper);
+    run(&mut p, &PlantInput::default(), 0.05);
+    assert!(p.diverged().is_some());
+    assert_state_is_current(&p, "diverged");
 }

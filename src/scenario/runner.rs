@@ -322,7 +322,7 @@ pub fn simulate<E: From<Divergence>>(
             let out = if k == 0 {
                 // Nothing has been flown yet: show what the first step will fly.
                 let mut c = fl.controller.clone();
-                let m = crate::control::Measured::from(&fl.state());
+                let m = crate::control::Measured::from(fl.state());
                 c.update(&sp, &plates, &m, fl.dt_s())
             } else {
                 *fl.last_output()
@@ -462,8 +462,7 @@ fn is_open(drive: &Drive) -> bool {
 
 fn row(fl: &FlightLoop, out: &crate::control::ControlOutput, open_loop: bool) -> Row {
     let s = fl.state();
-    // The controller's conversion: the angles nalgebra's would give, at a fraction of the cost.
-    let [roll, pitch, yaw]: [f64; 3] = crate::control::Measured::from(&s).euler_rad.into();
+    let [roll, pitch, yaw]: [f64; 3] = s.angles.rad.into();
     Row {
         t_s: s.time_s,
         pos_ned_m: s.pos_ned.into(),

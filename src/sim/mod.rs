@@ -11,7 +11,6 @@ use crate::control::{
 };
 use crate::model::{Airframe, ModelOptions, Plant, PlantInput, PlantState, Variant};
 use crate::params::ParamSet;
-use nalgebra::UnitQuaternion;
 
 /// A plant flown by the cascaded controller, one fixed step at a time.
 #[derive(Clone, Debug)]
@@ -76,7 +75,8 @@ impl FlightLoop {
     }
 
     /// The plant's true state.
-    pub fn state(&self) -> PlantState {
+    #[inline]
+    pub fn state(&self) -> &PlantState {
         self.plant.state()
     }
 
@@ -85,23 +85,10 @@ impl FlightLoop {
         &self.last
     }
 
-    /// What the controller measures: the plant's truth, read straight from its state. The
-    /// plant renormalises its quaternion after every step, so it is used as it is stored.
-    fn measure(&self) -> Measured {
-        let x = self.plant.raw();
-        Measured::new(
-            x.pos(),
-            x.vel(),
-            &UnitQuaternion::new_unchecked(x.quat_raw()),
-            x.omega(),
-            x.plate_pos(),
-            x.plate_vel(),
-        )
-    }
-
     /// One closed-loop step: the controller flies `sp` and `plates`, then the plant moves.
     pub fn step(&mut self, sp: &Setpoint, plates: &PlateSetpoint) -> &ControlOutput {
-        let measured = self.measure();
+        // What the controller measures: the plant's truth.
+        let measured = Measured::from(self.plant.state());
         let dt = self.plant.dt_s();
         self.last = self.controller.update(sp, plates, &measured, dt);
         self.plant.step(&PlantInput {
@@ -119,7 +106,7 @@ impl FlightLoop {
         sp: &Setpoint,
         plates: &PlateSetpoint,
     ) -> &ControlOutput {
-        let measured = Measured::from(&self.plant.state());
+        let measured = Measured::from(self.plant.state());
         let dt = self.plant.dt_s();
         let out = self.controller.update(sp, plates, &measured, dt);
         self.last = ControlOutput {

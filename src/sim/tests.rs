@@ -24,7 +24,7 @@ fn fly(fl: &mut FlightLoop, sp: &Setpoint, seconds: f64) -> Vec<PlantState> {
     (0..n)
         .map(|_| {
             fl.step(sp, &plates);
-            fl.state()
+            *fl.state()
         })
         .collect()
 }
@@ -123,7 +123,7 @@ fn takeoff_from_the_ground_reaches_the_altitude_setpoint() {
     let mut fl = FlightLoop::new(&ParamSet::default());
     let sp = Setpoint::hold(Vector3::new(0.0, 0.0, -10.0), 0.0);
     let trace = fly(&mut fl, &sp, 15.0);
-    let s = trace.last().copied().unwrap_or_else(|| fl.state());
+    let s = trace.last().copied().unwrap_or_else(|| *fl.state());
     assert!(
         !s.on_ground && (s.pos_ned.z + 10.0).abs() < 0.05,
         "{:?}",

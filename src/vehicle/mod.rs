@@ -201,7 +201,8 @@ impl Autopilot {
     }
 
     /// The true state of the vehicle.
-    pub fn state(&self) -> PlantState {
+    #[inline]
+    pub fn state(&self) -> &PlantState {
         self.flight.state()
     }
 
@@ -966,7 +967,8 @@ impl Autopilot {
             self.halt(d.to_string());
         }
         self.last_ctrl = self.flight.last_output().thrust_cmd_n;
-        self.battery.step(&self.state().thrust_n, dt);
+        let thrust_n = self.state().thrust_n;
+        self.battery.step(&thrust_n, dt);
         self.progress();
         self.update_landed(dt);
     }
@@ -998,13 +1000,14 @@ impl Autopilot {
     /// Touchdown and liftoff detection, landed state and auto-disarm.
     fn update_landed(&mut self, dt: f64) {
         let s = self.state();
-        if s.on_ground {
+        let (on_ground, alt_m, climb_mps) = (s.on_ground, -s.pos_ned.z, -s.vel_ned.z);
+        if on_ground {
             self.ground_time_s += dt;
         } else {
             self.ground_time_s = 0.0;
         }
         if self.landed {
-            if -s.pos_ned.z > AIRBORNE_ALT_M || (!s.on_ground && self.armed && -s.vel_ned.z > 0.1) {
+            if alt_m > AIRBORNE_ALT_M || (!on_ground && self.armed && climb_mps > 0.1) {
                 self.landed = false;
                 self.flown_since_arming = true;
             }

@@ -1008,7 +1008,7 @@ fn a_diverging_physics_halts_the_vehicle_disarmed_and_says_why() {
             .any(|e| e.text == "Disarmed: simulation halted")
     );
     // Frozen where it was, telling nothing more, and it cannot be armed again.
-    let frozen = ap.state();
+    let frozen = *ap.state();
     run(&mut ap, 1.0);
     assert_eq!(ap.state().pos_ned, frozen.pos_ned);
     assert_eq!(ap.state().attitude, frozen.attitude);
