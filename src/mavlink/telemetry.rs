@@ -109,17 +109,23 @@ pub fn stream_index(id: u32) -> Option<usize> {
 pub struct Schedule {
     interval_s: Vec<Option<f64>>,
     next_due_s: Vec<f64>,
+    /// The earliest `next_due_s` of a stream that is on (infinite when none is): most steps
+    /// come before it and need not look at each stream.
+    earliest_due_s: f64,
 }
 
 impl Default for Schedule {
     fn default() -> Self {
-        Schedule {
+        let mut s = Schedule {
             interval_s: STREAMS
                 .iter()
                 .map(|s| (s.default_hz > 0.0).then(|| 1.0 / s.default_hz))
                 .collect(),
             next_due_s: vec![0.0; STREAMS.len()],
-        }
+            earliest_due_s: 0.0,
+        };
+        s.find_earliest();
+        s
     }
 }
 
@@ -128,6 +134,16 @@ impl Schedule {
     pub fn set_interval(&mut self, index: usize, interval_s: Option<f64>, now_s: f64) {
         self.interval_s[index] = interval_s;
         self.next_due_s[index] = now_s;
+        self.find_earliest();
+    }
+
+    fn find_earliest(&mut self) {
+        self.earliest_due_s = self
+            .interval_s
+            .iter()
+            .zip(&self.next_due_s)
+            .filter(|(iv, _)| iv.is_some())
+            .fold(f64::INFINITY, |t, (_, &due)| t.min(due));
     }
 
     /// Resets stream `index` to its default rate.
@@ -144,6 +160,9 @@ impl Schedule {
     /// Calls `f` with the id of every stream due at `now_s` and reschedules it. A stream
     /// that fell behind by more than one interval is not bursted: it resumes from now.
     pub fn due(&mut self, now_s: f64, mut f: impl FnMut(u32)) {
+        if now_s + 1e-9 < self.earliest_due_s {
+            return;
+        }
         for (i, s) in STREAMS.iter().enumerate() {
             let Some(iv) = self.interval_s[i] else {
                 continue;
@@ -154,6 +173,7 @@ impl Schedule {
                 self.next_due_s[i] = if next <= now_s { now_s + iv } else { next };
             }
         }
+        self.find_earliest();
     }
 }
 
@@ -678,6 +698,68 @@ mod tests {
         assert_eq!(counts[&32], 300);
         assert_eq!(counts[&242], 5);
         assert!(!counts.contains_key(&331));
+    }
+
+    /// Every stream checked at every call, as the schedule would do without its earliest
+    /// due time: what it must agree with.
+    struct EveryStream {
+        interval_s: Vec<Option<f64>>,
+        next_due_s: Vec<f64>,
+    }
+
+    impl EveryStream {
+        fn due(&mut self, now_s: f64, out: &mut Vec<u32>) {
+            for (i, s) in STREAMS.iter().enumerate() {
+                if let Some(iv) = self.interval_s[i]
+                    && now_s + 1e-9 >= self.next_due_s[i]
+                {
+                    out.push(s.id);
+                    let next = self.next_due_s[i] + iv;
+                    self.next_due_s[i] = if next <= now_s { now_s + iv } else { next };
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn the_schedule_sends_what_checking_every_stream_at_every_step_would() {
+        let mut s = Schedule::default();
+        let mut every = EveryStream {
+            interval_s: s.interval_s.clone(),
+            next_due_s: s.next_due_s.clone(),
+        };
+        // Rates changed now and then, streams turned off and on, and some steps skipped.
+        let mut rng = 0x2545_f491_4f6c_dd1d_u64;
+        let mut next = move || {
+            rng ^= rng << 13;
+            rng ^= rng >> 7;
+            rng ^= rng << 17;
+            rng
+        };
+        let (mut got, mut want) = (Vec::new(), Vec::new());
+        let mut sent = 0;
+        let mut k = 0u64;
+        while k < 200_000 {
+            let now = k as f64 * 1e-3;
+            if next() % 500 == 0 {
+                let i = (next() % STREAMS.len() as u64) as usize;
+                let iv = match next() % 4 {
+                    0 => None,
+                    r => Some(1e-3 * (next() % 2000 + 1) as f64 / r as f64),
+                };
+                s.set_interval(i, iv, now);
+                every.interval_s[i] = iv;
+                every.next_due_s[i] = now;
+            }
+            s.due(now, |id| got.push(id));
+            every.due(now, &mut want);
+            assert_eq!(got, want, "at {now} s");
+            sent += got.len();
+            got.clear();
+            want.clear();
+            k += 1 + next() % 3;
+        }
+        assert!(sent > 10_000, "{sent}");
     }
 
     #[test]
