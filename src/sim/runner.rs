@@ -260,10 +260,14 @@ impl Runner {
             }
         }
         let send_telemetry = self.steps.is_multiple_of(self.tel_every);
+        // The buffers are copied out and kept, so that they stop growing after the first
+        // few steps instead of being allocated again at every flush.
         for (t, link) in self.transports.iter().enumerate() {
-            link.send(std::mem::take(&mut self.rel[t]), true);
+            link.send(&self.rel[t], true);
+            self.rel[t].clear();
             if send_telemetry {
-                link.send(std::mem::take(&mut self.tel[t]), false);
+                link.send(&self.tel[t], false);
+                self.tel[t].clear();
             }
         }
     }

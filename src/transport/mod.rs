@@ -63,7 +63,7 @@ pub struct LinkSender {
 
 impl LinkSender {
     /// Sends a batch of frames; telemetry is dropped when the link is congested.
-    pub fn send(&self, bytes: Vec<u8>, reliable: bool) {
+    pub fn send(&self, bytes: &[u8], reliable: bool) {
         if bytes.is_empty() {
             return;
         }
