@@ -26,6 +26,11 @@ const MAX_PEERS: usize = 32;
 const TCP_WRITE_TIMEOUT: Duration = Duration::from_secs(2);
 /// Telemetry batches queued per link before new ones are dropped.
 const TELEMETRY_QUEUE: usize = 64;
+/// Receive buffer asked for each UDP socket, bytes. The system's default (about 208 KB on
+/// Linux) overflows under a client's burst, a few hundred datagrams sent at once, and the
+/// kernel then drops whatever comes next, replies' requests included; the system caps the
+/// request at its maximum (`net.core.rmem_max`).
+const UDP_RECV_BUFFER: usize = 4 << 20;
 
 /// A frame that arrived on a link.
 #[derive(Debug)]
@@ -158,11 +163,20 @@ pub async fn spawn_udp(
     link: usize,
     sink: InboundSink,
 ) -> std::io::Result<(SocketAddr, LinkSender)> {
-    let sock = UdpSocket::bind(bind).await?;
+    let sock = bind_udp(bind).await?;
     let local = sock.local_addr()?;
     let (sender, out) = channels(&sink.stats);
     tokio::spawn(udp_task(sock, role, link, sink, out));
     Ok((local, sender))
+}
+
+/// A UDP socket bound at `bind`, with room for a burst ([`UDP_RECV_BUFFER`]).
+async fn bind_udp(bind: SocketAddr) -> std::io::Result<UdpSocket> {
+    let sock = UdpSocket::bind(bind).await?;
+    if let Err(e) = socket2::SockRef::from(&sock).set_recv_buffer_size(UDP_RECV_BUFFER) {
+        tracing::warn!("udp {bind}: receive buffer left at the system's default: {e}");
+    }
+    Ok(sock)
 }
 
 async fn udp_task(
@@ -338,6 +352,32 @@ async fn tcp_conn(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn udp_sockets_get_a_receive_buffer_for_bursts() {
+        let rt = tokio::runtime::Builder::new_current_thread()
+            .enable_all()
+            .build()
+            .unwrap_or_else(|e| panic!("{e}"));
+        let sock = rt
+            .block_on(bind_udp(
+                "127.0.0.1:0".parse().unwrap_or_else(|e| panic!("{e}")),
+            ))
+            .unwrap_or_else(|e| panic!("{e}"));
+        let got = socket2::SockRef::from(&sock)
+            .recv_buffer_size()
+            .unwrap_or_else(|e| panic!("{e}"));
+        // The system grants up to its maximum (Linux reports twice what it grants).
+        let max = std::fs::read_to_string("/proc/sys/net/core/rmem_max")
+            .ok()
+            .and_then(|s| s.trim().parse::<usize>().ok())
+            .unwrap_or(UDP_RECV_BUFFER);
+        let granted = UDP_RECV_BUFFER.min(max);
+        assert!(
+            got >= granted,
+            "{got} bytes, {granted} asked for and allowed"
+        );
+    }
 
     #[test]
     fn datagrams_never_cut_a_frame() {
