@@ -7,13 +7,8 @@
 //! would go on the wire). The wall clock is read here to time the runs.
 
 use crate::control::{PlateMode, PlateSetpoint, Setpoint};
-use crate::mavlink::codec::{Frame, encode};
-use crate::mavlink::dialect::mavlink_core::{MavHeader, MavlinkVersion};
-use crate::mavlink::dialect::{
-    COMMAND_LONG_DATA, HEARTBEAT_DATA, MavAutopilot, MavCmd, MavMessage, MavModeFlag, MavState,
-    MavType,
-};
-use crate::mavlink::{Node, NodeConfig, Outgoing};
+use crate::mavlink::codec::encode;
+use crate::mavlink::{Node, NodeConfig, Outgoing, ground};
 use crate::params::ParamSet;
 use crate::scenario;
 use crate::sim::FlightLoop;
@@ -108,36 +103,6 @@ fn flight_loop(model: i32, seconds: f64) -> String {
     rtf_line(&format!("plant + controller, {name}"), steps, seconds, wall)
 }
 
-/// A ground station's heartbeat, or a COMMAND_LONG to vehicle 1, as a frame from 255/190.
-fn gcs_frame(msg: MavMessage) -> Frame {
-    Frame::Message {
-        header: MavHeader {
-            system_id: 255,
-            component_id: 190,
-            sequence: 0,
-        },
-        version: MavlinkVersion::V2,
-        msg,
-    }
-}
-
-fn command_long(command: MavCmd, p: [f32; 7]) -> MavMessage {
-    let [param1, param2, param3, param4, param5, param6, param7] = p;
-    MavMessage::COMMAND_LONG(COMMAND_LONG_DATA {
-        param1,
-        param2,
-        param3,
-        param4,
-        param5,
-        param6,
-        param7,
-        command,
-        target_system: 1,
-        target_component: 1,
-        confirmation: 0,
-    })
-}
-
 /// Sends what `node` queued through the encoder, as a link would; returns the frame count.
 fn encode_outbox(node: &mut Node, bytes: &mut Vec<u8>) -> u64 {
     let header = node.header();
@@ -170,56 +135,27 @@ fn vehicle(seconds: f64) -> Result<String, BenchError> {
     let steps = (seconds / dt).round() as u64;
     let per_second = (1.0 / dt).round() as u64;
     let per_leg = 5 * per_second;
-    let heartbeat = MavMessage::HEARTBEAT(HEARTBEAT_DATA {
-        custom_mode: 0,
-        mavtype: MavType::MAV_TYPE_GCS,
-        autopilot: MavAutopilot::MAV_AUTOPILOT_INVALID,
-        base_mode: MavModeFlag::empty(),
-        system_status: MavState::MAV_STATE_ACTIVE,
-        mavlink_version: 3,
-    });
-    let nan = f32::NAN;
     let mut bytes = Vec::with_capacity(1 << 20);
     let mut frames = 0u64;
     let started = Instant::now();
     for k in 0..steps {
         if k % per_second == 0 {
-            node.handle(link, gcs_frame(heartbeat.clone()));
+            node.handle(link, ground::frame(ground::heartbeat()));
         }
         if k == 0 {
             // AUTO.LOITER (PX4 main mode 4, sub mode 3), arm, take off to MIS_TAKEOFF_ALT.
-            let set_mode = [1.0, 4.0, 3.0, 0.0, 0.0, 0.0, 0.0];
-            node.handle(
-                link,
-                gcs_frame(command_long(MavCmd::MAV_CMD_DO_SET_MODE, set_mode)),
-            );
-            let arm = [1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0];
-            node.handle(
-                link,
-                gcs_frame(command_long(MavCmd::MAV_CMD_COMPONENT_ARM_DISARM, arm)),
-            );
-            let takeoff = [nan; 7];
-            node.handle(
-                link,
-                gcs_frame(command_long(MavCmd::MAV_CMD_NAV_TAKEOFF, takeoff)),
-            );
+            for msg in [ground::set_mode(4, 3), ground::arm(true), ground::takeoff()] {
+                node.handle(link, ground::frame(msg));
+            }
         } else if k % per_leg == 0 {
             let a = (k / per_leg) as f64;
-            let ap = node.autopilot();
-            let to = ap
-                .local_frame()
-                .to_geo(&Vector3::new(10.0 * a.sin(), 10.0 * a.cos(), -10.0));
-            let reposition = [
-                nan,
-                nan,
-                nan,
-                nan,
-                to.lat_deg as f32,
-                to.lon_deg as f32,
-                to.alt_amsl_m as f32,
-            ];
-            let cmd = command_long(MavCmd::MAV_CMD_DO_REPOSITION, reposition);
-            node.handle(link, gcs_frame(cmd));
+            let to = node.autopilot().local_frame().to_geo(&Vector3::new(
+                10.0 * a.sin(),
+                10.0 * a.cos(),
+                -10.0,
+            ));
+            let msg = ground::reposition(to.lat_deg, to.lon_deg, to.alt_amsl_m);
+            node.handle(link, ground::frame(msg));
         }
         node.step();
         frames += encode_outbox(&mut node, &mut bytes);

@@ -11,8 +11,9 @@ use ::svquad::mavlink::dialect::*;
 use ::svquad::params::DEFS;
 use ::svquad::vehicle::geo::DEFAULT_HOME;
 
-/// The ground station's system and component id.
-pub const GCS: (u8, u8) = (255, 190);
+pub use ::svquad::mavlink::ground::{
+    GCS, arm, command_long, heartbeat as gcs_heartbeat, set_mode, takeoff,
+};
 /// A second client (e.g. MAVSDK next to a ground station).
 pub const API: (u8, u8) = (245, 190);
 /// The mission plan type.
@@ -48,35 +49,6 @@ fn header(from: (u8, u8), sequence: u8) -> MavHeader {
     }
 }
 
-/// A ground station's HEARTBEAT.
-pub fn gcs_heartbeat() -> MavMessage {
-    MavMessage::HEARTBEAT(HEARTBEAT_DATA {
-        custom_mode: 0,
-        mavtype: MavType::MAV_TYPE_GCS,
-        autopilot: MavAutopilot::MAV_AUTOPILOT_INVALID,
-        base_mode: MavModeFlag::empty(),
-        system_status: MavState::MAV_STATE_ACTIVE,
-        mavlink_version: 3,
-    })
-}
-
-/// COMMAND_LONG `command` with `p` as param1…param7, to the vehicle.
-pub fn command_long(command: MavCmd, p: [f32; 7]) -> MavMessage {
-    MavMessage::COMMAND_LONG(COMMAND_LONG_DATA {
-        param1: p[0],
-        param2: p[1],
-        param3: p[2],
-        param4: p[3],
-        param5: p[4],
-        param6: p[5],
-        param7: p[6],
-        command,
-        target_system: 1,
-        target_component: 1,
-        confirmation: 0,
-    })
-}
-
 /// COMMAND_INT `command` in `frame` with param1…param4 `p` and position `x`, `y`, `z`.
 pub fn command_int(
     command: MavCmd,
@@ -101,32 +73,6 @@ pub fn command_int(
         current: 0,
         autocontinue: 0,
     })
-}
-
-/// Arm (`true`) or disarm.
-pub fn arm(on: bool) -> MavMessage {
-    let p1 = if on { 1.0 } else { 0.0 };
-    command_long(
-        MavCmd::MAV_CMD_COMPONENT_ARM_DISARM,
-        [p1, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
-    )
-}
-
-/// Take off to MIS_TAKEOFF_ALT (no altitude given).
-pub fn takeoff() -> MavMessage {
-    let nan = f32::NAN;
-    command_long(
-        MavCmd::MAV_CMD_NAV_TAKEOFF,
-        [0.0, 0.0, 0.0, nan, nan, nan, nan],
-    )
-}
-
-/// MAV_CMD_DO_SET_MODE to PX4 main mode `main`, sub mode `sub`.
-pub fn set_mode(main: u8, sub: u8) -> MavMessage {
-    command_long(
-        MavCmd::MAV_CMD_DO_SET_MODE,
-        [1.0, f32::from(main), f32::from(sub), 0.0, 0.0, 0.0, 0.0],
-    )
 }
 
 /// MAV_CMD_MISSION_START from the current item.

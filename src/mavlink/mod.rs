@@ -13,6 +13,7 @@ pub mod codec;
 mod command;
 pub mod dialect;
 mod ftp;
+pub mod ground;
 mod mission;
 pub mod mode;
 mod offboard;

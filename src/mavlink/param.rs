@@ -270,11 +270,9 @@ pub fn storage_command(ctx: &mut Context<'_>, action: f32) -> (MavResult, Vec<Ma
 
 #[cfg(test)]
 mod tests {
-    use super::super::codec::Frame;
     use super::super::{Node, Outgoing};
     use super::*;
     use crate::params::MemoryStore;
-    use mavlink_core::{MavHeader, MavlinkVersion};
 
     fn node_with(store: Option<MemoryStore>, base: ParamSet) -> Node {
         let mut n = super::super::test_node(base.clone(), 1);
@@ -285,18 +283,7 @@ mod tests {
     }
 
     fn send(n: &mut Node, msg: MavMessage) -> Vec<MavMessage> {
-        n.handle(
-            0,
-            Frame::Message {
-                header: MavHeader {
-                    system_id: 255,
-                    component_id: 190,
-                    sequence: 0,
-                },
-                version: MavlinkVersion::V2,
-                msg,
-            },
-        );
+        n.handle(0, crate::mavlink::ground::frame(msg));
         n.drain()
             .filter_map(|q| match q.item {
                 Outgoing::Msg(m) => Some(m),

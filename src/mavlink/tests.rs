@@ -16,14 +16,7 @@ fn gcs() -> MavHeader {
 }
 
 fn send(n: &mut Node, msg: MavMessage) {
-    n.handle(
-        0,
-        Frame::Message {
-            header: gcs(),
-            version: dialect::mavlink_core::MavlinkVersion::V2,
-            msg,
-        },
-    );
+    n.handle(0, ground::frame(msg));
 }
 
 fn command(cmd: MavCmd, p: [f32; 7], target: (u8, u8)) -> MavMessage {
