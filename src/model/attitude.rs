@@ -70,14 +70,3 @@ impl EulerAngles {
         }
     }
 }
-
-/// The yaw alone of the unit quaternion `q`, as [`EulerAngles::of`] gives it.
-#[inline]
-pub(crate) fn yaw(q: &Quaternion<f64>) -> f64 {
-    let (w, i, j, k) = (q.w, q.i, q.j, q.k);
-    if (2.0 * (i * k - w * j)).abs() < 1.0 {
-        trig::atan2(2.0 * (i * j + w * k), 1.0 - 2.0 * (j * j + k * k))
-    } else {
-        0.0
-    }
-}

@@ -361,7 +361,7 @@ impl Plant {
             self.on_ground = false;
             return;
         }
-        let yaw = attitude::yaw(&self.x.quat_raw());
+        let yaw = EulerAngles::of(&self.x.quat_raw()).rad.z;
         let mut pos = if self.on_ground {
             pos_before
         } else {
