@@ -21,6 +21,10 @@ pub fn csv_header() -> String {
 
 /// Appends `v` with [`DECIMALS`] places: the same bits always give the same text, and a
 /// value that rounds to zero is written `0.000000`, never `-0.000000`.
+///
+/// The text is that of `(v · 10⁶).round()` as an integer with the point put back: written
+/// from the right two digits at a time into a stack buffer, and copied out once, since a
+/// trace writes some thirty of these a row.
 pub fn push_fixed(out: &mut Vec<u8>, v: f64) {
     const SCALE: f64 = 1e6;
     if !v.is_finite() || v.abs() >= 9.0e12 {
@@ -30,32 +34,64 @@ pub fn push_fixed(out: &mut Vec<u8>, v: f64) {
         out.extend_from_slice(s.as_bytes());
         return;
     }
-    let scaled = (v * SCALE).round() as i64;
+    let scaled = round_half_away(v * SCALE);
+    let mut u = scaled.unsigned_abs();
+    // Sign, up to 13 integer digits, the point and 6 decimals.
+    let mut buf = [0u8; 24];
+    let mut at = buf.len();
+    for _ in 0..DECIMALS / 2 {
+        put_pair(&mut buf, &mut at, u % 100);
+        u /= 100;
+    }
+    at -= 1;
+    buf[at] = b'.';
+    // The integer part, which has at least one digit.
+    while u >= 100 {
+        put_pair(&mut buf, &mut at, u % 100);
+        u /= 100;
+    }
+    if u >= 10 {
+        put_pair(&mut buf, &mut at, u);
+    } else {
+        at -= 1;
+        buf[at] = b'0' + u as u8;
+    }
     if scaled < 0 {
-        out.push(b'-');
+        at -= 1;
+        buf[at] = b'-';
     }
-    let u = scaled.unsigned_abs();
-    let (int, frac) = (u / 1_000_000, u % 1_000_000);
-    let mut digits = [0u8; 20];
-    let mut n = 0;
-    let mut x = int;
-    loop {
-        digits[n] = b'0' + (x % 10) as u8;
-        n += 1;
-        x /= 10;
-        if x == 0 {
-            break;
-        }
+    out.extend_from_slice(&buf[at..]);
+}
+
+/// Writes the two digits of `pair` (< 100) just before `at`, and moves `at` there.
+#[inline]
+fn put_pair(buf: &mut [u8], at: &mut usize, pair: u64) {
+    *at -= 2;
+    let k = 2 * pair as usize;
+    buf[*at..*at + 2].copy_from_slice(&DIGIT_PAIRS[k..k + 2]);
+}
+
+/// "00" to "99", for writing two digits at a time.
+const DIGIT_PAIRS: &[u8; 200] = b"\
+    0001020304050607080910111213141516171819\
+    2021222324252627282930313233343536373839\
+    4041424344454647484950515253545556575859\
+    6061626364656667686970717273747576777879\
+    8081828384858687888990919293949596979899";
+
+/// `x.round() as i64` for |x| < 2⁶³, without the call to the C library's `round` that
+/// `f64::round` is on a baseline x86-64: truncation and its remainder are both exact.
+#[inline]
+fn round_half_away(x: f64) -> i64 {
+    let t = x as i64;
+    let rest = x - t as f64;
+    if rest >= 0.5 {
+        t + 1
+    } else if rest <= -0.5 {
+        t - 1
+    } else {
+        t
     }
-    out.extend(digits[..n].iter().rev());
-    out.push(b'.');
-    let mut f = [b'0'; DECIMALS];
-    let mut x = frac;
-    for d in f.iter_mut().rev() {
-        *d = b'0' + (x % 10) as u8;
-        x /= 10;
-    }
-    out.extend_from_slice(&f);
 }
 
 /// Appends one CSV line for `row` to `out`.
@@ -422,6 +458,60 @@ mod tests {
         assert_eq!(fixed(123456.000001), "123456.000001");
         assert_eq!(fixed(1e15), "1000000000000000.000000");
         assert_eq!(fixed(f64::NAN), "NaN");
+    }
+
+    /// What the fixed format means, written the slow way: the value times 10⁶, rounded half
+    /// away from zero by the standard library, printed as an integer with the point put back.
+    fn by_the_standard_library(v: f64) -> String {
+        let scaled = (v * 1e6).round() as i64;
+        let sign = if scaled < 0 { "-" } else { "" };
+        let u = scaled.unsigned_abs();
+        format!("{sign}{}.{:06}", u / 1_000_000, u % 1_000_000)
+    }
+
+    #[test]
+    fn fixed_format_is_the_rounded_scaled_integer_for_every_kind_of_value() {
+        use rand::{RngExt, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
+        let mut values = vec![0.5e-6, -0.5e-6, 1.5e-6, -2.5e-6, 0.999_999_5, 9.999_999_5];
+        for digits in 0..=12 {
+            let p = 10f64.powi(digits);
+            values.extend([p, -p, p - 1e-6, p * 0.999_999_9, 8.999_999e12]);
+        }
+        for _ in 0..200_000 {
+            // Magnitudes from 1e-9 to 9e12, and exact halves of the last place.
+            let magnitude = 10f64.powf(rng.random_range(-9.0..12.95));
+            let v = magnitude * if rng.random_bool(0.5) { 1.0 } else { -1.0 };
+            values.push(v);
+            let half = (rng.random_range(-9e12..9e12f64) * 1e-6).trunc() + 0.5;
+            values.push(half * 1e-6);
+            values.push(f64::from(rng.random_range(-100_000..100_000)) * 1e-6);
+        }
+        for v in values {
+            assert_eq!(fixed(v), by_the_standard_library(v), "{v:e}");
+        }
+    }
+
+    #[test]
+    fn rounding_halves_away_from_zero_matches_the_standard_library() {
+        for x in [
+            0.5,
+            -0.5,
+            1.5,
+            -1.5,
+            2.5,
+            0.499_999_999_999_999_94,
+            4_503_599_627_370_495.5,
+        ] {
+            assert_eq!(round_half_away(x), x.round() as i64, "{x}");
+        }
+        for k in -2000..2000 {
+            let x = f64::from(k) * 0.25;
+            assert_eq!(round_half_away(x), x.round() as i64, "{x}");
+        }
+        let big = 9.0e18;
+        assert_eq!(round_half_away(big), big as i64);
+        assert_eq!(round_half_away(-big), -big as i64);
     }
 
     #[test]
