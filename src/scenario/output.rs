@@ -5,6 +5,8 @@
 //! Knows nothing of the simulation beyond [`Row`].
 
 use super::runner::{COLUMNS, Row};
+use plotters::coord::ranged1d::ValueFormatter;
+use plotters::coord::types::RangedCoordf64;
 use plotters::prelude::*;
 use std::fmt::Write as _;
 use std::io::{self, Write};
@@ -365,6 +367,30 @@ fn flush(cur: &mut Option<Extreme>, pts: &mut Vec<(f64, f64)>) {
     }
 }
 
+/// `points` with each run of points within `tol` (in y) of the run's first point reduced
+/// to the run's first and last points. The line through what is left passes within 2·`tol`
+/// of every point dropped, and it is drawn with a fraction of the points wherever a
+/// quantity holds still: a setpoint, a plate at rest, a hover.
+fn without_flat_runs(points: &[(f64, f64)], tol: f64) -> Vec<(f64, f64)> {
+    let mut kept = Vec::with_capacity(points.len());
+    let mut i = 0;
+    while let Some(&first) = points.get(i) {
+        let mut last = i;
+        while points
+            .get(last + 1)
+            .is_some_and(|p| (p.1 - first.1).abs() <= tol)
+        {
+            last += 1;
+        }
+        kept.push(first);
+        if last > i {
+            kept.push(points[last]);
+        }
+        i = last + 1;
+    }
+    kept
+}
+
 /// Renders the stacked panels (position, attitude, plates, thrusts against time) as SVG.
 /// Text is emitted as SVG `<text>` elements that the viewer's fonts draw, so no font is
 /// needed here.
@@ -392,6 +418,9 @@ pub fn render_svg(mut data: PlotData, title: &str) -> Result<String, String> {
                 });
             let (lo, hi) = if lo.is_finite() { (lo, hi) } else { (0.0, 1.0) };
             let pad = ((hi - lo) * 0.05).max(1e-3);
+            // Points this close to a run's first value in y lie within a fortieth of a pixel
+            // of the line that joins the run's ends: the panels are some 250 pixels high.
+            let flat = (hi - lo + 2.0 * pad) * 1e-4;
             let mut chart = ChartBuilder::on(area)
                 .caption(panel.title, ("sans-serif", 18))
                 .margin(8)
@@ -400,10 +429,17 @@ pub fn render_svg(mut data: PlotData, title: &str) -> Result<String, String> {
                 .y_label_area_size(70)
                 .build_cartesian_2d(0.0..t_end, (lo - pad)..(hi + pad))
                 .map_err(|e| e.to_string())?;
+            // The tick at zero can come out of the key-point arithmetic as −1e−17, which the
+            // default formatter writes "-0.0".
+            let y_label = |v: &f64| {
+                let v = if v.abs() < flat { 0.0 } else { *v };
+                <RangedCoordf64 as ValueFormatter<f64>>::format(&v)
+            };
             chart
                 .configure_mesh()
                 .x_desc("time (s)")
                 .y_desc(panel.y_label)
+                .y_label_formatter(&y_label)
                 .light_line_style(WHITE.mix(0.0))
                 .draw()
                 .map_err(|e| e.to_string())?;
@@ -416,7 +452,7 @@ pub fn render_svg(mut data: PlotData, title: &str) -> Result<String, String> {
                     .label(s.label)
                     .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], style));
                 for piece in p.split(|q| !q.1.is_finite()).filter(|q| !q.is_empty()) {
-                    let piece = piece.iter().copied();
+                    let piece = without_flat_runs(piece, flat).into_iter();
                     if s.dashed {
                         chart.draw_series(DashedLineSeries::new(piece, 8, 5, style))
                     } else {
@@ -515,6 +551,58 @@ mod tests {
     }
 
     #[test]
+    fn flat_runs_keep_their_ends_and_the_line_stays_within_twice_the_tolerance() {
+        use rand::{RngExt, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+        let tol = 1e-3;
+        // A random walk that holds still, creeps within the tolerance and jumps.
+        let mut y = 0.0;
+        let points: Vec<(f64, f64)> = (0..20_000)
+            .map(|i| {
+                y += match rng.random_range(0..3) {
+                    0 => 0.0,
+                    1 => rng.random_range(-0.3..0.3) * tol,
+                    _ => rng.random_range(-1.0..1.0),
+                };
+                (f64::from(i) * 0.01, y)
+            })
+            .collect();
+        let kept = without_flat_runs(&points, tol);
+        assert!(
+            kept.len() < points.len() * 9 / 10,
+            "{} of {}",
+            kept.len(),
+            points.len()
+        );
+        assert_eq!(kept.first(), points.first());
+        assert_eq!(kept.last(), points.last());
+        // What is kept is a subsequence, and every point left out lies near the segment
+        // between the kept points on either side of it.
+        let mut k = 0;
+        for (i, p) in points.iter().enumerate() {
+            if kept[k] == *p {
+                k += 1;
+                continue;
+            }
+            let (a, b) = (kept[k - 1], kept[k]);
+            let on_line = a.1 + (b.1 - a.1) * (p.0 - a.0) / (b.0 - a.0);
+            assert!(
+                (p.1 - on_line).abs() <= 2.0 * tol,
+                "point {i} is off the line"
+            );
+        }
+        assert_eq!(k, kept.len());
+        // A quantity that holds still is its two ends; one that never does is all of itself.
+        let still: Vec<_> = (0..100).map(|i| (f64::from(i), 4.5)).collect();
+        assert_eq!(
+            without_flat_runs(&still, 0.0),
+            vec![(0.0, 4.5), (99.0, 4.5)]
+        );
+        let moving: Vec<_> = (0..100).map(|i| (f64::from(i), f64::from(i))).collect();
+        assert_eq!(without_flat_runs(&moving, 0.5), moving);
+    }
+
+    #[test]
     fn the_plot_keeps_a_bounded_number_of_points_and_has_labels() {
         let mut d = PlotData::new(100_000);
         for i in 0..100_000u32 {
@@ -522,11 +610,17 @@ mod tests {
             d.push(&Row {
                 t_s: t,
                 roll_rad: (t * 7.0).sin(),
+                // A swing of ±0.13 m, whose zero tick the key points put at −1e−17.
+                plates_m: [0.1325 * (t * 0.7).sin(), 0.0],
                 ..Row::default()
             });
         }
         let svg = render_svg(d, "test").unwrap();
         assert!(svg.contains("time (s)") && svg.contains("Attitude") && svg.contains("roll"));
+        assert!(
+            svg.lines().all(|l| l.trim() != "-0.0"),
+            "a tick labelled -0.0"
+        );
         assert!(svg.len() < 2_000_000, "{} bytes", svg.len());
     }
 }
