@@ -59,6 +59,58 @@ fn the_same_scenario_twice_gives_byte_identical_outputs() {
     }
 }
 
+/// Runs `text` as a scenario file and returns its trace as (header, rows of text fields).
+fn trace_text(text: &str) -> (Vec<String>, Vec<Vec<String>>) {
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join("s.toml");
+    fs::write(&file, text).unwrap();
+    let summary = scenario::run_file(&file, &dir.path().join("out"), None, false).unwrap();
+    let csv = fs::read_to_string(summary.trace_csv).unwrap();
+    let mut lines = csv.lines();
+    let header = lines.next().unwrap().split(',').map(String::from).collect();
+    let rows = lines
+        .map(|l| l.split(',').map(String::from).collect())
+        .collect();
+    (header, rows)
+}
+
+#[test]
+fn output_decimals_sets_the_places_of_every_real_and_the_plate_velocities_are_traced() {
+    let body = "duration_s = 2\noutput_rate_hz = 1000\n[start]\naltitude_m = 10\n\
+                [[event]]\nt_s = 0.5\nplates = { ep1_m = 0.1, ep2_m = -0.05 }\n";
+    let (header, six) = trace_text(body);
+    let (header9, nine) = trace_text(&format!("output_decimals = 9\n{body}"));
+    assert_eq!(header, header9);
+    assert_eq!(six.len(), nine.len());
+    let col = |name: &str| header.iter().position(|h| h == name).unwrap();
+    let real = |f: &str| f.parse::<f64>().unwrap();
+    for (a, b) in six.iter().zip(&nine) {
+        for (i, (x, y)) in a.iter().zip(b).enumerate().take(header.len() - 1) {
+            let places = |f: &str| f.split_once('.').map_or(0, |(_, d)| d.len());
+            assert_eq!((places(x), places(y)), (6, 9), "column {}", header[i]);
+            // The same run, written with more places: the six-place text is the nine-place
+            // value rounded.
+            assert!((real(x) - real(y)).abs() <= 0.5e-6 + 1e-12, "{x} vs {y}");
+        }
+    }
+    // Each plate's velocity column is the rate of its position column.
+    for (plate, vel) in [("ep1_m", "ep1_vel_mps"), ("ep2_m", "ep2_vel_mps")] {
+        let (p, v) = (col(plate), col(vel));
+        let mut moved = 0.0f64;
+        for w in nine.windows(2) {
+            let dp = real(&w[1][p]) - real(&w[0][p]);
+            let trapezoid = 0.5e-3 * (real(&w[0][v]) + real(&w[1][v]));
+            assert!(
+                (dp - trapezoid).abs() < 1e-6,
+                "{plate} at {}: {dp} vs {trapezoid}",
+                w[1][0]
+            );
+            moved = moved.max(real(&w[1][p]).abs());
+        }
+        assert!(moved > 0.04, "{plate} never moved");
+    }
+}
+
 #[test]
 fn the_trace_has_the_documented_columns_and_the_plot_has_labelled_panels() {
     let out = tempfile::tempdir().unwrap();
@@ -166,6 +218,17 @@ fn a_bad_value_is_reported_at_its_line() {
         2,
         &["rigid", "multibody"],
     );
+    assert_line(
+        "duration_s = 2\noutput_decimals = 13\n",
+        2,
+        &["output_decimals", "0 to 12", "13"],
+    );
+    assert_line(
+        "duration_s = 2\noutput_decimals = -1\n",
+        2,
+        &["output_decimals"],
+    );
+    assert_line("duration_s = 2\noutput_decimals = 9.5\n", 2, &["integer"]);
     assert_line(
         &format!("{HEAD}\n[[event]]\nt_s = 1\nyaw_rad = \"north\"\n"),
         9,

@@ -15,6 +15,8 @@ use toml::Spanned;
 
 /// Rows per second written when the file does not say.
 pub const DEFAULT_OUTPUT_RATE_HZ: f64 = 50.0;
+/// Decimal places of the trace's reals when the file does not say.
+pub const DEFAULT_OUTPUT_DECIMALS: u32 = super::output::DECIMALS;
 
 /// A validated scenario: where the vehicle starts, what it is told and when.
 #[derive(Clone, Debug, PartialEq)]
@@ -25,6 +27,8 @@ pub struct Scenario {
     pub duration_s: f64,
     /// Trace rows per second, Hz.
     pub output_rate_hz: f64,
+    /// Decimal places of the trace's reals (0 to [`super::output::MAX_DECIMALS`]).
+    pub output_decimals: u32,
     /// Plant variant, overriding `SIM_MODEL` when given.
     pub model: Option<Variant>,
     /// Parameter overrides from the `[params]` table, applied in name order.
@@ -141,6 +145,7 @@ pub enum Action {
 struct RawScenario {
     duration_s: Spanned<f64>,
     output_rate_hz: Option<Spanned<f64>>,
+    output_decimals: Option<Spanned<i64>>,
     model: Option<Spanned<Variant>>,
     #[serde(default)]
     params: BTreeMap<Spanned<String>, Spanned<toml::Value>>,
@@ -361,6 +366,23 @@ impl Scenario {
             }
         };
 
+        let max = super::output::MAX_DECIMALS;
+        let output_decimals = match &raw.output_decimals {
+            None => DEFAULT_OUTPUT_DECIMALS,
+            Some(v) => match u32::try_from(*v.get_ref()) {
+                Ok(d) if d <= max => d,
+                _ => {
+                    return Err(src.error(
+                        v.span(),
+                        format!(
+                            "output_decimals must be a whole number from 0 to {max}, got {}",
+                            v.get_ref()
+                        ),
+                    ));
+                }
+            },
+        };
+
         let mut params = Vec::with_capacity(raw.params.len());
         for (key, value) in &raw.params {
             params.push(param_override(&src, key, value)?);
@@ -428,6 +450,7 @@ impl Scenario {
             origin: origin.to_string(),
             duration_s,
             output_rate_hz,
+            output_decimals,
             model,
             params,
             start,

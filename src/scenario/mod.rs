@@ -240,8 +240,11 @@ fn write_outputs(
         move |source| ScenarioError::Write { path, source }
     };
     let file = fs::File::create(tmp_trace).map_err(write_err(tmp_trace))?;
-    let mut csv =
-        CsvSink::new(BufWriter::with_capacity(1 << 16, file)).map_err(write_err(tmp_trace))?;
+    let mut csv = CsvSink::new(
+        BufWriter::with_capacity(1 << 16, file),
+        scenario.output_decimals,
+    )
+    .map_err(write_err(tmp_trace))?;
     let mut plot = PlotData::new(plan.rows);
     let mut bar = Progress::new(progress, plan.steps);
     simulate(

@@ -11,8 +11,12 @@ use plotters::prelude::*;
 use std::fmt::Write as _;
 use std::io::{self, Write};
 
-/// Decimal places of every real column.
-pub const DECIMALS: usize = 6;
+/// Decimal places of every real column unless the scenario says otherwise
+/// (`output_decimals`).
+pub const DECIMALS: u32 = 6;
+/// The most decimal places a trace can be written with: f64 carries about 16 significant
+/// digits, and 10¹² · |v| must stay within an i64 for the values a trace holds.
+pub const MAX_DECIMALS: u32 = 12;
 
 /// The CSV header line, newline included.
 pub fn csv_header() -> String {
@@ -21,32 +25,43 @@ pub fn csv_header() -> String {
     s
 }
 
-/// Appends `v` with [`DECIMALS`] places: the same bits always give the same text, and a
-/// value that rounds to zero is written `0.000000`, never `-0.000000`.
+/// Appends `v` with `decimals` places (at most [`MAX_DECIMALS`]; none and no point for 0):
+/// the same bits always give the same text, and a value that rounds to zero is written
+/// `0.000000`, never `-0.000000`.
 ///
-/// The text is that of `(v · 10⁶).round()` as an integer with the point put back: written
-/// from the right two digits at a time into a stack buffer, and copied out once, since a
-/// trace writes some thirty of these a row.
-pub fn push_fixed(out: &mut Vec<u8>, v: f64) {
-    const SCALE: f64 = 1e6;
-    if !v.is_finite() || v.abs() >= 9.0e12 {
-        // Out of the fast path's range: the standard formatter is as deterministic.
+/// The text is that of `(v · 10^decimals).round()` as an integer with the point put back:
+/// written from the right two digits at a time into a stack buffer, and copied out once,
+/// since a trace writes some thirty of these a row.
+pub fn push_fixed(out: &mut Vec<u8>, v: f64, decimals: u32) {
+    debug_assert!(decimals <= MAX_DECIMALS);
+    let decimals = decimals.min(MAX_DECIMALS);
+    let x = v * POWERS_OF_TEN[decimals as usize];
+    if !x.is_finite() || x.abs() >= 9.0e18 {
+        // Out of the fast path's range (or not finite): the standard formatter is as
+        // deterministic.
         let mut s = String::new();
-        let _ = write!(s, "{v:.DECIMALS$}");
+        let _ = write!(s, "{v:.0$}", decimals as usize);
         out.extend_from_slice(s.as_bytes());
         return;
     }
-    let scaled = round_half_away(v * SCALE);
+    let scaled = round_half_away(x);
     let mut u = scaled.unsigned_abs();
-    // Sign, up to 13 integer digits, the point and 6 decimals.
+    // Sign, up to 19 digits and the point.
     let mut buf = [0u8; 24];
     let mut at = buf.len();
-    for _ in 0..DECIMALS / 2 {
+    for _ in 0..decimals / 2 {
         put_pair(&mut buf, &mut at, u % 100);
         u /= 100;
     }
-    at -= 1;
-    buf[at] = b'.';
+    if decimals % 2 == 1 {
+        at -= 1;
+        buf[at] = b'0' + (u % 10) as u8;
+        u /= 10;
+    }
+    if decimals > 0 {
+        at -= 1;
+        buf[at] = b'.';
+    }
     // The integer part, which has at least one digit.
     while u >= 100 {
         put_pair(&mut buf, &mut at, u % 100);
@@ -73,6 +88,11 @@ fn put_pair(buf: &mut [u8], at: &mut usize, pair: u64) {
     buf[*at..*at + 2].copy_from_slice(&DIGIT_PAIRS[k..k + 2]);
 }
 
+/// 10^k for k = 0..=[`MAX_DECIMALS`], each exact.
+const POWERS_OF_TEN: [f64; MAX_DECIMALS as usize + 1] = [
+    1e0, 1e1, 1e2, 1e3, 1e4, 1e5, 1e6, 1e7, 1e8, 1e9, 1e10, 1e11, 1e12,
+];
+
 /// "00" to "99", for writing two digits at a time.
 const DIGIT_PAIRS: &[u8; 200] = b"\
     0001020304050607080910111213141516171819\
@@ -96,13 +116,13 @@ fn round_half_away(x: f64) -> i64 {
     }
 }
 
-/// Appends one CSV line for `row` to `out`.
-pub fn push_row(out: &mut Vec<u8>, row: &Row) {
+/// Appends one CSV line for `row` to `out`, its reals with `decimals` places.
+pub fn push_row(out: &mut Vec<u8>, row: &Row, decimals: u32) {
     for (i, v) in row.values().iter().enumerate() {
         if i > 0 {
             out.push(b',');
         }
-        push_fixed(out, *v);
+        push_fixed(out, *v, decimals);
     }
     out.extend_from_slice(if row.open_loop { b",1\n" } else { b",0\n" });
 }
@@ -111,21 +131,24 @@ pub fn push_row(out: &mut Vec<u8>, row: &Row) {
 pub struct CsvSink<W: Write> {
     writer: W,
     buf: Vec<u8>,
+    decimals: u32,
 }
 
 impl<W: Write> CsvSink<W> {
-    /// A sink that has written the header to `writer`.
-    pub fn new(mut writer: W) -> io::Result<CsvSink<W>> {
+    /// A sink that has written the header to `writer` and writes reals with `decimals`
+    /// places.
+    pub fn new(mut writer: W, decimals: u32) -> io::Result<CsvSink<W>> {
         writer.write_all(csv_header().as_bytes())?;
         Ok(CsvSink {
             writer,
             buf: Vec::with_capacity(1 << 16),
+            decimals,
         })
     }
 
     /// Writes one row.
     pub fn row(&mut self, row: &Row) -> io::Result<()> {
-        push_row(&mut self.buf, row);
+        push_row(&mut self.buf, row, self.decimals);
         if self.buf.len() >= 1 << 16 {
             self.writer.write_all(&self.buf)?;
             self.buf.clear();
@@ -478,10 +501,14 @@ pub fn render_svg(mut data: PlotData, title: &str) -> Result<String, String> {
 mod tests {
     use super::*;
 
-    fn fixed(v: f64) -> String {
+    fn fixed_with(v: f64, decimals: u32) -> String {
         let mut b = Vec::new();
-        push_fixed(&mut b, v);
+        push_fixed(&mut b, v, decimals);
         String::from_utf8(b).unwrap_or_default()
+    }
+
+    fn fixed(v: f64) -> String {
+        fixed_with(v, DECIMALS)
     }
 
     #[test]
@@ -494,37 +521,57 @@ mod tests {
         assert_eq!(fixed(123456.000001), "123456.000001");
         assert_eq!(fixed(1e15), "1000000000000000.000000");
         assert_eq!(fixed(f64::NAN), "NaN");
+        assert_eq!(fixed_with(-1.5e-9, 9), "-0.000000002");
+        assert_eq!(fixed_with(2.5, 0), "3");
+        assert_eq!(fixed_with(-0.25, 1), "-0.3");
+        assert_eq!(fixed_with(1e15, 9), "1000000000000000.000000000");
     }
 
-    /// What the fixed format means, written the slow way: the value times 10⁶, rounded half
-    /// away from zero by the standard library, printed as an integer with the point put back.
-    fn by_the_standard_library(v: f64) -> String {
-        let scaled = (v * 1e6).round() as i64;
+    /// What the fixed format means, written the slow way: the value times 10^decimals,
+    /// rounded half away from zero by the standard library, printed as an integer with the
+    /// point put back.
+    fn by_the_standard_library(v: f64, decimals: u32) -> String {
+        let scaled = (v * 10f64.powi(decimals as i32)).round() as i64;
         let sign = if scaled < 0 { "-" } else { "" };
         let u = scaled.unsigned_abs();
-        format!("{sign}{}.{:06}", u / 1_000_000, u % 1_000_000)
+        let one = 10u64.pow(decimals);
+        if decimals == 0 {
+            format!("{sign}{u}")
+        } else {
+            let d = decimals as usize;
+            format!("{sign}{}.{:0d$}", u / one, u % one)
+        }
     }
 
     #[test]
     fn fixed_format_is_the_rounded_scaled_integer_for_every_kind_of_value() {
         use rand::{RngExt, SeedableRng};
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
-        let mut values = vec![0.5e-6, -0.5e-6, 1.5e-6, -2.5e-6, 0.999_999_5, 9.999_999_5];
-        for digits in 0..=12 {
-            let p = 10f64.powi(digits);
-            values.extend([p, -p, p - 1e-6, p * 0.999_999_9, 8.999_999e12]);
-        }
-        for _ in 0..200_000 {
-            // Magnitudes from 1e-9 to 9e12, and exact halves of the last place.
-            let magnitude = 10f64.powf(rng.random_range(-9.0..12.95));
-            let v = magnitude * if rng.random_bool(0.5) { 1.0 } else { -1.0 };
-            values.push(v);
-            let half = (rng.random_range(-9e12..9e12f64) * 1e-6).trunc() + 0.5;
-            values.push(half * 1e-6);
-            values.push(f64::from(rng.random_range(-100_000..100_000)) * 1e-6);
-        }
-        for v in values {
-            assert_eq!(fixed(v), by_the_standard_library(v), "{v:e}");
+        for decimals in 0..=MAX_DECIMALS {
+            let unit = 10f64.powi(-(decimals as i32));
+            // The fast path's range: |v|·10^decimals < 9e18.
+            let top = 8.9e18 * unit;
+            let mut values = vec![0.5 * unit, -0.5 * unit, 1.5 * unit, -2.5 * unit, top, -top];
+            for digits in 0..=18 - decimals as i32 {
+                let p = 10f64.powi(digits);
+                values.extend([p, -p, p - unit, p * 0.999_999_9]);
+            }
+            for _ in 0..20_000 {
+                // Magnitudes from a thousandth of the last place up, and exact halves of it.
+                let exponent = rng.random_range(-3.0 - f64::from(decimals)..top.log10());
+                let magnitude = 10f64.powf(exponent).min(top);
+                values.push(magnitude * if rng.random_bool(0.5) { 1.0 } else { -1.0 });
+                let half = (rng.random_range(-top..top) / unit).trunc() + 0.5;
+                values.push(half * unit);
+                values.push(f64::from(rng.random_range(-100_000..100_000)) * unit);
+            }
+            for v in values {
+                assert_eq!(
+                    fixed_with(v, decimals),
+                    by_the_standard_library(v, decimals),
+                    "{v:e} with {decimals} places"
+                );
+            }
         }
     }
 

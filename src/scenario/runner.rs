@@ -44,13 +44,15 @@ pub struct Row {
     pub plates_sp_m: [f64; 2],
     /// Plate actuator forces over that step, N.
     pub plate_force_n: [f64; 2],
+    /// EP1 and EP2 velocities along their travel, m/s.
+    pub plates_vel_mps: [f64; 2],
     /// The motors were commanded open loop over that step.
     pub open_loop: bool,
 }
 
 /// The CSV header: the fixed leading columns, then the extra ones, in [`Row::values`] order
 /// followed by `open_loop`.
-pub const COLUMNS: [&str; 30] = [
+pub const COLUMNS: [&str; 32] = [
     "t_s",
     "n_m",
     "e_m",
@@ -80,12 +82,14 @@ pub const COLUMNS: [&str; 30] = [
     "ep2_sp_m",
     "ep1_force_n",
     "ep2_force_n",
+    "ep1_vel_mps",
+    "ep2_vel_mps",
     "open_loop",
 ];
 
 impl Row {
     /// The real-valued columns in [`COLUMNS`] order (everything but `open_loop`).
-    pub fn values(&self) -> [f64; 29] {
+    pub fn values(&self) -> [f64; 31] {
         let [n, e, d] = self.pos_ned_m;
         let [vn, ve, vd] = self.vel_ned_mps;
         let [p, q, r] = self.omega_frd_radps;
@@ -121,6 +125,8 @@ impl Row {
             self.plates_sp_m[1],
             self.plate_force_n[0],
             self.plate_force_n[1],
+            self.plates_vel_mps[0],
+            self.plates_vel_mps[1],
         ]
     }
 }
@@ -482,6 +488,7 @@ fn row(fl: &FlightLoop, out: &crate::control::ControlOutput, open_loop: bool) ->
         },
         plates_sp_m: out.plate_sp_m,
         plate_force_n: out.plate_force_n,
+        plates_vel_mps: s.plate_vel_mps.into(),
         open_loop,
     }
 }
