@@ -9,11 +9,13 @@ cases are the paper's experiments (``scenarios/paper/``) and two more.
 
 Tolerances (largest error over the run, per channel of :mod:`validation.compare`):
 
-* multibody, everywhere: ``TIGHT`` = 5e-6, ten times the trace's rounding floor (svquad
-  writes six decimals; every figure measured when this suite was written sits at that floor,
-  ≤ 1.5e-6). Except where a plate hits its stop: MuJoCo's stop is a stiff joint limit, which
-  lets the plate 0.1 mm into the stop for a few milliseconds where svquad projects it onto
-  the stop with a momentum-conserving impact, so ``STOP`` bounds those cases.
+* multibody, everywhere: ``TIGHT`` = 5e-10, ten times the largest figure measured (4.9e-11)
+  and a thousand times the rounding of the trace, which the suite reads with twelve decimals
+  (:data:`validation.svquad.DECIMALS`). Except where a plate meets its stop: MuJoCo's stop is
+  a stiff joint limit, which lets the plate 0.1 mm into the stop for a few milliseconds where
+  svquad projects it onto the stop with a momentum-conserving impact, so ``STOP`` bounds those
+  cases; and a plate held pressed on its stop, which the limit lets in by 3e-8 m, has
+  ``PRESSED``.
 * paper, where its simplifications vanish (plates retracted and still: every thrust-only
   case, and the position step with the plates locked): ``TIGHT`` as well.
 * paper, where the plates move or are extended: bounds twice the figures measured when this
@@ -43,11 +45,14 @@ def _uniform(x: float, **over) -> dict[str, float]:
     return d
 
 
-TIGHT = _uniform(5e-6)
+TIGHT = _uniform(5e-10)
 # A plate striking its stop (see the module doc): the soft limit's penetration (≤ 0.12 mm)
 # and its ~10 ms to stop the plate move the attitude by ≤ 7e-4 rad and leave a small
 # velocity difference that integrates into position.
 STOP = _uniform(2e-3, pos=1e-3, vel=3e-2, ep1=3e-4, ep2=3e-4, com=5e-5)
+# EP1 pressed on its stop by the centrifugal force through roll steps: the soft limit yields
+# by 3.2e-8 m, which moves the COM and, over 5 s, the position by 3.3e-7 m (twice these).
+PRESSED = _uniform(4e-8, pos=7e-7, vel=2e-7, yaw=TIGHT["yaw"], ep1=7e-8, com=1e-8)
 
 
 @dataclass(frozen=True)
@@ -247,7 +252,7 @@ CASES: tuple[Case, ...] = (
         _paper("position_step_assist"),
         "closed",
         "300 m step east with plate assist",
-        {"multibody": TIGHT, "paper": _loose(6.5, 5.0, 1.6, 0.28, 0.04, yaw=5e-6)},
+        {"multibody": TIGHT, "paper": _loose(6.5, 5.0, 1.6, 0.28, 0.04, yaw=TIGHT["yaw"])},
         PLATES + "; 80 s of large, ringing manoeuvres with the plates swinging ±13 cm turn "
         "these into phase differences of the swings",
     ),
@@ -265,7 +270,7 @@ CASES: tuple[Case, ...] = (
         _val("cl_ep1_at_stop_roll_steps"),
         "closed",
         "EP1 held at its stop, roll steps",
-        {"multibody": TIGHT, "paper": _loose(0.19, 0.06, 3.1e-3, 5e-6, 5e-6)},
+        {"multibody": PRESSED, "paper": _loose(0.19, 0.06, 3.1e-3, 7e-8, 1e-8)},
         "plates still but EP1 extended: inertia about the shell centre instead of the COM, "
         "and the position of the COM instead of the shell centre",
     ),

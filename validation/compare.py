@@ -12,8 +12,9 @@ at svquad's row times. Channels:
 
 Each channel gives its largest and its RMS error over the run.
 
-svquad writes its trace with six decimals, so two identical trajectories already differ by
-up to 5e-7 in every column: that is the floor of every figure here.
+The suite reads svquad's trace with twelve decimals (:data:`validation.svquad.DECIMALS`), so
+two identical trajectories differ by up to 5e-13 in every column: that is the floor of every
+figure here.
 """
 
 from __future__ import annotations
@@ -26,7 +27,6 @@ from .frames import attitude_error_rad, rot_from_euler_arrays, wrap_pi
 from .scenario import Trace
 
 CHANNELS = ("pos", "n", "e", "d", "vel", "roll", "pitch", "yaw", "att", "ep1", "ep2", "com")
-TRACE_DECIMALS_FLOOR = 5e-7
 
 
 @dataclass

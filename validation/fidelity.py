@@ -8,11 +8,10 @@ commands; the attitude and plate setpoints and the plate forces are logged as fl
 port's integrators run on their own through the whole scenario, so a wrong gain, sign, limit,
 integrator rule, event time or reset shows up as a growing error.
 
-Two limits of the trace bound the tolerances: it has six decimals (state rounding moves the
-thrusts by up to ~1e-5 N through the gains), and it has no plate velocities, which the plate
-PID's D term needs: they are rebuilt here by differences of the plate positions (central;
-one-sided next to a stop, where the plate stops within a step), so the plate forces can only
-be checked to ~1e-2 N (the thrusts do not depend on them).
+The trace is read with twelve decimals and carries the plate velocities (which the plate
+PID's D term needs), so the port reads the state to within 5e-13 of what svquad's controller
+read, and what is left of the differences is the rounding of two implementations of the same
+arithmetic, amplified by the gains.
 """
 
 from __future__ import annotations
@@ -27,29 +26,10 @@ from .scenario import SVQUAD_COLUMNS, Scenario, Trace, simulate
 class ReplayPlant:
     """A "plant" that replays a recorded svquad trace (a row at every step)."""
 
-    def __init__(self, trace: Trace, travel: float):
+    def __init__(self, trace: Trace):
         self.tr = trace
         self.k = 0
-        n = len(trace)
-        dt = trace.t[1] - trace.t[0]
-        self.plate_vel = []
-        for col in ("ep1_m", "ep2_m"):
-            r = trace[col]
-            fwd = np.empty(n)
-            fwd[:-1] = (r[1:] - r[:-1]) / dt
-            fwd[-1] = fwd[-2]
-            bwd = np.empty(n)
-            bwd[1:] = fwd[:-1]
-            bwd[0] = fwd[0]
-            v = 0.5 * (fwd + bwd)  # central differences
-            # A stop stops the plate within a step, which no difference across it resolves:
-            # on the stop take the step that follows, just before it the step that led there.
-            at = np.abs(r) >= travel - 5e-7
-            v[at] = fwd[at]
-            before = np.zeros(n, dtype=bool)
-            before[:-1] = at[1:] & ~at[:-1]
-            v[before] = bwd[before]
-            self.plate_vel.append(v)
+        self.plate_vel = [trace["ep1_vel_mps"], trace["ep2_vel_mps"]]
         self._rows = np.stack(
             [
                 trace[c]
@@ -108,7 +88,7 @@ def replay(scenario: Scenario, params: dict, sv: Trace) -> Fidelity:
         )
     if float(params.get("SIM_MOT_TAU", 0.0)) != 0.0:
         raise ValueError("with motor lag the trace's thrusts are not the commands")
-    port = simulate(scenario, params, ReplayPlant(sv, params["SV_PLATE_TRAVEL"]))
+    port = simulate(scenario, params, ReplayPlant(sv))
     if len(port) != len(sv):
         raise AssertionError(f"the port took {len(port) - 1} steps, svquad {len(sv) - 1}")
     # Row 0 shows what the first step will fly, computed on a copy: compare from row 1 on.

@@ -96,7 +96,7 @@ def plot_case(name: str, out: Path) -> str:
         for ch, ls in (("pos", "-"), ("att", "--"), ("ep1", ":")):
             ax.semilogy(
                 e["t"][::10],
-                np.maximum(e[ch][::10], 1e-12),
+                np.maximum(e[ch][::10], 1e-14),
                 ls=ls,
                 color=STYLE[v]["color"],
                 lw=1,
@@ -293,7 +293,7 @@ def build(out: Path, names: list[str], with_attribution: bool = True) -> Path:
             "runner, with identical inputs. Figures are the largest / RMS error over the run: `pos` and `vel` "
             "as distances (m, m/s), Euler angles wrapped (rad), `att` the angle between the two attitudes "
             "(rad), plates (m), `com` the body-frame COM (svquad's formula against MuJoCo's own). svquad's "
-            "trace has six decimals, so 5e-7 is the floor of every figure."
+            "trace is read with twelve decimals, so 5e-13 is the floor of every figure."
         ),
         "",
         "## Agreement",
@@ -307,9 +307,10 @@ def build(out: Path, names: list[str], with_attribution: bool = True) -> Path:
         else "**Out of bounds:**\n\n" + "\n".join(f"- {b}" for b in bad),
         "",
         (
-            "Bounds: multibody 5e-6 in every channel (cases where a plate strikes its stop: pos 1e-3 m, "
-            "vel 3e-2 m/s, angles 2e-3 rad, plates 3e-4 m, MuJoCo's stop being a stiff joint limit); "
-            "paper 5e-6 where the plates are retracted and still, elsewhere twice the figures measured when "
+            "Bounds: multibody 5e-10 in every channel (cases where a plate strikes its stop: pos 1e-3 m, "
+            "vel 3e-2 m/s, angles 2e-3 rad, plates 3e-4 m, MuJoCo's stop being a stiff joint limit; EP1 "
+            "held pressed on its stop: pos 7e-7 m, vel 2e-7 m/s, angles 4e-8 rad, plates 7e-8 m); "
+            "paper 5e-10 where the plates are retracted and still, elsewhere twice the figures measured when "
             "the suite was written. What limits the paper variant:"
         ),
         "",
@@ -328,8 +329,7 @@ def build(out: Path, names: list[str], with_attribution: bool = True) -> Path:
         (
             "svquad's own traces replayed through the Python controller: largest difference "
             "between what the port commands from svquad's state and what svquad commanded (thrusts and "
-            "setpoints are limited by the trace's six decimals; the plate forces by the plate velocities, "
-            "which the trace lacks and the check rebuilds from the plate positions)."
+            "the port reads svquad's state, plate velocities included, to the trace's twelve decimals)."
         ),
         "",
         fidelity,

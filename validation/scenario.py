@@ -52,9 +52,11 @@ SVQUAD_COLUMNS = [
     "ep2_sp_m",
     "ep1_force_n",
     "ep2_force_n",
+    "ep1_vel_mps",
+    "ep2_vel_mps",
     "open_loop",
 ]
-EXTRA_COLUMNS = ("ep1_vel_mps", "ep2_vel_mps", "qw", "qx", "qy", "qz", "com_z_m")
+EXTRA_COLUMNS = ("qw", "qx", "qy", "qz", "com_z_m")
 COLUMNS = SVQUAD_COLUMNS + list(EXTRA_COLUMNS)
 
 

@@ -1,8 +1,9 @@
 """Runs svquad's headless scenario runner and reads its trace.
 
 ``svquad scenario FILE --out DIR`` is spawned from the binary at ``$SVQUAD_BIN`` (default
-``target/release/svquad``). A scenario is run for a chosen plant variant and output rate by
-rewriting its top-level ``model`` and ``output_rate_hz`` keys; nothing else is changed.
+``target/release/svquad``). A scenario is run for a chosen plant variant, output rate and
+number of decimals by rewriting its top-level ``model``, ``output_rate_hz`` and
+``output_decimals`` keys; nothing else is changed.
 """
 
 from __future__ import annotations
@@ -18,16 +19,27 @@ import numpy as np
 from .params import REPO
 from .scenario import Trace
 
-_TOP_KEY = re.compile(r"^\s*(model|output_rate_hz)\s*=")
+_TOP_KEY = re.compile(r"^\s*(model|output_rate_hz|output_decimals)\s*=")
+
+# The places the suite asks svquad's trace for: its rounding (5e-13) then lies far below
+# every agreement the suite measures, and 10^12 times the largest value a case reaches
+# stays well within what the trace's fixed format writes exactly.
+DECIMALS = 12
 
 
 def binary() -> Path:
     return Path(os.environ.get("SVQUAD_BIN", REPO / "target" / "release" / "svquad"))
 
 
-def with_top_keys(text: str, model: str | None = None, output_rate_hz: float | None = None) -> str:
-    """``text`` with its top-level ``model`` / ``output_rate_hz`` replaced by the given ones
-    (the keys left alone when None). Top-level keys are those before the first table."""
+def with_top_keys(
+    text: str,
+    model: str | None = None,
+    output_rate_hz: float | None = None,
+    output_decimals: int | None = DECIMALS,
+) -> str:
+    """``text`` with its top-level ``model`` / ``output_rate_hz`` / ``output_decimals``
+    replaced by the given ones (the keys left alone when None). Top-level keys are those
+    before the first table."""
     lines = text.splitlines()
     first_table = next((i for i, ln in enumerate(lines) if ln.lstrip().startswith("[")), len(lines))
     head, tail = lines[:first_table], lines[first_table:]
@@ -36,12 +48,16 @@ def with_top_keys(text: str, model: str | None = None, output_rate_hz: float | N
         drop.add("model")
     if output_rate_hz is not None:
         drop.add("output_rate_hz")
+    if output_decimals is not None:
+        drop.add("output_decimals")
     kept = [ln for ln in head if not ((mt := _TOP_KEY.match(ln)) and mt.group(1) in drop)]
     new = []
     if model is not None:
         new.append(f'model = "{model}"')
     if output_rate_hz is not None:
         new.append(f"output_rate_hz = {output_rate_hz!r}")
+    if output_decimals is not None:
+        new.append(f"output_decimals = {int(output_decimals)}")
     return "\n".join(new + kept + tail) + "\n"
 
 

@@ -5,7 +5,8 @@ same vehicle in MuJoCo from ``params/default.params``, flies every case with ide
 svquad (``svquad scenario``, both plant variants, the binary at SVQUAD_BIN) and on MuJoCo (under a
 Python port of svquad's controller and scenario runner), and compares the trajectories channel by
 channel. These tests assert the agreement with the tolerances of ``validation/cases.py``: tight
-(5e-6, ten times the trace's six-decimal rounding) for the multibody variant everywhere and for the
+(5e-10, ten times the largest figure measured and a thousand times the rounding of the trace, read
+with twelve decimals) for the multibody variant everywhere but at the plate stops, and for the
 paper variant where its simplifications vanish; bounds stated per case elsewhere. They also prove
 that the controller port is faithful (svquad's own traces replayed through it), take the paper
 model's errors apart one simplification at a time, check that deliberately wrong MuJoCo models are
@@ -196,24 +197,31 @@ def test_the_paper_experiments_show_what_the_paper_says_in_mujoco_too():
 def test_the_controller_port_reproduces_svquads_commands(name, variant):
     """svquad's own trace, at the step rate, replayed through validation.control: the port must
     command what svquad commanded at every step of the whole scenario, its integrators running
-    on their own. Tolerances: the trace's six decimals move the thrusts by ~1e-5 N through the
-    gains; the plate forces depend on plate velocities the trace lacks (rebuilt by differences)."""
+    on their own. It reads the state, plate velocities included, to the trace's twelve decimals:
+    what is left is two implementations' rounding of the same arithmetic, through the gains
+    (measured over every closed-loop case: thrusts ≤ 1.8e-11 N, plate forces ≤ 1.5e-11 N,
+    attitude setpoints ≤ 1.6e-12 rad, plate setpoints ≤ 6e-13 m)."""
     case = BY_NAME[name]
     f = replay(case.scenario, params_for(case, variant), svquad_trace(name, variant))
     assert f.open_loop_mismatches == 0 and f.nan_mismatches == 0
-    assert f.thrust_n < 1e-4, f
-    assert f.attitude_sp_rad < 1e-5, f
-    assert f.plate_sp_m < 1e-5, f
-    assert f.plate_force_n < 5e-2, f
+    assert f.thrust_n < 2e-10, f
+    assert f.attitude_sp_rad < 2e-11, f
+    assert f.plate_sp_m < 1e-11, f
+    assert f.plate_force_n < 2e-10, f
 
 
 def test_the_controller_port_fidelity_check_notices_a_wrong_gain():
-    """The same replay with one gain changed by 1 % fails by far more than its tolerance."""
+    """The same replay with one gain changed by a part in a million fails by far more than its
+    tolerance, and so does a plate gain, which only the plate forces show."""
     case = BY_NAME["roll_06_ep1_plus14"]
     p = params_for(case, "paper")
-    p["SV_ROLL_D"] *= 1.01
+    p["SV_ROLL_D"] *= 1 + 1e-6
     f = replay(case.scenario, p, svquad_trace(case.name, "paper"))
-    assert f.thrust_n > 1e-3, f
+    assert f.thrust_n > 1e-8, f
+    p = params_for(case, "paper")
+    p["SV_EP_D"] *= 1 + 1e-6
+    f = replay(case.scenario, p, svquad_trace(case.name, "paper"))
+    assert f.plate_force_n > 1e-8, f
 
 
 # --------------------------------------------------------------------------------------------
@@ -239,11 +247,12 @@ def test_the_paper_position_is_the_coms_the_shell_recoils():
 
 def test_with_the_inertia_about_the_com_the_paper_model_is_exact_for_still_plates():
     """EP1 held at its stop: the paper model with SV_IS_XX/ZZ reduced by m·c² (the inertia about
-    the COM), against MuJoCo flown on its COM, agrees to the trace's rounding."""
+    the COM), against MuJoCo flown on its COM, agrees as closely as svquad's multibody model does
+    in the same case, where MuJoCo's soft stop lets EP1 3.2e-8 m in."""
     rows = {r.channel: r for r in attribution.inertia_about_com()}
     for ch in ("roll", "vel", "pos"):
         assert rows[ch].before > 1e-3, rows[ch]
-        assert rows[ch].after < cases.TIGHT[ch], rows[ch]
+        assert rows[ch].after < cases.PRESSED[ch], rows[ch]
 
 
 def test_the_stop_difference_is_mujocos_soft_limit():
