@@ -328,8 +328,8 @@ def build(out: Path, names: list[str], with_attribution: bool = True) -> Path:
         "",
         (
             "svquad's own traces replayed through the Python controller: largest difference "
-            "between what the port commands from svquad's state and what svquad commanded (thrusts and "
-            "the port reads svquad's state, plate velocities included, to the trace's twelve decimals)."
+            "between what the port commands from svquad's state and what svquad commanded (the port "
+            "reads svquad's state, plate velocities included, to the trace's twelve decimals)."
         ),
         "",
         fidelity,
