@@ -317,7 +317,7 @@ impl Plant {
             return;
         }
         self.accel_ned = (self.x.vel() - v0) * (1.0 / dt);
-        self.ground_contact(self.state.pos_ned);
+        self.ground_contact();
         self.steps += 1;
         self.refresh();
     }
@@ -354,23 +354,31 @@ impl Plant {
 
     /// The ground at d = 0 holds the vehicle level and still until thrust lifts it: an
     /// inelastic contact, so a landing neither bounces nor sinks, and friction, so that a
-    /// vehicle resting there stays where it was at the step's start (`pos_before`) whatever
-    /// the wind or the plates push it with.
-    fn ground_contact(&mut self, pos_before: Vector3<f64>) {
+    /// vehicle resting there stays where and as it was at the step's start (`self.state`,
+    /// still the state the step began from) whatever the wind, the plates or a yaw torque
+    /// push it with. A landing keeps its heading.
+    fn ground_contact(&mut self) {
         if self.x.pos().z < 0.0 {
             self.on_ground = false;
             return;
         }
-        let yaw = EulerAngles::of(&self.x.quat_raw()).rad.z;
-        let mut pos = if self.on_ground {
-            pos_before
+        let (mut pos, attitude) = if self.on_ground {
+            (self.state.pos_ned, self.state.attitude)
         } else {
-            self.x.pos()
+            let yaw = EulerAngles::of(&self.x.quat_raw()).rad.z;
+            let level = UnitQuaternion::from_euler_angles(0.0, 0.0, yaw);
+            (self.x.pos(), level)
         };
         pos.z = 0.0;
-        let plates = (self.x.plate_pos(), self.x.plate_vel());
-        self.x = X::at_rest(pos, yaw);
-        self.x.set_plates(plates.0, plates.1);
+        let zero = Vector3::zeros();
+        self.x = X::of_parts(
+            pos,
+            zero,
+            &attitude,
+            zero,
+            self.x.plate_pos(),
+            self.x.plate_vel(),
+        );
         self.accel_ned = Vector3::zeros();
         self.on_ground = true;
     }

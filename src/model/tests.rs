@@ -261,7 +261,8 @@ fn the_ground_holds_the_vehicle_until_thrust_lifts_it() {
 }
 
 #[test]
-fn a_vehicle_resting_on_the_ground_stays_put_in_wind_and_while_its_plates_move() {
+fn a_vehicle_resting_on_the_ground_stays_put_in_wind_under_a_yaw_torque_and_while_its_plates_move()
+{
     for v in VARIANTS {
         let opts = ModelOptions {
             drag_lin_per_s: 10.0,
@@ -270,18 +271,22 @@ fn a_vehicle_resting_on_the_ground_stays_put_in_wind_and_while_its_plates_move()
         };
         let mut p = Plant::new(Airframe::default(), opts, v, 1e-3);
         p.place(Vector3::new(3.0, -2.0, 0.0), 0.7);
+        let resting = p.state().attitude;
         let mut input = hover_input(&p);
-        input.thrust_cmd_n = input.thrust_cmd_n.map(|t| t * 0.5);
+        // Half the weight, with more on the counter-clockwise motors: a yaw torque.
+        let h = 0.5 * p.airframe().hover_thrust_n();
+        input.thrust_cmd_n = [h - 0.5, h + 0.5, h - 0.5, h + 0.5];
         input.plate_force_n = [2.0, -2.0];
         for _ in 0..5_000 {
             p.step(&input);
             let s = p.state();
             assert!(s.on_ground && s.vel_ned.norm() == 0.0, "{v:?}");
             assert_eq!(s.pos_ned, Vector3::new(3.0, -2.0, 0.0), "{v:?}");
+            assert!(s.attitude == resting && s.omega_frd.norm() == 0.0, "{v:?}");
         }
         // The plates did move, and thrust still lifts the vehicle off.
         assert!(p.state().plate_at_stop.iter().all(|&b| b), "{v:?}");
-        input.thrust_cmd_n = input.thrust_cmd_n.map(|t| t * 3.0);
+        input.thrust_cmd_n = hover_input(&p).thrust_cmd_n.map(|t| t * 1.5);
         run(&mut p, &input, 0.5);
         assert!(!p.state().on_ground, "{v:?}");
     }
