@@ -12,7 +12,6 @@ use crate::mavlink::{Node, NodeConfig, Outgoing, ground};
 use crate::params::ParamSet;
 use crate::scenario;
 use crate::sim::FlightLoop;
-use crate::vehicle::geo::DEFAULT_HOME;
 use nalgebra::Vector3;
 use std::fmt::Write as _;
 use std::time::Instant;
@@ -123,13 +122,7 @@ fn encode_outbox(node: &mut Node, bytes: &mut Vec<u8>) -> u64 {
 /// link arms it, takes off and sends it to a new point every 5 s (DO_REPOSITION), beating
 /// its heartbeat at 1 Hz; the default telemetry streams are built and encoded.
 fn vehicle(seconds: f64) -> Result<String, BenchError> {
-    let mut node = Node::new(NodeConfig {
-        sysid: 1,
-        params: ParamSet::default(),
-        home: DEFAULT_HOME,
-        home_yaw_rad: 0.0,
-        unix_start_us: 0,
-    });
+    let mut node = Node::new(NodeConfig::default());
     let link = node.add_link();
     let dt = node.autopilot().flight().dt_s();
     let steps = (seconds / dt).round() as u64;
@@ -206,15 +199,11 @@ fn headless(seconds: f64) -> Result<String, scenario::ScenarioError> {
 
 /// `n` complete vehicles stepped together, every telemetry message built and encoded.
 fn fleet(n: usize, seconds: f64) -> String {
-    let home = DEFAULT_HOME;
     let mut nodes: Vec<Node> = (0..n)
         .map(|i| {
             let mut node = Node::new(NodeConfig {
                 sysid: (i % 254 + 1) as u8,
-                params: ParamSet::default(),
-                home,
-                home_yaw_rad: 0.0,
-                unix_start_us: 0,
+                ..NodeConfig::default()
             });
             node.add_link();
             node

@@ -27,9 +27,8 @@ pub mod seeds;
 
 use svquad::mavlink::codec::{self, Decoder};
 use svquad::mavlink::{Node, NodeConfig, Outgoing};
-use svquad::params::{DEFS, ParamSet};
+use svquad::params::DEFS;
 use svquad::vehicle::LandedState;
-use svquad::vehicle::geo::DEFAULT_HOME;
 
 /// Steps after each frame, by bits 3–5 of the first control byte.
 const STEPS_PER_FRAME: [usize; 8] = [0, 1, 2, 4, 8, 16, 32, 64];
@@ -74,13 +73,7 @@ impl Start {
     /// costly part of an input, so no further), its outbox drained. Panics if the vehicle
     /// does not get there: every input would otherwise fuzz another state than it says.
     pub fn node(self) -> Node {
-        let mut node = Node::new(NodeConfig {
-            sysid: 1,
-            params: ParamSet::default(),
-            home: DEFAULT_HOME,
-            home_yaw_rad: 0.0,
-            unix_start_us: 0,
-        });
+        let mut node = Node::new(NodeConfig::default());
         node.add_link();
         node.add_link();
         let msgs = match self {

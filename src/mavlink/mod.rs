@@ -91,6 +91,20 @@ pub struct NodeConfig {
     pub unix_start_us: u64,
 }
 
+impl Default for NodeConfig {
+    /// System 1 with the default parameters at the default home, heading north, booted at
+    /// the Unix epoch.
+    fn default() -> NodeConfig {
+        NodeConfig {
+            sysid: 1,
+            params: ParamSet::default(),
+            home: crate::vehicle::geo::DEFAULT_HOME,
+            home_yaw_rad: 0.0,
+            unix_start_us: 0,
+        }
+    }
+}
+
 /// Per-link state.
 #[derive(Clone, Debug, Default)]
 struct Link {
@@ -624,11 +638,8 @@ impl Node {
 #[cfg(test)]
 pub(crate) fn test_node(params: ParamSet, links: usize) -> Node {
     let mut n = Node::new(NodeConfig {
-        sysid: 1,
         params,
-        home: crate::vehicle::geo::DEFAULT_HOME,
-        home_yaw_rad: 0.0,
-        unix_start_us: 0,
+        ..NodeConfig::default()
     });
     for _ in 0..links {
         n.add_link();
