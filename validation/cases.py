@@ -134,6 +134,14 @@ CASES: tuple[Case, ...] = (
         RETRACTED,
     ),
     Case(
+        "ol_drag_updraft",
+        _val("ol_drag_updraft"),
+        "open",
+        "Hover thrust in a 2 m/s updraft, linear drag",
+        {"multibody": TIGHT, "paper": TIGHT},
+        RETRACTED,
+    ),
+    Case(
         "ol_plates_ep1_05cm",
         _val("ol_plates_ep1_05cm"),
         "open",
@@ -273,6 +281,16 @@ CASES: tuple[Case, ...] = (
         {"multibody": PRESSED, "paper": _loose(0.19, 0.06, 3.1e-3, 7e-8, 1e-8)},
         "plates still but EP1 extended: inertia about the shell centre instead of the COM, "
         "and the position of the COM instead of the shell centre",
+    ),
+    Case(
+        "cl_drag_wind",
+        _val("cl_drag_wind"),
+        "closed",
+        "Position held and flown in a 6 m/s wind, linear drag",
+        {"multibody": TIGHT, "paper": _loose(2.2, 1.6, 0.48, 0.12, 0.022)},
+        "plates sagging: leaning into the wind, the multibody plates sag along their travel "
+        "under gravity by w.g.sin(tilt)/SV_EP_P (2 cm here), which the paper's plate law "
+        "r'' = U/w does not feel; the COM they move tilts the vehicle",
     ),
 )
 

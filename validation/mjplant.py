@@ -14,6 +14,10 @@ The model (generated as MJCF by :func:`build_mjcf`):
   yaw reaction (d/b)·T about body z, CW motors 1 and 3 turning the body CCW seen from above;
 * two ``motor`` actuators on the slide joints: a control of U newtons pushes the plate along
   its travel and the shell equally the other way (a joint actuator is an internal force);
+* with SIM_DRAG_LIN = k > 0, three ``velocity`` actuators on the free joint's translations
+  (gear along world E, N and U), gain k·m and control the constant wind SIM_WIND_* in ENU:
+  each gives k·m·(w − v) along its axis at the shell centre, with v the shell centre's
+  velocity, which is svquad's linear drag on the air-relative velocity;
 * gravity SV_GRAVITY along world −z (ENU), contacts off (no floor, no geoms), RK4 at the
   svquad step (1/SIM_RATE_HZ).
 
@@ -94,7 +98,16 @@ def build_mjcf(p: dict[str, float], flip: tuple[str, ...] = ()) -> str:
         <inertial pos="0 0 0" mass="{_f(mass)}" diaginertia="{_vec(inertia)}"/>
       </body>"""
         )
+    drag = []
+    if af.drag_lin > 0.0:
+        # After the thrusts and the plate forces, as controls 6, 7 and 8.
+        kv = af.drag_lin * af.mass
+        for axis, gear in (("e", "1 0 0"), ("n", "0 1 0"), ("u", "0 0 1")):
+            drag.append(
+                f'    <velocity name="drag_{axis}" joint="root" gear="{gear} 0 0 0" kv="{_f(kv)}"/>'
+            )
     sites_s, plates_s, motors_s = "\n".join(sites), "\n".join(plates), "\n".join(motors)
+    drag_s = "\n".join(drag)
     return f"""<mujoco model="svquad">
   <compiler angle="radian" autolimits="true"/>
   <option timestep="{_f(dt)}" integrator="RK4" gravity="0 0 {_f(-af.g)}">
@@ -112,6 +125,7 @@ def build_mjcf(p: dict[str, float], flip: tuple[str, ...] = ()) -> str:
 {motors_s}
     <motor name="ep1_force" joint="ep1" gear="1"/>
     <motor name="ep2_force" joint="ep2" gear="1"/>
+{drag_s}
   </actuator>
 </mujoco>
 """
@@ -239,6 +253,10 @@ class MujocoPlant:
         ctrl = self.data.ctrl
         ctrl[0:4] = self.thrust
         ctrl[4:6] = self.plate_force
+        if af.drag_lin > 0.0:
+            # The drag actuators' "velocity target" is the wind, ENU.
+            wn, we, wd = af.wind_ned
+            ctrl[6:9] = (we, wn, -wd)
         mujoco.mj_step(self.model, self.data)
         self.steps += 1
         if self.data.qpos[2] <= 0.0:

@@ -14,11 +14,8 @@ DEFAULT_PARAMS = REPO / "params" / "default.params"
 
 # The parameters the MuJoCo model cannot represent (all off by default, as in the paper):
 # the validation refuses to run with them switched on rather than compare different models.
+# (Linear drag and a constant wind it does represent: see validation.mjplant.)
 UNMODELLED = (
-    "SIM_DRAG_LIN",
-    "SIM_WIND_N",
-    "SIM_WIND_E",
-    "SIM_WIND_D",
     "SIM_GUST_STD",
     "SIM_ROTOR_J",
 )
@@ -82,6 +79,8 @@ class Airframe:
         self.travel = p["SV_PLATE_TRAVEL"]
         self.motor_tau = p["SIM_MOT_TAU"]
         self.rate_hz = int(p["SIM_RATE_HZ"])
+        self.drag_lin = p["SIM_DRAG_LIN"]
+        self.wind_ned = (p["SIM_WIND_N"], p["SIM_WIND_E"], p["SIM_WIND_D"])
 
     @property
     def mass(self) -> float:

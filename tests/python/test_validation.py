@@ -55,6 +55,7 @@ CLOSED_LOOP = [
     "position_step_assist",
     "cl_modes",
     "cl_ep1_at_stop_roll_steps",
+    "cl_drag_wind",
 ]
 FIDELITY = [
     ("ep1_step_15cm", "paper"),
@@ -66,6 +67,7 @@ FIDELITY = [
     ("cl_modes", "paper"),
     ("cl_modes", "multibody"),
     ("ol_plates_ep1_15cm_stop", "multibody"),
+    ("cl_drag_wind", "multibody"),
 ]
 
 
@@ -287,6 +289,28 @@ def test_a_sign_slip_in_the_mujoco_model_is_caught(flip, name, channel):
     wrong = simulate(case.scenario, p, MujocoPlant(p, flip=(flip,)))
     a = agreement(svquad_trace(name, "multibody"), wrong, cases.rate_of(case))
     assert a[channel].max > 1e3 * cases.TIGHT[channel], (flip, a[channel])
+
+
+@pytest.mark.parametrize("name", ["ol_drag_updraft", "cl_drag_wind"])
+def test_the_drag_cases_fail_without_mujocos_drag(name):
+    """Negative control: MuJoCo's model built without its drag actuators misses svquad's drag
+    cases by far more than their bounds, so the cases do exercise the drag."""
+    case = BY_NAME[name]
+    p = params_for(case, "multibody")
+    p["SIM_DRAG_LIN"] = 0.0
+    wrong = simulate(case.scenario, p, MujocoPlant(p))
+    a = agreement(svquad_trace(name, "multibody"), wrong, cases.rate_of(case))
+    assert a["vel"].max > 1e3 * cases.TIGHT["vel"], a["vel"]
+
+
+def test_the_validation_refuses_what_the_mujoco_model_lacks():
+    """Gusts and the rotors' gyroscopic term have no counterpart in the MuJoCo model: asking
+    for them is an error, not a comparison of different models."""
+    for name in ("SIM_GUST_STD", "SIM_ROTOR_J"):
+        p = load_params()
+        p[name] = 0.1
+        with pytest.raises(ValueError, match=name):
+            MujocoPlant(p)
 
 
 # --------------------------------------------------------------------------------------------
