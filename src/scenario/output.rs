@@ -441,8 +441,9 @@ pub fn render_svg(mut data: PlotData, title: &str) -> Result<String, String> {
                 });
             let (lo, hi) = if lo.is_finite() { (lo, hi) } else { (0.0, 1.0) };
             let pad = ((hi - lo) * 0.05).max(1e-3);
-            // Points this close to a run's first value in y lie within a fortieth of a pixel
-            // of the line that joins the run's ends: the panels are some 250 pixels high.
+            // A run's points lie within this of its first value in y, a fortieth of a pixel
+            // (the panels are some 250 pixels high), so within a twentieth of a pixel of the
+            // line that joins the run's ends.
             let flat = (hi - lo + 2.0 * pad) * 1e-4;
             let mut chart = ChartBuilder::on(area)
                 .caption(panel.title, ("sans-serif", 18))
