@@ -8,18 +8,28 @@ use super::dialect::*;
 /// The ground station's system and component id.
 pub const GCS: (u8, u8) = (255, 190);
 
-/// `msg` as a MAVLink 2 frame from the ground station ([`GCS`]), as [`super::Node::handle`]
+/// The header of a frame from `from` (system, component), sequence 0.
+pub fn header(from: (u8, u8)) -> MavHeader {
+    MavHeader {
+        system_id: u32::from(from.0),
+        component_id: from.1,
+        sequence: 0,
+    }
+}
+
+/// `msg` as a MAVLink 2 frame from `from` (system, component), as [`super::Node::handle`]
 /// takes it.
-pub fn frame(msg: MavMessage) -> Frame {
+pub fn frame_from(from: (u8, u8), msg: MavMessage) -> Frame {
     Frame::Message {
-        header: MavHeader {
-            system_id: u32::from(GCS.0),
-            component_id: GCS.1,
-            sequence: 0,
-        },
+        header: header(from),
         version: MavlinkVersion::V2,
         msg,
     }
+}
+
+/// `msg` as a MAVLink 2 frame from the ground station ([`GCS`]).
+pub fn frame(msg: MavMessage) -> Frame {
+    frame_from(GCS, msg)
 }
 
 /// A ground station's HEARTBEAT.
@@ -36,6 +46,11 @@ pub fn heartbeat() -> MavMessage {
 
 /// COMMAND_LONG `command` with `p` as param1…param7, to vehicle 1's autopilot.
 pub fn command_long(command: MavCmd, p: [f32; 7]) -> MavMessage {
+    command_long_to((1, 1), command, p)
+}
+
+/// COMMAND_LONG `command` with `p` as param1…param7, to `target` (system, component).
+pub fn command_long_to(target: (u8, u8), command: MavCmd, p: [f32; 7]) -> MavMessage {
     let [param1, param2, param3, param4, param5, param6, param7] = p;
     MavMessage::COMMAND_LONG(COMMAND_LONG_DATA {
         param1,
@@ -46,8 +61,8 @@ pub fn command_long(command: MavCmd, p: [f32; 7]) -> MavMessage {
         param6,
         param7,
         command,
-        target_system: 1,
-        target_component: 1,
+        target_system: target.0,
+        target_component: target.1,
         confirmation: 0,
     })
 }

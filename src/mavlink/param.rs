@@ -303,19 +303,9 @@ mod tests {
     }
 
     fn storage(action: f32) -> MavMessage {
-        MavMessage::COMMAND_LONG(COMMAND_LONG_DATA {
-            param1: action,
-            param2: 0.0,
-            param3: 0.0,
-            param4: 0.0,
-            param5: 0.0,
-            param6: 0.0,
-            param7: 0.0,
-            command: MavCmd::MAV_CMD_PREFLIGHT_STORAGE,
-            target_system: 1,
-            target_component: 1,
-            confirmation: 0,
-        })
+        let mut p = [0.0; 7];
+        p[0] = action;
+        crate::mavlink::ground::command_long(MavCmd::MAV_CMD_PREFLIGHT_STORAGE, p)
     }
 
     fn values(msgs: &[MavMessage], name: &str) -> Vec<f32> {

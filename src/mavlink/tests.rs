@@ -8,11 +8,7 @@ fn node() -> Node {
 }
 
 fn gcs() -> MavHeader {
-    MavHeader {
-        system_id: 255,
-        component_id: 190,
-        sequence: 0,
-    }
+    ground::header(ground::GCS)
 }
 
 fn send(n: &mut Node, msg: MavMessage) {
@@ -20,19 +16,7 @@ fn send(n: &mut Node, msg: MavMessage) {
 }
 
 fn command(cmd: MavCmd, p: [f32; 7], target: (u8, u8)) -> MavMessage {
-    MavMessage::COMMAND_LONG(COMMAND_LONG_DATA {
-        param1: p[0],
-        param2: p[1],
-        param3: p[2],
-        param4: p[3],
-        param5: p[4],
-        param6: p[5],
-        param7: p[6],
-        command: cmd,
-        target_system: target.0,
-        target_component: target.1,
-        confirmation: 0,
-    })
+    ground::command_long_to(target, cmd, p)
 }
 
 fn acks(n: &mut Node) -> Vec<COMMAND_ACK_DATA> {

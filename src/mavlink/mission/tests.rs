@@ -6,9 +6,9 @@ use super::super::{Dest, Node, Outgoing};
 use super::*;
 use crate::missions::{PlanItem, PlanSet};
 use crate::params::ParamSet;
-use mavlink_core::{MavHeader, MavlinkVersion};
 
-const GCS: (u8, u8) = (255, 190);
+use super::super::ground::{self, GCS};
+
 const MAVPROXY: (u8, u8) = (255, 230);
 const OTHER: (u8, u8) = (245, 190);
 const HOME_LAT_E7: i32 = 473_977_420;
@@ -19,18 +19,7 @@ fn node() -> Node {
 }
 
 fn send(n: &mut Node, link: usize, from: (u8, u8), msg: MavMessage) {
-    n.handle(
-        link,
-        Frame::Message {
-            header: MavHeader {
-                system_id: u32::from(from.0),
-                component_id: from.1,
-                sequence: 0,
-            },
-            version: MavlinkVersion::V2,
-            msg,
-        },
-    );
+    n.handle(link, ground::frame_from(from, msg));
 }
 
 /// Everything queued, with its destination.
@@ -497,11 +486,7 @@ fn undecodable_items_are_refused_as_unsupported_command_or_frame() {
         n.handle(
             0,
             Frame::UndecodableMissionItem {
-                header: MavHeader {
-                    system_id: u32::from(GCS.0),
-                    component_id: GCS.1,
-                    sequence: 0,
-                },
+                header: ground::header(GCS),
                 seq: 0,
                 command: if known_command { 16 } else { 60_000 },
                 frame: if known_command { 200 } else { 3 },
@@ -640,19 +625,7 @@ fn a_flown_mission_reports_each_item_reached_and_ends_complete() {
     let mut n = node();
     // 5 m north at 3 m, then land there.
     upload(&mut n, GCS, &plan(3.0, 450), MISSION);
-    let arm = MavMessage::COMMAND_LONG(COMMAND_LONG_DATA {
-        param1: 0.0,
-        param2: 0.0,
-        param3: 0.0,
-        param4: 0.0,
-        param5: 0.0,
-        param6: 0.0,
-        param7: 0.0,
-        command: MavCmd::MAV_CMD_MISSION_START,
-        target_system: 1,
-        target_component: 1,
-        confirmation: 0,
-    });
+    let arm = ground::command_long(MavCmd::MAV_CMD_MISSION_START, [0.0; 7]);
     send(&mut n, 0, GCS, arm);
     let acked: Vec<_> = out(&mut n)
         .into_iter()
