@@ -2,9 +2,8 @@
 //! clients, interleaved with steps, checked frame by frame against small models of what the
 //! vehicle must answer and keep.
 
-use super::codec::Frame;
-use super::dialect::mavlink_core::{MavHeader, MavlinkVersion};
 use super::dialect::*;
+use super::ground::{self, GCS};
 use super::mission::{MAX_RETRIES, RETRY_S};
 use super::{Dest, Node, Outgoing};
 use crate::missions::PlanItem;
@@ -26,18 +25,7 @@ fn config(cases: u32) -> Config {
 
 /// `msg` from `from` on `link`; returns everything the vehicle queued in answer.
 fn send(n: &mut Node, link: usize, from: (u8, u8), msg: MavMessage) -> Vec<(Dest, MavMessage)> {
-    n.handle(
-        link,
-        Frame::Message {
-            header: MavHeader {
-                system_id: u32::from(from.0),
-                component_id: from.1,
-                sequence: 0,
-            },
-            version: MavlinkVersion::V2,
-            msg,
-        },
-    );
+    n.handle(link, ground::frame_from(from, msg));
     queued(n)
 }
 
@@ -61,9 +49,6 @@ fn steps(n: &mut Node, count: usize) -> Vec<(Dest, MavMessage)> {
 }
 
 // ----- Parameters -----
-
-/// The ground station.
-const GCS: (u8, u8) = (255, 190);
 
 /// One thing a client does to the parameter service.
 #[derive(Clone, Debug)]
