@@ -12,6 +12,7 @@ use crate::mavlink::{Node, NodeConfig, Outgoing, ground};
 use crate::params::ParamSet;
 use crate::scenario;
 use crate::sim::FlightLoop;
+use crate::vehicle::{AutoMode, FlightMode};
 use nalgebra::Vector3;
 use std::fmt::Write as _;
 use std::time::Instant;
@@ -136,8 +137,9 @@ fn vehicle(seconds: f64) -> Result<String, BenchError> {
             node.handle(link, ground::frame(ground::heartbeat()));
         }
         if k == 0 {
-            // AUTO.LOITER (PX4 main mode 4, sub mode 3), arm, take off to MIS_TAKEOFF_ALT.
-            for msg in [ground::set_mode(4, 3), ground::arm(true), ground::takeoff()] {
+            // AUTO.LOITER, arm, take off to MIS_TAKEOFF_ALT.
+            let loiter = ground::flight_mode(FlightMode::Auto(AutoMode::Loiter));
+            for msg in [loiter, ground::arm(true), ground::takeoff()] {
                 node.handle(link, ground::frame(msg));
             }
         } else if k % per_leg == 0 {

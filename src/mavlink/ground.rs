@@ -4,6 +4,8 @@
 use super::codec::Frame;
 use super::dialect::mavlink_core::{MavHeader, MavlinkVersion};
 use super::dialect::*;
+use super::mode::px4_main_sub;
+use crate::vehicle::FlightMode;
 
 /// The ground station's system and component id.
 pub const GCS: (u8, u8) = (255, 190);
@@ -85,7 +87,14 @@ pub fn takeoff() -> MavMessage {
     )
 }
 
-/// MAV_CMD_DO_SET_MODE to PX4 main mode `main`, sub mode `sub`.
+/// MAV_CMD_DO_SET_MODE to `mode`, by its PX4 main and sub mode numbers.
+pub fn flight_mode(mode: FlightMode) -> MavMessage {
+    let (main, sub) = px4_main_sub(mode);
+    set_mode(main, sub)
+}
+
+/// MAV_CMD_DO_SET_MODE to PX4 main mode `main`, sub mode `sub`, whatever they are (the fuzz
+/// seeds send unknown ones too).
 pub fn set_mode(main: u8, sub: u8) -> MavMessage {
     command_long(
         MavCmd::MAV_CMD_DO_SET_MODE,
