@@ -27,7 +27,6 @@ class ReplayPlant:
     """A "plant" that replays a recorded svquad trace (a row at every step)."""
 
     def __init__(self, trace: Trace):
-        self.tr = trace
         self.k = 0
         self.plate_vel = [trace["ep1_vel_mps"], trace["ep2_vel_mps"]]
         self._rows = np.stack(

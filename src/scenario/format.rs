@@ -15,8 +15,6 @@ use toml::Spanned;
 
 /// Rows per second written when the file does not say.
 pub const DEFAULT_OUTPUT_RATE_HZ: f64 = 50.0;
-/// Decimal places of the trace's reals when the file does not say.
-pub const DEFAULT_OUTPUT_DECIMALS: u32 = super::output::DECIMALS;
 
 /// A validated scenario: where the vehicle starts, what it is told and when.
 #[derive(Clone, Debug, PartialEq)]
@@ -368,7 +366,7 @@ impl Scenario {
 
         let max = super::output::MAX_DECIMALS;
         let output_decimals = match &raw.output_decimals {
-            None => DEFAULT_OUTPUT_DECIMALS,
+            None => super::output::DECIMALS,
             Some(v) => match u32::try_from(*v.get_ref()) {
                 Ok(d) if d <= max => d,
                 _ => {
