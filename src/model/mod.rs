@@ -291,6 +291,10 @@ impl Plant {
             rotor_torque_o: forces::rotor_torque(af, &self.thrust_n),
             rotor_momentum: forces::rotor_momentum(af, &self.options, &self.thrust_n),
         };
+        if self.on_ground && self.held_by_ground(&ctx) {
+            self.slide_plates_in_held_shell(dt, ctx.plate_accel_cmd);
+            return;
+        }
         let (mass, options) = (&self.mass, &self.options);
         // Until the step ends, `self.state` is the state at its start.
         let v0 = self.state.vel_ned;
@@ -311,13 +315,50 @@ impl Plant {
             ),
         }
         self.x.normalize_attitude();
-        enforce_plate_stops(af, self.variant, &mut self.x);
+        enforce_plate_stops(af, self.variant == Variant::Multibody, &mut self.x);
         if let Some(cause) = self.x.insane() {
             self.diverge(cause);
             return;
         }
         self.accel_ned = (self.x.vel() - v0) * (1.0 / dt);
         self.ground_contact();
+        self.steps += 1;
+        self.refresh();
+    }
+
+    /// Whether the ground goes on holding a resting vehicle through a step with these
+    /// inputs: the net vertical force on it, at rest in the attitude it rests in, does not
+    /// point up. Thrust lifts it off when it outweighs gravity, helped by an updraft's drag.
+    #[inline]
+    fn held_by_ground(&self, ctx: &state::Inputs) -> bool {
+        let lift = self.state.angles.tilt_cos * ctx.total_thrust_n * self.mass.inv_mass;
+        let mut down = self.airframe.gravity_mps2 - lift;
+        if self.options.drag_lin_per_s != 0.0 {
+            down += forces::drag_accel(&self.options, &Vector3::zeros(), &ctx.wind_ned).z;
+        }
+        down >= 0.0
+    }
+
+    /// One step of a vehicle the ground holds: the shell stays where and as it rests
+    /// (friction holds it against wind, torques and the plates' reaction), so only the
+    /// plates move, each as r̈ = U/w in the still shell, whichever the variant.
+    fn slide_plates_in_held_shell(&mut self, dt: f64, accel_cmd: [f64; 2]) {
+        let af = &self.airframe;
+        let (r, v) = (self.x.plate_pos(), self.x.plate_vel());
+        let mut plates = [r[0], r[1], v[0], v[1]];
+        state::rk4_reals(&mut plates, dt, |&[r1, r2, v1, v2]| {
+            let [a1, a2] = paper::plate_accel(af, [r1, r2], [v1, v2], accel_cmd);
+            [v1, v2, a1, a2]
+        });
+        let [r1, r2, v1, v2] = plates;
+        self.x
+            .set_plates(Vector2::new(r1, r2), Vector2::new(v1, v2));
+        enforce_plate_stops(af, false, &mut self.x);
+        if let Some(cause) = self.x.insane() {
+            self.diverge(cause);
+            return;
+        }
+        self.accel_ned = Vector3::zeros();
         self.steps += 1;
         self.refresh();
     }
@@ -455,9 +496,10 @@ impl Plant {
     }
 }
 
-/// Plates at a stop stay there with their travel velocity removed. In the multibody model
-/// the stop is an inelastic impact that conserves the system's momentum.
-fn enforce_plate_stops(af: &Airframe, variant: Variant, x: &mut X) {
+/// Plates at a stop stay there with their travel velocity removed. Where the plates are
+/// `coupled` to a free shell (the multibody model in flight) the stop is an inelastic impact
+/// that conserves the system's momentum.
+fn enforce_plate_stops(af: &Airframe, coupled: bool, x: &mut X) {
     let limit = af.plate_travel_m;
     for k in 0..2 {
         let r = x.plate_pos()[k];
@@ -466,16 +508,17 @@ fn enforce_plate_stops(af: &Airframe, variant: Variant, x: &mut X) {
         }
         let clamped = limit.copysign(r);
         x.set_plate_pos(k, clamped);
-        if variant == Variant::Multibody {
+        if coupled {
             // Moving the plate back onto its stop moves the shell the other way, so that
             // the projection leaves the system's COM where the dynamics put it.
             multibody::keep_com(af, x, k, clamped - r);
         }
         let v = x.plate_vel()[k];
         if v * r > 0.0 {
-            match variant {
-                Variant::Paper => x.set_plate_vel(k, 0.0),
-                Variant::Multibody => multibody::stop_impact(af, x, k),
+            if coupled {
+                multibody::stop_impact(af, x, k);
+            } else {
+                x.set_plate_vel(k, 0.0);
             }
         }
     }

@@ -61,7 +61,12 @@ pub(crate) fn derivative(
         (tau[2] - (p * hy - q * hx)) * inv_i[2],
     ];
 
-    let plate_acc = plate_accel(af, x, u.plate_accel_cmd);
+    let plate_acc = plate_accel(
+        af,
+        x.plate_pos().into(),
+        x.plate_vel().into(),
+        u.plate_accel_cmd,
+    );
     X::derivative(
         Vector3::new(vn, ve, vd),
         Vector3::from(accel),
@@ -69,17 +74,20 @@ pub(crate) fn derivative(
         Vector3::new(p, q, r),
         Vector3::from(omega_dot),
         Vector2::new(rd1, rd2),
-        plate_acc,
+        Vector2::from(plate_acc),
     )
 }
 
-/// r̈ = U/w (`accel_cmd`), except that a plate held at a stop by a force pushing outward
-/// stays put.
+/// r̈ = U/w (`accel_cmd`) for plates at `r` moving at `v` along their travel, except that a
+/// plate held at a stop by a force pushing outward stays put.
 #[inline]
-fn plate_accel(af: &Airframe, x: &X, accel_cmd: [f64; 2]) -> Vector2<f64> {
-    let r = x.plate_pos();
-    let v = x.plate_vel();
-    Vector2::from_fn(|k, _| {
+pub(crate) fn plate_accel(
+    af: &Airframe,
+    r: [f64; 2],
+    v: [f64; 2],
+    accel_cmd: [f64; 2],
+) -> [f64; 2] {
+    std::array::from_fn(|k| {
         let a = accel_cmd[k];
         let pushing_out = r[k].abs() >= af.plate_travel_m && a * r[k] > 0.0 && v[k] * r[k] >= 0.0;
         if pushing_out { 0.0 } else { a }

@@ -265,6 +265,24 @@ pub(crate) fn rk4(x: &mut X, dt: f64, f: impl Fn(&X) -> X) {
     }
 }
 
+/// [`rk4`] for a few reals of their own (the plates of a vehicle the ground holds).
+#[inline]
+pub(crate) fn rk4_reals<const N: usize>(
+    x: &mut [f64; N],
+    dt: f64,
+    f: impl Fn(&[f64; N]) -> [f64; N],
+) {
+    let stage = |k: &[f64; N], h: f64| -> [f64; N] { std::array::from_fn(|i| x[i] + k[i] * h) };
+    let k1 = f(x);
+    let k2 = f(&stage(&k1, dt / 2.0));
+    let k3 = f(&stage(&k2, dt / 2.0));
+    let k4 = f(&stage(&k3, dt));
+    let h = dt / 6.0;
+    for (i, xi) in x.iter_mut().enumerate() {
+        *xi += (k1[i] + (k2[i] + k3[i]) * 2.0 + k4[i]) * h;
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -293,6 +293,64 @@ fn a_vehicle_resting_on_the_ground_stays_put_in_wind_under_a_yaw_torque_and_whil
 }
 
 #[test]
+fn on_the_ground_the_plates_slide_in_a_held_shell_and_a_torque_below_the_weight_lifts_nothing() {
+    for v in VARIANTS {
+        let mut p = plant(v, 1e-3);
+        let af = p.airframe().clone();
+        // 95 % of the weight, most of it on the right motor: a strong roll torque.
+        let h = 0.95 * af.hover_thrust_n();
+        let mut input = hover_input(&p);
+        input.thrust_cmd_n = [h, h + 1.5, h, h - 1.5];
+        let force = [0.6, -0.4];
+        input.plate_force_n = force;
+        let steps = 200;
+        for _ in 0..steps {
+            p.step(&input);
+            assert!(p.state().on_ground, "{v:?}: lifted off");
+        }
+        // The ground holds the shell, so each plate moves as r̈ = U/w, whichever the model.
+        let t = steps as f64 * p.dt_s();
+        for (k, f) in force.into_iter().enumerate() {
+            let a = f / af.mass_plate_kg[k];
+            let (r, rd) = (p.state().plate_pos_m[k], p.state().plate_vel_mps[k]);
+            assert!(
+                (r - 0.5 * a * t * t).abs() < 1e-12,
+                "{v:?}: EP{} at {r}",
+                k + 1
+            );
+            assert!((rd - a * t).abs() < 1e-12, "{v:?}: EP{} at {rd} m/s", k + 1);
+        }
+    }
+}
+
+#[test]
+fn the_vehicle_leaves_the_ground_when_the_net_vertical_force_turns_upward() {
+    for v in VARIANTS {
+        let weight = plant(v, 1e-3).airframe().hover_thrust_n();
+        let lifts = |share: f64, opts: ModelOptions| {
+            let mut p = Plant::new(Airframe::default(), opts, v, 1e-3);
+            let input = PlantInput {
+                thrust_cmd_n: [weight * share; 4],
+                plate_force_n: [0.0; 2],
+            };
+            p.step(&input);
+            !p.state().on_ground && p.state().pos_ned.z < 0.0
+        };
+        assert!(!lifts(0.999, ModelOptions::default()), "{v:?}");
+        assert!(lifts(1.001, ModelOptions::default()), "{v:?}");
+        // An updraft through linear drag makes up the missing 10 % of the weight (k·w = g/10
+        // for k = 1 /s and w = −0.98 m/s), and a little more.
+        let updraft = |w: f64| ModelOptions {
+            drag_lin_per_s: 1.0,
+            wind_ned: Vector3::new(0.0, 0.0, -w),
+            ..ModelOptions::default()
+        };
+        assert!(!lifts(0.9, updraft(0.95)), "{v:?}");
+        assert!(lifts(0.9, updraft(1.0)), "{v:?}");
+    }
+}
+
+#[test]
 fn a_landing_neither_bounces_nor_sinks() {
     for v in VARIANTS {
         let mut p = plant(v, 1e-3);
