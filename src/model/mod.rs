@@ -156,16 +156,14 @@ pub struct Plant {
     variant: Variant,
     env: Environment,
     x: X,
-    thrust_n: [f64; 4],
-    plate_force_n: [f64; 2],
-    accel_ned: Vector3<f64>,
-    on_ground: bool,
     dt_s: f64,
     steps: u64,
     /// Set once the integration has diverged; the state is then frozen.
     diverged: Option<Divergence>,
     /// What [`Plant::state`] hands out: taken once per step (and on every change made from
-    /// outside), since the autopilot, telemetry and the controller all read it.
+    /// outside), since the autopilot, telemetry and the controller all read it. It also
+    /// holds what is not integrated: the motors' thrusts, the plate forces, the acceleration
+    /// and whether the ground holds the vehicle.
     state: PlantState,
 }
 
@@ -181,10 +179,6 @@ impl Plant {
             variant,
             env,
             x,
-            thrust_n: [0.0; 4],
-            plate_force_n: [0.0; 2],
-            accel_ned: Vector3::zeros(),
-            on_ground: true,
             dt_s,
             steps: 0,
             diverged: None,
@@ -217,14 +211,16 @@ impl Plant {
         let mut pos = pos_ned;
         pos.z = pos.z.min(0.0);
         self.x = X::at_rest(pos, yaw_rad);
-        self.on_ground = pos.z >= 0.0;
-        let hover = if self.on_ground {
+        let on_ground = pos.z >= 0.0;
+        let hover = if on_ground {
             0.0
         } else {
             self.airframe.hover_thrust_n()
         };
-        self.thrust_n = [hover; 4];
-        self.accel_ned = Vector3::zeros();
+        let s = &mut self.state;
+        s.on_ground = on_ground;
+        s.thrust_n = [hover; 4];
+        s.accel_ned = Vector3::zeros();
         self.diverged = None;
         self.refresh();
     }
@@ -271,14 +267,14 @@ impl Plant {
         } else {
             1.0
         };
-        for (t, cmd) in self.thrust_n.iter_mut().zip(input.thrust_cmd_n) {
+        let mut thrust = self.state.thrust_n;
+        for (t, cmd) in thrust.iter_mut().zip(input.thrust_cmd_n) {
             let cmd = if cmd.is_finite() { cmd } else { 0.0 };
             *t += (cmd.clamp(af.thrust_min_n, af.thrust_max_n) - *t) * alpha;
         }
         let force = input
             .plate_force_n
             .map(|f| if f.is_finite() { f } else { 0.0 });
-        self.plate_force_n = force;
         let wind = self.env.step(dt);
         let ctx = state::Inputs {
             plate_force_n: force,
@@ -287,16 +283,19 @@ impl Plant {
                 if w > 0.0 { force[k] / w } else { 0.0 }
             }),
             wind_ned: wind,
-            total_thrust_n: forces::total_thrust(&self.thrust_n),
-            rotor_torque_o: forces::rotor_torque(af, &self.thrust_n),
-            rotor_momentum: forces::rotor_momentum(af, &self.options, &self.thrust_n),
+            total_thrust_n: forces::total_thrust(&thrust),
+            rotor_torque_o: forces::rotor_torque(af, &thrust),
+            rotor_momentum: forces::rotor_momentum(af, &self.options, &thrust),
         };
-        if self.on_ground && self.held_by_ground(&ctx) {
+        // What is not integrated is the step's from here on; until the step ends, the rest of
+        // `self.state` is the state at its start.
+        self.state.thrust_n = thrust;
+        self.state.plate_force_n = force;
+        if self.state.on_ground && self.held_by_ground(&ctx) {
             self.slide_plates_in_held_shell(dt, ctx.plate_accel_cmd);
             return;
         }
         let (mass, options) = (&self.mass, &self.options);
-        // Until the step ends, `self.state` is the state at its start.
         let v0 = self.state.vel_ned;
         // One RK4 per variant, so that each integrates its own derivative inline.
         let x = &mut self.x;
@@ -320,7 +319,7 @@ impl Plant {
             self.diverge(cause);
             return;
         }
-        self.accel_ned = (self.x.vel() - v0) * (1.0 / dt);
+        self.state.accel_ned = (self.x.vel() - v0) * (1.0 / dt);
         self.ground_contact();
         self.steps += 1;
         self.refresh();
@@ -358,7 +357,7 @@ impl Plant {
             self.diverge(cause);
             return;
         }
-        self.accel_ned = Vector3::zeros();
+        self.state.accel_ned = Vector3::zeros();
         self.steps += 1;
         self.refresh();
     }
@@ -381,9 +380,9 @@ impl Plant {
             s.plate_pos_m,
             s.plate_vel_mps,
         );
-        self.thrust_n = [0.0; 4];
-        self.plate_force_n = [0.0; 2];
-        self.accel_ned = Vector3::zeros();
+        self.state.thrust_n = [0.0; 4];
+        self.state.plate_force_n = [0.0; 2];
+        self.state.accel_ned = Vector3::zeros();
         self.steps += 1;
         self.refresh();
     }
@@ -400,10 +399,10 @@ impl Plant {
     /// push it with. A landing keeps its heading.
     fn ground_contact(&mut self) {
         if self.x.pos().z < 0.0 {
-            self.on_ground = false;
+            self.state.on_ground = false;
             return;
         }
-        let (mut pos, attitude) = if self.on_ground {
+        let (mut pos, attitude) = if self.state.on_ground {
             (self.state.pos_ned, self.state.attitude)
         } else {
             let yaw = EulerAngles::of(&self.x.quat_raw()).rad.z;
@@ -420,8 +419,8 @@ impl Plant {
             self.x.plate_pos(),
             self.x.plate_vel(),
         );
-        self.accel_ned = Vector3::zeros();
-        self.on_ground = true;
+        self.state.accel_ned = Vector3::zeros();
+        self.state.on_ground = true;
     }
 
     /// Moves the plates directly (for scenarios that start with the plates extended).
@@ -443,7 +442,9 @@ impl Plant {
         self.steps as f64 * self.dt_s
     }
 
-    /// Takes [`Plant::state`] from the integrator's state. The quaternion is of unit length
+    /// Takes [`Plant::state`]'s integrated part from the integrator's state (the thrusts,
+    /// plate forces, acceleration and ground contact are written where they change). The
+    /// quaternion is of unit length
     /// (renormalised after every step, and unit wherever it is set), so it is used as stored.
     #[inline]
     fn refresh(&mut self) {
@@ -460,15 +461,12 @@ impl Plant {
         s.time_s = self.steps as f64 * self.dt_s;
         s.pos_ned = x.pos();
         s.vel_ned = x.vel();
-        s.accel_ned = self.accel_ned;
         s.attitude = UnitQuaternion::new_unchecked(q);
         s.angles = EulerAngles::of(&q);
         s.omega_frd = x.omega();
         s.plate_pos_m = r;
         s.plate_vel_mps = x.plate_vel();
         s.plate_at_stop = [r[0].abs() >= lim, r[1].abs() >= lim];
-        s.thrust_n = self.thrust_n;
-        s.plate_force_n = self.plate_force_n;
         s.com_frd = com;
         s.inertia_diag = match self.variant {
             Variant::Paper => about_shell,
@@ -479,7 +477,6 @@ impl Plant {
                 about_shell - Vector3::new(yy, xx, xx + yy) * self.mass.mass_kg
             }
         };
-        s.on_ground = self.on_ground;
     }
 
     /// The raw integrator state (for tests and validation).

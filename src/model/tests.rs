@@ -596,7 +596,6 @@ fn assert_state_is_current(p: &Plant, what: &str) {
         Variant::Multibody => af.inertia_about_com(x.plate_pos()).diagonal(),
     };
     assert!((s.inertia_diag - inertia).norm() < 1e-15, "{what}: inertia");
-    assert_eq!(s.on_ground, p.on_ground, "{what}: ground");
 }
 
 #[test]
