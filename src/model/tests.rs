@@ -457,34 +457,62 @@ fn with_drag_the_wind_carries_the_vehicle_toward_the_wind_speed() {
 }
 
 #[test]
-fn the_rotor_gyroscopic_term_couples_roll_rate_into_pitch() {
+fn the_rotor_gyroscopic_term_turns_the_roll_rate_into_pitch_as_eulers_equations_say() {
+    // An axisymmetric airframe (I_xx = I_yy = I) with its plates retracted and still.
+    // Clockwise rotors (1, 3) faster than the others give a constant yaw torque τ_z and rotor
+    // momentum h along z, and no roll or pitch torque. Euler's equations with h then have
+    // r = r₀ + τ_z·t/I_zz and (p, q) turning at Λ = ((I_zz − I)·r + h)/I without changing
+    // length: by Φ(t) = ((I_zz − I)·(r₀·t + τ_z·t²/(2·I_zz)) + h·t)/I.
+    let (ixy, iz) = (0.03, 0.05);
+    let af = Airframe {
+        inertia_shell: Vector3::new(ixy, ixy, iz),
+        inertia_plate: [Vector3::zeros(); 2],
+        ..Airframe::default()
+    };
+    let j_rotor = 6e-5;
     let opts = ModelOptions {
-        rotor_inertia: 6e-5,
+        rotor_inertia: j_rotor,
         ..ModelOptions::default()
     };
-    let h = Airframe::default().hover_thrust_n();
-    // Clockwise rotors (1, 3) faster than counter-clockwise ones: net rotor momentum along +z
-    // (yaw torques balanced by the arms being equal is not needed for this sign check).
-    let mut p = Plant::new(Airframe::default(), opts.clone(), Variant::Paper, 1e-3);
-    p.place(Vector3::new(0.0, 0.0, -50.0), 0.0);
-    let mut off = Plant::new(
-        Airframe::default(),
-        ModelOptions::default(),
-        Variant::Paper,
-        1e-3,
-    );
-    off.place(Vector3::new(0.0, 0.0, -50.0), 0.0);
-    let input = PlantInput {
-        thrust_cmd_n: [h + 0.5, h - 0.5, h + 0.5, h - 0.5 + 0.01],
-        plate_force_n: [0.0; 2],
+    let (hover, dt, t) = (af.hover_thrust_n(), 1e-3, 1.0);
+    let (fast, slow) = (hover + 0.8, hover - 0.8);
+    let tau_z = -af.yaw_per_thrust_m * 2.0 * (fast - slow);
+    let spin = |thrust: f64| std::f64::consts::TAU * (thrust / af.thrust_factor).sqrt();
+    let h = j_rotor * 2.0 * (spin(fast) - spin(slow));
+    let (p0, r0) = (0.5, 0.2);
+    let turned = |h: f64| {
+        let phi = ((iz - ixy) * (r0 * t + tau_z * t * t / (2.0 * iz)) + h * t) / ixy;
+        (p0 * phi.cos(), p0 * phi.sin())
     };
-    run(&mut p, &input, 0.5);
-    run(&mut off, &input, 0.5);
-    let (a, b) = (p.state(), off.state());
-    assert!(
-        (a.omega_frd - b.omega_frd).norm() > 1e-6,
-        "the term must change the motion"
-    );
+    for v in VARIANTS {
+        let mut p = Plant::new(af.clone(), opts.clone(), v, dt);
+        p.place(Vector3::new(0.0, 0.0, -50.0), 0.0);
+        let mut x = *p.raw();
+        x.set_omega(&Vector3::new(p0, 0.0, r0));
+        p.set_raw(x);
+        let input = PlantInput {
+            thrust_cmd_n: [fast, slow, fast, slow],
+            plate_force_n: [0.0; 2],
+        };
+        run(&mut p, &input, t);
+        let w = p.state().omega_frd;
+        let (pe, qe) = turned(h);
+        assert!(
+            (w.x - pe).abs() < 1e-9 && (w.y - qe).abs() < 1e-9,
+            "{v:?}: {w} against ({pe}, {qe})"
+        );
+        assert!(
+            (w.z - (r0 + tau_z * t / iz)).abs() < 1e-9,
+            "{v:?}: r = {}",
+            w.z
+        );
+        // Without the rotors' momentum the rates would have turned elsewhere.
+        let (pn, qn) = turned(0.0);
+        assert!(
+            (w.x - pn).hypot(w.y - qn) > 1e-3,
+            "{v:?}: the term is too small to tell"
+        );
+    }
 }
 
 /// Spinning at 9,000 rad/s about z, the gyroscopic coupling of roll and pitch oscillates
