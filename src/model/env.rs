@@ -38,6 +38,11 @@ impl Environment {
         self.gust_tau_s = opts.gust_tau_s;
     }
 
+    /// The wind now (the constant part plus the current gust), NED, m/s.
+    pub fn wind_ned(&self) -> Vector3<f64> {
+        self.wind_ned + self.gust_ned
+    }
+
     /// Advances the gusts by `dt_s` and returns the wind for that step, NED, m/s.
     #[inline]
     pub fn step(&mut self, dt_s: f64) -> Vector3<f64> {

@@ -89,6 +89,8 @@ pub struct PlantState {
     pub inertia_diag: Vector3<f64>,
     /// Resting on the ground.
     pub on_ground: bool,
+    /// The air's velocity over the last step (the constant wind plus the gust), NED, m/s.
+    pub wind_ned: Vector3<f64>,
 }
 
 impl PlantState {
@@ -162,8 +164,8 @@ pub struct Plant {
     diverged: Option<Divergence>,
     /// What [`Plant::state`] hands out: taken once per step (and on every change made from
     /// outside), since the autopilot, telemetry and the controller all read it. It also
-    /// holds what is not integrated: the motors' thrusts, the plate forces, the acceleration
-    /// and whether the ground holds the vehicle.
+    /// holds what is not integrated: the motors' thrusts, the plate forces, the acceleration,
+    /// whether the ground holds the vehicle, and the wind.
     state: PlantState,
 }
 
@@ -172,6 +174,7 @@ impl Plant {
     pub fn new(airframe: Airframe, options: ModelOptions, variant: Variant, dt_s: f64) -> Plant {
         let env = Environment::new(&options);
         let x = X::at_rest(Vector3::zeros(), 0.0);
+        let wind_ned = env.wind_ned();
         let mut plant = Plant {
             mass: MassConstants::of(&airframe),
             airframe,
@@ -198,6 +201,7 @@ impl Plant {
                 com_frd: Vector3::zeros(),
                 inertia_diag: Vector3::zeros(),
                 on_ground: true,
+                wind_ned,
             },
         };
         plant.refresh();
@@ -244,6 +248,7 @@ impl Plant {
     /// the state is kept.
     pub fn reconfigure(&mut self, airframe: Airframe, options: ModelOptions, variant: Variant) {
         self.env.reconfigure(&options);
+        self.state.wind_ned = self.env.wind_ned();
         self.mass = MassConstants::of(&airframe);
         self.airframe = airframe;
         self.options = options;
@@ -291,6 +296,7 @@ impl Plant {
         // `self.state` is the state at its start.
         self.state.thrust_n = thrust;
         self.state.plate_force_n = force;
+        self.state.wind_ned = wind;
         if self.state.on_ground && self.held_by_ground(&ctx) {
             self.slide_plates_in_held_shell(dt, ctx.plate_accel_cmd);
             return;
@@ -443,9 +449,9 @@ impl Plant {
     }
 
     /// Takes [`Plant::state`]'s integrated part from the integrator's state (the thrusts,
-    /// plate forces, acceleration and ground contact are written where they change). The
-    /// quaternion is of unit length
-    /// (renormalised after every step, and unit wherever it is set), so it is used as stored.
+    /// plate forces, acceleration, ground contact and wind are written where they change). The
+    /// quaternion is of unit length (renormalised after every step, and unit wherever it is
+    /// set), so it is used as stored.
     #[inline]
     fn refresh(&mut self) {
         let x = &self.x;

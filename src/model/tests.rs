@@ -297,7 +297,8 @@ fn on_the_ground_the_plates_slide_in_a_held_shell_and_a_torque_below_the_weight_
     for v in VARIANTS {
         let mut p = plant(v, 1e-3);
         let af = p.airframe().clone();
-        // 95 % of the weight, most of it on the right motor: a strong roll torque.
+        // 95 % of the weight, 3 N more of it on the right motor than on the left: a strong
+        // roll torque.
         let h = 0.95 * af.hover_thrust_n();
         let mut input = hover_input(&p);
         input.thrust_cmd_n = [h, h + 1.5, h, h - 1.5];
@@ -326,11 +327,11 @@ fn on_the_ground_the_plates_slide_in_a_held_shell_and_a_torque_below_the_weight_
 #[test]
 fn the_vehicle_leaves_the_ground_when_the_net_vertical_force_turns_upward() {
     for v in VARIANTS {
-        let weight = plant(v, 1e-3).airframe().hover_thrust_n();
+        let hover = plant(v, 1e-3).airframe().hover_thrust_n();
         let lifts = |share: f64, opts: ModelOptions| {
             let mut p = Plant::new(Airframe::default(), opts, v, 1e-3);
             let input = PlantInput {
-                thrust_cmd_n: [weight * share; 4],
+                thrust_cmd_n: [hover * share; 4],
                 plate_force_n: [0.0; 2],
             };
             p.step(&input);
@@ -338,8 +339,8 @@ fn the_vehicle_leaves_the_ground_when_the_net_vertical_force_turns_upward() {
         };
         assert!(!lifts(0.999, ModelOptions::default()), "{v:?}");
         assert!(lifts(1.001, ModelOptions::default()), "{v:?}");
-        // An updraft through linear drag makes up the missing 10 % of the weight (k·w = g/10
-        // for k = 1 /s and w = −0.98 m/s), and a little more.
+        // Through a linear drag of 1 /s, an updraft of 0.98 m/s pushes up with a tenth of the
+        // weight: 90 % of the hover thrust stays down in a weaker one and lifts in a stronger.
         let updraft = |w: f64| ModelOptions {
             drag_lin_per_s: 1.0,
             wind_ned: Vector3::new(0.0, 0.0, -w),

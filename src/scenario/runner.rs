@@ -46,13 +46,15 @@ pub struct Row {
     pub plate_force_n: [f64; 2],
     /// EP1 and EP2 velocities along their travel, m/s.
     pub plates_vel_mps: [f64; 2],
+    /// The air's velocity over that step (constant wind plus gust), NED, m/s.
+    pub wind_ned_mps: [f64; 3],
     /// The motors were commanded open loop over that step.
     pub open_loop: bool,
 }
 
 /// The CSV header: the fixed leading columns, then the extra ones, in [`Row::values`] order
 /// followed by `open_loop`.
-pub const COLUMNS: [&str; 32] = [
+pub const COLUMNS: [&str; 35] = [
     "t_s",
     "n_m",
     "e_m",
@@ -84,12 +86,15 @@ pub const COLUMNS: [&str; 32] = [
     "ep2_force_n",
     "ep1_vel_mps",
     "ep2_vel_mps",
+    "wind_n_mps",
+    "wind_e_mps",
+    "wind_d_mps",
     "open_loop",
 ];
 
 impl Row {
     /// The real-valued columns in [`COLUMNS`] order (everything but `open_loop`).
-    pub fn values(&self) -> [f64; 31] {
+    pub fn values(&self) -> [f64; 34] {
         let [n, e, d] = self.pos_ned_m;
         let [vn, ve, vd] = self.vel_ned_mps;
         let [p, q, r] = self.omega_frd_radps;
@@ -127,6 +132,9 @@ impl Row {
             self.plate_force_n[1],
             self.plates_vel_mps[0],
             self.plates_vel_mps[1],
+            self.wind_ned_mps[0],
+            self.wind_ned_mps[1],
+            self.wind_ned_mps[2],
         ]
     }
 }
@@ -489,6 +497,7 @@ fn row(fl: &FlightLoop, out: &crate::control::ControlOutput, open_loop: bool) ->
         plates_sp_m: out.plate_sp_m,
         plate_force_n: out.plate_force_n,
         plates_vel_mps: s.plate_vel_mps.into(),
+        wind_ned_mps: s.wind_ned.into(),
         open_loop,
     }
 }
@@ -529,6 +538,49 @@ mod tests {
         let t = run(&s, &ParamSet::default()).unwrap();
         let last = t.last().unwrap();
         assert!((last.alt_m - 10.0).abs() < 0.01 && (last.pos_ned_m[0] - 3.0).abs() < 0.01);
+    }
+
+    #[test]
+    fn the_wind_columns_are_the_constant_wind_plus_gusts_of_their_spread_and_time_constant() {
+        let text = |gust_std: f64| {
+            format!(
+                "duration_s = 400\noutput_rate_hz = 100\n[params]\nSIM_WIND_N = 3\n\
+                 SIM_WIND_D = -0.5\nSIM_GUST_STD = {gust_std}\nSIM_GUST_TAU = 0.5\n\
+                 [start]\naltitude_m = 50\n"
+            )
+        };
+        let winds = |gust_std: f64| -> Vec<[f64; 3]> {
+            let t = run(&scenario(&text(gust_std)), &ParamSet::default()).unwrap();
+            t.rows.iter().map(|r| r.wind_ned_mps).collect()
+        };
+        let constant = [3.0, 0.0, -0.5];
+        assert!(winds(0.0).iter().all(|w| *w == constant));
+        // Gusts about the constant wind, each axis an Ornstein–Uhlenbeck process: a spread
+        // of SIM_GUST_STD, and a correlation of 1/e after SIM_GUST_TAU (50 rows).
+        let w = winds(1.5);
+        for axis in 0..3 {
+            let g: Vec<f64> = w.iter().map(|w| w[axis] - constant[axis]).collect();
+            let n = g.len() as f64;
+            let mean = g.iter().sum::<f64>() / n;
+            let var = g.iter().map(|x| (x - mean) * (x - mean)).sum::<f64>() / n;
+            let lag = 50;
+            let cov = g
+                .windows(lag + 1)
+                .map(|p| (p[0] - mean) * (p[lag] - mean))
+                .sum::<f64>()
+                / (n - lag as f64);
+            assert!(
+                (var.sqrt() - 1.5).abs() < 0.15,
+                "axis {axis}: spread {}",
+                var.sqrt()
+            );
+            assert!(mean.abs() < 0.15, "axis {axis}: mean {mean}");
+            let rho = cov / var;
+            assert!(
+                (rho - (-1.0f64).exp()).abs() < 0.1,
+                "axis {axis}: correlation {rho}"
+            );
+        }
     }
 
     #[test]
