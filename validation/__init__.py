@@ -1,7 +1,7 @@
 """Validation of svquad's plant against MuJoCo, an independent rigid-multibody engine.
 
 The same vehicle (shell on a free joint, EP1 and EP2 on slide joints, four thrusts with
-their yaw reactions at the motor positions, linear drag in a constant wind) is built in
+their yaw reactions at the motor positions, linear drag in the wind) is built in
 MuJoCo from the parameter file ``params/default.params``, driven with the same inputs as
 svquad's scenario runner, and the trajectories compared channel by channel.
 

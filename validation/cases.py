@@ -29,6 +29,8 @@ import functools
 from dataclasses import dataclass, field
 from pathlib import Path
 
+import numpy as np
+
 from .params import REPO, load_params
 from .scenario import Scenario, Trace, load_scenario, simulate
 
@@ -292,6 +294,14 @@ CASES: tuple[Case, ...] = (
         "under gravity by w.g.sin(tilt)/SV_EP_P (2 cm here), which the paper's plate law "
         "r'' = U/w does not feel; the COM they move tilts the vehicle",
     ),
+    Case(
+        "cl_drag_gusts",
+        _val("cl_drag_gusts"),
+        "closed",
+        "The same in gusts of 1.5 m/s, MuJoCo given the wind svquad blew",
+        {"multibody": TIGHT, "paper": _loose(3.5, 3.0, 1.2, 0.14, 0.023)},
+        "plates sagging, as in cl_drag_wind",
+    ),
 )
 
 BY_NAME = {c.name: c for c in CASES}
@@ -316,7 +326,17 @@ def mujoco_trace(name: str) -> Trace:
 
     case = BY_NAME[name]
     p = params_for(case, "multibody")
-    return simulate(case.scenario, p, MujocoPlant(p))
+    return simulate(case.scenario, p, MujocoPlant(p, winds=winds_of(name)))
+
+
+def winds_of(name: str):
+    """The wind svquad blew at each step of a case with gusts (None without): the trace's
+    wind columns from its second row on, row k + 1 holding the wind of step k. The gusts
+    do not depend on the variant (seeded, drawn once a step)."""
+    if params_for(BY_NAME[name]).get("SIM_GUST_STD", 0.0) == 0.0:
+        return None
+    sv = svquad_trace(name, "multibody")
+    return np.column_stack([sv[f"wind_{a}_mps"][1:] for a in "ned"])
 
 
 @functools.cache

@@ -15,9 +15,11 @@ The model (generated as MJCF by :func:`build_mjcf`):
 * two ``motor`` actuators on the slide joints: a control of U newtons pushes the plate along
   its travel and the shell equally the other way (a joint actuator is an internal force);
 * with SIM_DRAG_LIN = k > 0, three ``velocity`` actuators on the free joint's translations
-  (gear along world E, N and U), gain k·m and control the constant wind SIM_WIND_* in ENU:
-  each gives k·m·(w − v) along its axis at the shell centre, with v the shell centre's
-  velocity, which is svquad's linear drag on the air-relative velocity;
+  (gear along world E, N and U), gain k·m and control the wind w in ENU: each gives
+  k·m·(w − v) along its axis at the shell centre, with v the shell centre's velocity, which
+  is svquad's linear drag on the air-relative velocity. The wind is the constant SIM_WIND_*,
+  or, with gusts (SIM_GUST_STD > 0), the wind of each step as svquad's trace recorded it:
+  the gusts are a seeded input, and what is checked is the vehicle's response to them;
 * gravity SV_GRAVITY along world −z (ENU), contacts off (no floor, no geoms), RK4 at the
   svquad step (1/SIM_RATE_HZ).
 
@@ -136,9 +138,24 @@ class MujocoPlant:
     ``place``, ``set_plates``, ``measured_tuple``, ``step``. All inputs and outputs are in
     svquad's frames (NED world, FRD body); the conversion to MuJoCo's ENU/FLU happens here."""
 
-    def __init__(self, p: dict[str, float], measure: str = "shell", flip: tuple[str, ...] = ()):
+    def __init__(
+        self,
+        p: dict[str, float],
+        measure: str = "shell",
+        flip: tuple[str, ...] = (),
+        winds: np.ndarray | None = None,
+    ):
+        """``winds``: the wind of each step, NED, one row per step (svquad's trace at the
+        step rate, its ``wind_*_mps`` columns from the second row on); required with gusts,
+        which the model has no generator of its own for."""
         if measure not in ("shell", "com"):
             raise ValueError(measure)
+        if p.get("SIM_GUST_STD", 0.0) != 0.0 and winds is None:
+            raise ValueError(
+                "SIM_GUST_STD: the MuJoCo model has no gusts of its own; give it the wind "
+                "svquad's trace recorded (winds=...)"
+            )
+        self.winds = None if winds is None else np.asarray(winds, dtype=float)
         # What the controller is shown as "position" and "velocity": the shell centre (as
         # svquad's multibody model reports it) or, for the attribution experiments of
         # the README's Validation section, the whole vehicle's COM (what the paper model's position is).
@@ -255,7 +272,12 @@ class MujocoPlant:
         ctrl[4:6] = self.plate_force
         if af.drag_lin > 0.0:
             # The drag actuators' "velocity target" is the wind, ENU.
-            wn, we, wd = af.wind_ned
+            if self.winds is None:
+                wn, we, wd = af.wind_ned
+            elif self.steps < len(self.winds):
+                wn, we, wd = self.winds[self.steps]
+            else:
+                raise RuntimeError(f"no wind given for step {self.steps + 1}")
             ctrl[6:9] = (we, wn, -wd)
         mujoco.mj_step(self.model, self.data)
         self.steps += 1

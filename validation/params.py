@@ -14,11 +14,9 @@ DEFAULT_PARAMS = REPO / "params" / "default.params"
 
 # The parameters the MuJoCo model cannot represent (all off by default, as in the paper):
 # the validation refuses to run with them switched on rather than compare different models.
-# (Linear drag and a constant wind it does represent: see validation.mjplant.)
-UNMODELLED = (
-    "SIM_GUST_STD",
-    "SIM_ROTOR_J",
-)
+# (Linear drag and the wind it does represent, gusts included when it is given the wind
+# svquad blew: see validation.mjplant.)
+UNMODELLED = ("SIM_ROTOR_J",)
 
 
 def parse_params_text(text: str) -> dict[str, float]:

@@ -56,6 +56,7 @@ CLOSED_LOOP = [
     "cl_modes",
     "cl_ep1_at_stop_roll_steps",
     "cl_drag_wind",
+    "cl_drag_gusts",
 ]
 FIDELITY = [
     ("ep1_step_15cm", "paper"),
@@ -68,6 +69,7 @@ FIDELITY = [
     ("cl_modes", "multibody"),
     ("ol_plates_ep1_15cm_stop", "multibody"),
     ("cl_drag_wind", "multibody"),
+    ("cl_drag_gusts", "paper"),
 ]
 
 
@@ -303,9 +305,21 @@ def test_the_drag_cases_fail_without_mujocos_drag(name):
     assert a["vel"].max > 1e3 * cases.TIGHT["vel"], a["vel"]
 
 
+def test_the_gust_case_fails_when_mujoco_feels_only_the_constant_wind():
+    """Negative control: without the wind svquad blew, step by step, MuJoCo misses the gust
+    case by far more than its bound, so the case does exercise the gusts."""
+    case = BY_NAME["cl_drag_gusts"]
+    p = params_for(case, "multibody")
+    p["SIM_GUST_STD"] = 0.0
+    wrong = simulate(case.scenario, p, MujocoPlant(p))
+    a = agreement(svquad_trace("cl_drag_gusts", "multibody"), wrong, cases.rate_of(case))
+    assert a["vel"].max > 1e3 * cases.TIGHT["vel"], a["vel"]
+
+
 def test_the_validation_refuses_what_the_mujoco_model_lacks():
-    """Gusts and the rotors' gyroscopic term have no counterpart in the MuJoCo model: asking
-    for them is an error, not a comparison of different models."""
+    """The rotors' gyroscopic term has no counterpart in the MuJoCo model, and gusts none
+    but the wind svquad recorded: asking for them otherwise is an error, not a comparison
+    of different models."""
     for name in ("SIM_GUST_STD", "SIM_ROTOR_J"):
         p = load_params()
         p[name] = 0.1
