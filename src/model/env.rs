@@ -39,6 +39,7 @@ impl Environment {
     }
 
     /// The wind now (the constant part plus the current gust), NED, m/s.
+    #[inline]
     pub fn wind_ned(&self) -> Vector3<f64> {
         self.wind_ned + self.gust_ned
     }
@@ -49,7 +50,7 @@ impl Environment {
         if self.gust_std_mps > 0.0 {
             self.advance_gusts(dt_s);
         }
-        self.wind_ned + self.gust_ned
+        self.wind_ned()
     }
 
     /// One exact step of the gusts' Ornstein–Uhlenbeck process.
