@@ -351,7 +351,7 @@ impl Plant {
         let af = &self.airframe;
         let (r, v) = (self.x.plate_pos(), self.x.plate_vel());
         let mut plates = [r[0], r[1], v[0], v[1]];
-        state::rk4_reals(&mut plates, dt, |&[r1, r2, v1, v2]| {
+        state::rk4(&mut plates, dt, |&[r1, r2, v1, v2]| {
             let [a1, a2] = paper::plate_accel(af, [r1, r2], [v1, v2], accel_cmd);
             [v1, v2, a1, a2]
         });

@@ -178,13 +178,6 @@ impl X {
         X(SVector::from_array_storage(ArrayStorage([a])))
     }
 
-    /// `self + k·h`, element by element (an RK4 stage's argument).
-    #[inline]
-    fn plus_scaled(&self, k: &X, h: f64) -> X {
-        let (x, k) = (self.array(), k.array());
-        X::from_array(std::array::from_fn(|i| x[i] + k[i] * h))
-    }
-
     /// Builds a derivative vector from its parts.
     #[inline]
     pub(crate) fn derivative(
@@ -249,36 +242,62 @@ pub(crate) fn rotation_matrix(q: &Quaternion<f64>) -> Matrix3<f64> {
     )
 }
 
-/// One classical fourth-order Runge–Kutta step of length `dt` for ẋ = f(x), in place.
-///
-/// Each stage is one fused pass over the 17 reals (no temporaries per vector operation).
-#[inline(always)]
-pub(crate) fn rk4(x: &mut X, dt: f64, f: impl Fn(&X) -> X) {
-    let k1 = f(x);
-    let k2 = f(&x.plus_scaled(&k1, dt / 2.0));
-    let k3 = f(&x.plus_scaled(&k2, dt / 2.0));
-    let k4 = f(&x.plus_scaled(&k3, dt));
-    let (k1, k2, k3, k4) = (k1.array(), k2.array(), k3.array(), k4.array());
-    let h = dt / 6.0;
-    for (i, xi) in x.array_mut().iter_mut().enumerate() {
-        *xi += (k1[i] + (k2[i] + k3[i]) * 2.0 + k4[i]) * h;
+/// What RK4 integrates: a fixed number of reals, [`X`] or a plain array of them.
+pub(crate) trait Reals<const N: usize> {
+    /// The reals.
+    fn reals(&self) -> &[f64; N];
+    /// The reals, mutably.
+    fn reals_mut(&mut self) -> &mut [f64; N];
+    /// A state of these reals.
+    fn of_reals(a: [f64; N]) -> Self;
+}
+
+impl Reals<17> for X {
+    #[inline(always)]
+    fn reals(&self) -> &[f64; 17] {
+        self.array()
+    }
+    #[inline(always)]
+    fn reals_mut(&mut self) -> &mut [f64; 17] {
+        self.array_mut()
+    }
+    #[inline(always)]
+    fn of_reals(a: [f64; 17]) -> X {
+        X::from_array(a)
     }
 }
 
-/// [`rk4`] for a few reals of their own (the plates of a vehicle the ground holds).
-#[inline]
-pub(crate) fn rk4_reals<const N: usize>(
-    x: &mut [f64; N],
-    dt: f64,
-    f: impl Fn(&[f64; N]) -> [f64; N],
-) {
-    let stage = |k: &[f64; N], h: f64| -> [f64; N] { std::array::from_fn(|i| x[i] + k[i] * h) };
+impl<const N: usize> Reals<N> for [f64; N] {
+    #[inline(always)]
+    fn reals(&self) -> &[f64; N] {
+        self
+    }
+    #[inline(always)]
+    fn reals_mut(&mut self) -> &mut [f64; N] {
+        self
+    }
+    #[inline(always)]
+    fn of_reals(a: [f64; N]) -> [f64; N] {
+        a
+    }
+}
+
+/// One classical fourth-order Runge–Kutta step of length `dt` for ẋ = f(x), in place.
+///
+/// Each stage is one fused pass over the reals (no temporaries per vector operation).
+#[inline(always)]
+pub(crate) fn rk4<const N: usize, S: Reals<N>>(x: &mut S, dt: f64, f: impl Fn(&S) -> S) {
+    let stage = |x: &S, k: &S, h: f64| {
+        let (x, k) = (x.reals(), k.reals());
+        S::of_reals(std::array::from_fn(|i| x[i] + k[i] * h))
+    };
     let k1 = f(x);
-    let k2 = f(&stage(&k1, dt / 2.0));
-    let k3 = f(&stage(&k2, dt / 2.0));
-    let k4 = f(&stage(&k3, dt));
+    let k2 = f(&stage(x, &k1, dt / 2.0));
+    let k3 = f(&stage(x, &k2, dt / 2.0));
+    let k4 = f(&stage(x, &k3, dt));
+    let (k1, k2, k3, k4) = (k1.reals(), k2.reals(), k3.reals(), k4.reals());
     let h = dt / 6.0;
-    for (i, xi) in x.iter_mut().enumerate() {
+    for (i, xi) in x.reals_mut().iter_mut().enumerate() {
         *xi += (k1[i] + (k2[i] + k3[i]) * 2.0 + k4[i]) * h;
     }
 }
