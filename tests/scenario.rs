@@ -306,6 +306,49 @@ fn a_scenario_whose_physics_diverges_is_an_error_and_writes_nothing() {
     }
 }
 
+/// The trace is written beside the simulation, on a second thread: a write that fails part
+/// way (here a full disk, the trace's temporary file pointing at /dev/full) stops the run with
+/// that error and leaves the earlier outputs as they were.
+#[cfg(target_os = "linux")]
+#[test]
+fn a_write_that_fails_part_way_stops_the_run_and_keeps_the_earlier_outputs() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("out");
+    fs::create_dir(&out).unwrap();
+    fs::write(out.join("trace.csv"), "earlier trace").unwrap();
+    fs::write(out.join("plot.svg"), "earlier plot").unwrap();
+    let tmp = out.join(format!(".trace.csv.{}.tmp", std::process::id()));
+    std::os::unix::fs::symlink("/dev/full", &tmp).unwrap();
+    // Long enough that the trace outgrows the writer's buffer well before the end.
+    let file = dir.path().join("long.toml");
+    fs::write(
+        &file,
+        format!(
+            "duration_s = 300
+output_rate_hz = 1000
+{}",
+            &HEAD[16..]
+        ),
+    )
+    .unwrap();
+    let err = scenario::run_file(&file, &out, None, false).expect_err("the disk is full");
+    let msg = err.to_string();
+    assert!(
+        matches!(&err, ScenarioError::Write { path, .. } if path == &tmp),
+        "{msg}"
+    );
+    assert!(msg.contains("No space left on device"), "{msg}");
+    assert_eq!(
+        fs::read_to_string(out.join("trace.csv")).unwrap(),
+        "earlier trace"
+    );
+    assert_eq!(
+        fs::read_to_string(out.join("plot.svg")).unwrap(),
+        "earlier plot"
+    );
+    assert_eq!(fs::read_dir(&out).unwrap().count(), 2, "stray files in out");
+}
+
 #[test]
 fn a_missing_scenario_file_is_a_read_error() {
     let out = tempfile::tempdir().unwrap();

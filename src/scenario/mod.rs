@@ -20,6 +20,8 @@ use std::fmt;
 use std::fs;
 use std::io::{self, BufWriter, IsTerminal};
 use std::path::{Path, PathBuf};
+use std::sync::mpsc;
+use std::thread;
 use std::time::{Duration, Instant};
 
 /// Where in an input file something is: `origin`, or `origin:line:column`.
@@ -227,6 +229,30 @@ fn rename(from: &Path, to: &Path) -> Result<(), ScenarioError> {
     })
 }
 
+/// Rows handed from the simulation to the writer at a time: enough that the hand-over costs
+/// nothing measurable per step, few enough to keep little in memory.
+const ROWS_PER_BATCH: usize = 256;
+
+/// Why the simulation stopped early inside [`write_outputs`].
+enum Halt {
+    /// The scenario itself failed (the physics diverged).
+    Scenario(ScenarioError),
+    /// The writer stopped; its own result says why.
+    Writer,
+}
+
+impl From<Divergence> for Halt {
+    fn from(d: Divergence) -> Halt {
+        Halt::Scenario(d.into())
+    }
+}
+
+/// Flies the scenario and writes its trace to `tmp_trace` and its plot to `tmp_plot`.
+///
+/// The simulation runs on this thread while a second one formats the CSV and gathers the
+/// plot's points, fed rows in batches of [`ROWS_PER_BATCH`]: the rows are the same and in
+/// the same order as on one thread, so the files are too. An error on either side stops
+/// both.
 fn write_outputs(
     scenario: &Scenario,
     params: &ParamSet,
@@ -245,19 +271,49 @@ fn write_outputs(
         scenario.output_decimals,
     )
     .map_err(write_err(tmp_trace))?;
-    let mut plot = PlotData::new(plan.rows);
     let mut bar = Progress::new(progress, plan.steps);
-    simulate(
-        scenario,
-        params,
-        |row: &Row| {
-            plot.push(row);
-            csv.row(row).map_err(write_err(tmp_trace))
-        },
-        |done| bar.update(done),
-    )?;
+    let (to_writer, batches) = mpsc::sync_channel::<Vec<Row>>(4);
+
+    let (simulated, written) = thread::scope(|s| {
+        let writer = s.spawn(move || {
+            let mut plot = PlotData::new(plan.rows);
+            for batch in batches {
+                for row in &batch {
+                    plot.push(row);
+                    csv.row(row).map_err(write_err(tmp_trace))?;
+                }
+            }
+            csv.finish().map_err(write_err(tmp_trace))?;
+            Ok::<PlotData, ScenarioError>(plot)
+        });
+        let mut batch = Vec::with_capacity(ROWS_PER_BATCH);
+        let simulated = simulate(
+            scenario,
+            params,
+            |row: &Row| {
+                batch.push(*row);
+                if batch.len() == ROWS_PER_BATCH {
+                    let full = std::mem::replace(&mut batch, Vec::with_capacity(ROWS_PER_BATCH));
+                    to_writer.send(full).map_err(|_| Halt::Writer)?;
+                }
+                Ok(())
+            },
+            |done| bar.update(done),
+        )
+        .and_then(|_| to_writer.send(batch).map_err(|_| Halt::Writer));
+        // Closing the channel ends the writer's loop, after the last rows when all went well.
+        drop(to_writer);
+        let written = writer
+            .join()
+            .unwrap_or_else(|panic| std::panic::resume_unwind(panic));
+        (simulated, written)
+    });
     bar.finish();
-    csv.finish().map_err(write_err(tmp_trace))?;
+    let plot = match (simulated, written) {
+        (Err(Halt::Scenario(e)), _) | (_, Err(e)) => return Err(e),
+        (Ok(()), Ok(plot)) => plot,
+        (Err(Halt::Writer), Ok(_)) => unreachable!("the writer stops early only on an error"),
+    };
 
     let title = Path::new(&scenario.origin).file_name().map_or_else(
         || scenario.origin.clone(),
