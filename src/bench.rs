@@ -187,7 +187,12 @@ fn headless(seconds: f64) -> Result<String, scenario::ScenarioError> {
     std::fs::create_dir_all(&dir).map_err(|e| write_err(&dir, e))?;
     std::fs::write(&file, text).map_err(|e| write_err(&file, e))?;
     let started = Instant::now();
-    let summary = scenario::run_file(&file, &dir.join("out"), None, false);
+    let summary = scenario::run_file(
+        &file,
+        &dir.join("out"),
+        None,
+        &scenario::RunOptions::default(),
+    );
     let wall = started.elapsed().as_secs_f64();
     let _ = std::fs::remove_dir_all(&dir);
     let summary = summary?;

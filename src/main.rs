@@ -2,9 +2,13 @@
 
 use anyhow::Result;
 use clap::Parser;
+use std::process::ExitCode;
+use std::sync::Arc;
+use std::sync::atomic::AtomicBool;
 use svquad::cli::{Cli, Command};
+use svquad::scenario::{RunOptions, ScenarioError};
 
-fn main() -> Result<()> {
+fn main() -> ExitCode {
     let cli = Cli::parse();
     tracing_subscriber::fmt()
         .with_writer(std::io::stderr)
@@ -14,13 +18,38 @@ fn main() -> Result<()> {
                 .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("info")),
         )
         .init();
-    match cli.command {
+    match run(cli.command, &cli.run) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("Error: {}", report(&e));
+            match e.downcast_ref::<ScenarioError>() {
+                // What a shell reports for a program that Ctrl-C stopped (128 + SIGINT).
+                Some(ScenarioError::Interrupted { .. }) => ExitCode::from(130),
+                _ => ExitCode::FAILURE,
+            }
+        }
+    }
+}
+
+fn run(command: Option<Command>, default_run: &svquad::cli::RunArgs) -> Result<()> {
+    match command {
         Some(Command::Params) => {
             print!("{}", svquad::params::defaults_file_text());
             Ok(())
         }
         Some(Command::Scenario { file, out, params }) => {
-            let summary = svquad::scenario::run_file(&file, &out, params.as_deref(), true)?;
+            let stop = Arc::new(AtomicBool::new(false));
+            for signal in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
+                // The first signal asks the run to stop and clean up; should that hang, a
+                // second one ends the process at once (the order of the two matters).
+                signal_hook::flag::register_conditional_shutdown(signal, 130, Arc::clone(&stop))?;
+                signal_hook::flag::register(signal, Arc::clone(&stop))?;
+            }
+            let opts = RunOptions {
+                progress: true,
+                stop: Some(stop),
+            };
+            let summary = svquad::scenario::run_file(&file, &out, params.as_deref(), &opts)?;
             println!("{summary}");
             Ok(())
         }
@@ -40,6 +69,20 @@ fn main() -> Result<()> {
             Ok(())
         }
         Some(Command::Run(args)) => svquad::app::run(svquad::app::RunConfig::from_args(&args)?),
-        None => svquad::app::run(svquad::app::RunConfig::from_args(&cli.run)?),
+        None => svquad::app::run(svquad::app::RunConfig::from_args(default_run)?),
     }
+}
+
+/// The error, followed by those of its causes that add to what it already says, on one line.
+/// No backtrace: these are errors in what the program was given or found, not in it.
+fn report(e: &anyhow::Error) -> String {
+    let mut text = e.to_string();
+    for cause in e.chain().skip(1) {
+        let cause = cause.to_string();
+        if !text.contains(&cause) {
+            text.push_str(": ");
+            text.push_str(&cause);
+        }
+    }
+    text
 }

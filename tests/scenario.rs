@@ -4,7 +4,7 @@
 use std::fs;
 use std::path::{Path, PathBuf};
 use svquad::params::ParamSet;
-use svquad::scenario::{self, Row, Scenario, ScenarioError, Trace};
+use svquad::scenario::{self, Row, RunOptions, Scenario, ScenarioError, Trace};
 
 fn paper_dir() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/paper")
@@ -47,8 +47,8 @@ fn min_by(trace: &Trace, from_s: f64, f: impl Fn(&Row) -> f64) -> f64 {
 fn the_same_scenario_twice_gives_byte_identical_outputs() {
     let file = paper_file("roll_06_ep1_plus14");
     let (a, b) = (tempfile::tempdir().unwrap(), tempfile::tempdir().unwrap());
-    let sa = scenario::run_file(&file, a.path(), None, false).unwrap();
-    let sb = scenario::run_file(&file, b.path(), None, false).unwrap();
+    let sa = scenario::run_file(&file, a.path(), None, &RunOptions::default()).unwrap();
+    let sb = scenario::run_file(&file, b.path(), None, &RunOptions::default()).unwrap();
     assert_eq!((sa.steps, sa.rows), (sb.steps, sb.rows));
     for name in [scenario::TRACE_FILE, scenario::PLOT_FILE] {
         let (x, y) = (
@@ -64,7 +64,8 @@ fn trace_text(text: &str) -> (Vec<String>, Vec<Vec<String>>) {
     let dir = tempfile::tempdir().unwrap();
     let file = dir.path().join("s.toml");
     fs::write(&file, text).unwrap();
-    let summary = scenario::run_file(&file, &dir.path().join("out"), None, false).unwrap();
+    let summary =
+        scenario::run_file(&file, &dir.path().join("out"), None, &RunOptions::default()).unwrap();
     let csv = fs::read_to_string(summary.trace_csv).unwrap();
     let mut lines = csv.lines();
     let header = lines.next().unwrap().split(',').map(String::from).collect();
@@ -115,7 +116,13 @@ fn output_decimals_sets_the_places_of_every_real_and_the_plate_velocities_are_tr
 fn the_trace_has_the_documented_columns_and_the_plot_has_labelled_panels() {
     let out = tempfile::tempdir().unwrap();
     let nested = out.path().join("a/b");
-    let summary = scenario::run_file(&paper_file("ep1_step_10cm"), &nested, None, false).unwrap();
+    let summary = scenario::run_file(
+        &paper_file("ep1_step_10cm"),
+        &nested,
+        None,
+        &RunOptions::default(),
+    )
+    .unwrap();
     let csv = fs::read_to_string(&summary.trace_csv).unwrap();
     let mut lines = csv.lines();
     let header = lines.next().unwrap_or_default();
@@ -165,8 +172,13 @@ fn failing_run(text: &str, overlay: Option<&str>) -> (ScenarioError, String) {
     fs::create_dir(&out).unwrap();
     fs::write(out.join("trace.csv"), "earlier trace").unwrap();
     fs::write(out.join("plot.svg"), "earlier plot").unwrap();
-    let err = scenario::run_file(&file, &out, overlay.map(|_| overlay_path.as_path()), false)
-        .expect_err("the scenario should be rejected");
+    let err = scenario::run_file(
+        &file,
+        &out,
+        overlay.map(|_| overlay_path.as_path()),
+        &RunOptions::default(),
+    )
+    .expect_err("the scenario should be rejected");
     assert_eq!(
         fs::read_to_string(out.join("trace.csv")).unwrap(),
         "earlier trace"
@@ -208,6 +220,12 @@ fn an_unknown_key_is_reported_at_its_line_with_the_expected_keys() {
 fn a_bad_value_is_reported_at_its_line() {
     assert_line("duration_s = -5\n", 1, &["positive"]);
     assert_line("\nduration_s = nan\n", 2, &["finite"]);
+    // Checked against SIM_RATE_HZ once the parameters are known, and still at its line.
+    assert_line(
+        "duration_s = 1\noutput_rate_hz = 800\n[params]\nSIM_RATE_HZ = 500\n",
+        2,
+        &["output_rate_hz = 800", "SIM_RATE_HZ = 500"],
+    );
     assert_line(
         &format!("{HEAD}\n[[event]]\nt_s = 1\nplate_mode = \"sideways\"\n"),
         9,
@@ -331,7 +349,8 @@ output_rate_hz = 1000
         ),
     )
     .unwrap();
-    let err = scenario::run_file(&file, &out, None, false).expect_err("the disk is full");
+    let err = scenario::run_file(&file, &out, None, &RunOptions::default())
+        .expect_err("the disk is full");
     let msg = err.to_string();
     assert!(
         matches!(&err, ScenarioError::Write { path, .. } if path == &tmp),
@@ -349,11 +368,69 @@ output_rate_hz = 1000
     assert_eq!(fs::read_dir(&out).unwrap().count(), 2, "stray files in out");
 }
 
+/// A stop asked for through [`RunOptions::stop`] ends the run at its next row, with nothing
+/// written and the earlier outputs kept; a folder the run made for its outputs goes too.
+#[test]
+fn a_stopped_run_writes_nothing_and_removes_the_folders_it_made() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("out");
+    fs::create_dir(&out).unwrap();
+    fs::write(out.join("trace.csv"), "earlier trace").unwrap();
+    let opts = RunOptions {
+        progress: false,
+        stop: Some(std::sync::Arc::new(std::sync::atomic::AtomicBool::new(
+            true,
+        ))),
+    };
+    let file = paper_file("ep1_step_10cm");
+    let err = scenario::run_file(&file, &out, None, &opts).expect_err("asked to stop");
+    assert!(
+        matches!(err, ScenarioError::Interrupted { sim_time_s } if sim_time_s == 0.0),
+        "{err}"
+    );
+    assert_eq!(
+        fs::read_to_string(out.join("trace.csv")).unwrap(),
+        "earlier trace"
+    );
+    assert_eq!(fs::read_dir(&out).unwrap().count(), 1, "stray files in out");
+
+    let nested = dir.path().join("new").join("deeper");
+    scenario::run_file(&file, &nested, None, &opts).expect_err("asked to stop");
+    assert!(
+        !dir.path().join("new").exists(),
+        "the run left the folders it made"
+    );
+    // Not asked to stop, the same run writes both files there.
+    scenario::run_file(&file, &nested, None, &RunOptions::default()).unwrap();
+    assert!(nested.join("trace.csv").is_file() && nested.join("plot.svg").is_file());
+}
+
+#[test]
+fn an_output_folder_that_is_a_file_is_reported_as_such() {
+    let dir = tempfile::tempdir().unwrap();
+    let not_a_folder = dir.path().join("afile");
+    fs::write(&not_a_folder, "x").unwrap();
+    let err = scenario::run_file(
+        &paper_file("ep1_step_10cm"),
+        &not_a_folder,
+        None,
+        &RunOptions::default(),
+    )
+    .expect_err("not a folder");
+    assert!(err.to_string().ends_with("afile: not a directory"), "{err}");
+    assert_eq!(fs::read_to_string(&not_a_folder).unwrap(), "x");
+}
+
 #[test]
 fn a_missing_scenario_file_is_a_read_error() {
     let out = tempfile::tempdir().unwrap();
-    let err = scenario::run_file(Path::new("no/such/file.toml"), out.path(), None, false)
-        .expect_err("no file");
+    let err = scenario::run_file(
+        Path::new("no/such/file.toml"),
+        out.path(),
+        None,
+        &RunOptions::default(),
+    )
+    .expect_err("no file");
     assert!(matches!(err, ScenarioError::Read { .. }), "{err}");
 }
 
@@ -417,6 +494,89 @@ fn the_binary_runs_a_scenario_and_reports_an_error_with_its_line() {
     assert!(!err.status.success());
     let stderr = String::from_utf8_lossy(&err.stderr);
     assert!(stderr.contains("bad.toml:2:1"), "{stderr}");
+
+    // An error with a cause says each thing once, on one line, and never with a backtrace
+    // (it is the input's fault, not the program's), even where backtraces are asked for.
+    let overlay = out.path().join("bad.params");
+    fs::write(&overlay, "# tuned\nSV_ALT_Q 3\n").unwrap();
+    let err = std::process::Command::new(bin)
+        .arg("scenario")
+        .arg(paper_file("ep2_step_05cm"))
+        .arg("--params")
+        .arg(&overlay)
+        .arg("--out")
+        .arg(out.path().join("o3"))
+        .env("RUST_BACKTRACE", "1")
+        .output()
+        .unwrap();
+    assert_eq!(err.status.code(), Some(1));
+    let stderr = String::from_utf8_lossy(&err.stderr);
+    assert_eq!(
+        stderr.trim_end(),
+        format!(
+            "Error: {}: line 2: unknown parameter 'SV_ALT_Q'",
+            overlay.display()
+        ),
+        "{stderr}"
+    );
+    assert!(
+        !out.path().join("o3").exists(),
+        "a folder left by a failed run"
+    );
+}
+
+/// Ctrl-C (SIGINT) or SIGTERM stops a run: status 130, the temporary files removed, the
+/// earlier outputs kept.
+#[cfg(unix)]
+#[test]
+fn a_signal_stops_the_binary_which_removes_its_temporary_files() {
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join("long.toml");
+    fs::write(
+        &file,
+        "duration_s = 100000\noutput_rate_hz = 1000\n[start]\naltitude_m = 10\n",
+    )
+    .unwrap();
+    for signal in ["-INT", "-TERM"] {
+        let out = dir.path().join("out");
+        fs::create_dir_all(&out).unwrap();
+        fs::write(out.join("trace.csv"), "earlier trace").unwrap();
+        let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_svquad"))
+            .arg("scenario")
+            .arg(&file)
+            .arg("--out")
+            .arg(&out)
+            .stderr(std::process::Stdio::piped())
+            .spawn()
+            .unwrap();
+        // Once its temporary trace exists, the run is under way.
+        let tmp = out.join(format!(".trace.csv.{}.tmp", child.id()));
+        let started = std::time::Instant::now();
+        while !tmp.exists() && started.elapsed().as_secs() < 30 {
+            std::thread::sleep(std::time::Duration::from_millis(10));
+        }
+        std::thread::sleep(std::time::Duration::from_millis(100));
+        let sent = std::process::Command::new("kill")
+            .arg(signal)
+            .arg(child.id().to_string())
+            .status();
+        if !sent.is_ok_and(|s| s.success()) {
+            let _ = child.kill();
+        }
+        let done = child.wait_with_output().unwrap();
+        let stderr = String::from_utf8_lossy(&done.stderr);
+        assert_eq!(done.status.code(), Some(130), "{signal}: {stderr}");
+        assert!(stderr.contains("interrupted after"), "{signal}: {stderr}");
+        assert_eq!(
+            fs::read_to_string(out.join("trace.csv")).unwrap(),
+            "earlier trace"
+        );
+        assert_eq!(
+            fs::read_dir(&out).unwrap().count(),
+            1,
+            "{signal}: stray files in out"
+        );
+    }
 }
 
 // --- The paper's experiments (section 7) ---------------------------------------------------

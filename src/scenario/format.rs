@@ -25,6 +25,8 @@ pub struct Scenario {
     pub duration_s: f64,
     /// Trace rows per second, Hz.
     pub output_rate_hz: f64,
+    /// Where `output_rate_hz` is written (the file, when it is left at its default).
+    pub output_rate_at: Location,
     /// Decimal places of the trace's reals (0 to [`super::output::MAX_DECIMALS`]).
     pub output_decimals: u32,
     /// Plant variant, overriding `SIM_MODEL` when given.
@@ -350,6 +352,10 @@ impl Scenario {
                 format!("duration_s must be positive, got {duration_s}"),
             ));
         }
+        let output_rate_at = raw
+            .output_rate_hz
+            .as_ref()
+            .map_or_else(|| Location::file(origin), |v| src.at(v.span().start));
         let output_rate_hz = match &raw.output_rate_hz {
             None => DEFAULT_OUTPUT_RATE_HZ,
             Some(v) => {
@@ -448,6 +454,7 @@ impl Scenario {
             origin: origin.to_string(),
             duration_s,
             output_rate_hz,
+            output_rate_at,
             output_decimals,
             model,
             params,
@@ -477,7 +484,7 @@ impl Scenario {
         let rate = f64::from(p.rate_hz);
         if self.output_rate_hz > rate {
             return Err(ScenarioError::Invalid {
-                at: Location::file(&self.origin),
+                at: self.output_rate_at.clone(),
                 message: format!(
                     "output_rate_hz = {} is faster than the simulation (SIM_RATE_HZ = {rate})",
                     self.output_rate_hz

@@ -20,7 +20,8 @@ use std::fmt;
 use std::fs;
 use std::io::{self, BufWriter, IsTerminal};
 use std::path::{Path, PathBuf};
-use std::sync::mpsc;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::{Arc, mpsc};
 use std::thread;
 use std::time::{Duration, Instant};
 
@@ -104,8 +105,14 @@ pub enum ScenarioError {
     #[error("cannot draw the plot: {0}")]
     Plot(String),
     /// The physics diverged under the scenario's parameters (nothing is written).
-    #[error("{0}")]
+    #[error(transparent)]
     Diverged(#[from] Divergence),
+    /// The run was asked to stop ([`RunOptions::stop`]) before it ended (nothing is written).
+    #[error("interrupted after {sim_time_s:.3} s simulated; the earlier outputs are kept")]
+    Interrupted {
+        /// Simulated time when the run stopped, s.
+        sim_time_s: f64,
+    },
 }
 
 impl ScenarioError {
@@ -158,16 +165,26 @@ pub const TRACE_FILE: &str = "trace.csv";
 /// The plot's file name inside the output folder.
 pub const PLOT_FILE: &str = "plot.svg";
 
+/// How [`run_file`] runs, beyond what it reads and writes.
+#[derive(Clone, Debug, Default)]
+pub struct RunOptions {
+    /// Draw a progress bar on stderr when it is a terminal and the run takes a while.
+    pub progress: bool,
+    /// Once this is set (by a signal handler, say), the run stops at its next trace row with
+    /// [`ScenarioError::Interrupted`], and its temporary files are removed.
+    pub stop: Option<Arc<AtomicBool>>,
+}
+
 /// Reads the scenario at `path`, overlays `params_overlay` (a `NAME VALUE` file) on the
 /// default parameters, runs it and writes `trace.csv` and `plot.svg` into `out_dir`
 /// (created if missing). Both files are written under temporary names and renamed at the
-/// end, so an error leaves the folder's existing files as they were. With `progress`, a
-/// progress bar is drawn on stderr when it is a terminal and the run takes a while.
+/// end, so an error leaves the folder's existing files as they were, and a folder the run
+/// created is removed again.
 pub fn run_file(
     path: &Path,
     out_dir: &Path,
     params_overlay: Option<&Path>,
-    progress: bool,
+    opts: &RunOptions,
 ) -> Result<RunSummary, ScenarioError> {
     let wall = Instant::now();
     let read = |p: &Path| {
@@ -190,10 +207,19 @@ pub fn run_file(
     let params = scenario.resolve_params(&base)?;
     let plan = plan(&scenario, &params);
 
-    fs::create_dir_all(out_dir).map_err(|source| ScenarioError::Write {
+    let folder_err = |source| ScenarioError::Write {
         path: out_dir.to_path_buf(),
         source,
-    })?;
+    };
+    if out_dir.exists() && !out_dir.is_dir() {
+        return Err(folder_err(io::ErrorKind::NotADirectory.into()));
+    }
+    // The folders this run creates, innermost first, to be removed again if it fails.
+    let created: Vec<&Path> = out_dir
+        .ancestors()
+        .take_while(|a| !a.as_os_str().is_empty() && !a.exists())
+        .collect();
+    fs::create_dir_all(out_dir).map_err(folder_err)?;
     let trace_path = out_dir.join(TRACE_FILE);
     let plot_path = out_dir.join(PLOT_FILE);
     let pid = std::process::id();
@@ -201,13 +227,17 @@ pub fn run_file(
     let tmp_plot = out_dir.join(format!(".{PLOT_FILE}.{pid}.tmp"));
 
     let result =
-        write_outputs(&scenario, &params, plan, &tmp_trace, &tmp_plot, progress).and_then(|()| {
+        write_outputs(&scenario, &params, plan, &tmp_trace, &tmp_plot, opts).and_then(|()| {
             rename(&tmp_trace, &trace_path)?;
             rename(&tmp_plot, &plot_path)
         });
     if let Err(e) = result {
         let _ = fs::remove_file(&tmp_trace);
         let _ = fs::remove_file(&tmp_plot);
+        for folder in created {
+            // Only if empty: anything else put there meanwhile stays.
+            let _ = fs::remove_dir(folder);
+        }
         return Err(e);
     }
     let wall_s = wall.elapsed().as_secs_f64();
@@ -239,6 +269,11 @@ enum Halt {
     Scenario(ScenarioError),
     /// The writer stopped; its own result says why.
     Writer,
+    /// [`RunOptions::stop`] was set.
+    Stopped {
+        /// Simulated time of the row that saw it, s.
+        sim_time_s: f64,
+    },
 }
 
 impl From<Divergence> for Halt {
@@ -259,7 +294,7 @@ fn write_outputs(
     plan: Plan,
     tmp_trace: &Path,
     tmp_plot: &Path,
-    progress: bool,
+    opts: &RunOptions,
 ) -> Result<(), ScenarioError> {
     let write_err = |path: &Path| {
         let path = path.to_path_buf();
@@ -271,7 +306,12 @@ fn write_outputs(
         scenario.output_decimals,
     )
     .map_err(write_err(tmp_trace))?;
-    let mut bar = Progress::new(progress, plan.steps);
+    let mut bar = Progress::new(opts.progress, plan.steps);
+    let stopped = || {
+        opts.stop
+            .as_ref()
+            .is_some_and(|s| s.load(Ordering::Relaxed))
+    };
     let (to_writer, batches) = mpsc::sync_channel::<Vec<Row>>(4);
 
     let (simulated, written) = thread::scope(|s| {
@@ -291,6 +331,11 @@ fn write_outputs(
             scenario,
             params,
             |row: &Row| {
+                if stopped() {
+                    return Err(Halt::Stopped {
+                        sim_time_s: row.t_s,
+                    });
+                }
                 batch.push(*row);
                 if batch.len() == ROWS_PER_BATCH {
                     let full = std::mem::replace(&mut batch, Vec::with_capacity(ROWS_PER_BATCH));
@@ -311,6 +356,9 @@ fn write_outputs(
     bar.finish();
     let plot = match (simulated, written) {
         (Err(Halt::Scenario(e)), _) | (_, Err(e)) => return Err(e),
+        (Err(Halt::Stopped { sim_time_s }), Ok(_)) => {
+            return Err(ScenarioError::Interrupted { sim_time_s });
+        }
         (Ok(()), Ok(plot)) => plot,
         (Err(Halt::Writer), Ok(_)) => unreachable!("the writer stops early only on an error"),
     };
