@@ -158,6 +158,28 @@ fn the_trace_has_the_documented_columns_and_the_plot_has_labelled_panels() {
     assert_eq!(names.len(), 2, "{names:?}");
 }
 
+/// An output folder in `dir` holding a trace and a plot from an earlier run.
+fn folder_with_earlier_outputs(dir: &Path) -> PathBuf {
+    let out = dir.join("out");
+    fs::create_dir_all(&out).unwrap();
+    fs::write(out.join("trace.csv"), "earlier trace").unwrap();
+    fs::write(out.join("plot.svg"), "earlier plot").unwrap();
+    out
+}
+
+/// `out` holds the earlier run's outputs, unchanged, and nothing else.
+fn assert_earlier_outputs_kept(out: &Path) {
+    assert_eq!(
+        fs::read_to_string(out.join("trace.csv")).unwrap(),
+        "earlier trace"
+    );
+    assert_eq!(
+        fs::read_to_string(out.join("plot.svg")).unwrap(),
+        "earlier plot"
+    );
+    assert_eq!(fs::read_dir(out).unwrap().count(), 2, "stray files in out");
+}
+
 /// Writes `text` as a scenario, runs it into a folder holding earlier outputs, and returns
 /// the error after checking that the folder was left as it was.
 fn failing_run(text: &str, overlay: Option<&str>) -> (ScenarioError, String) {
@@ -168,10 +190,7 @@ fn failing_run(text: &str, overlay: Option<&str>) -> (ScenarioError, String) {
     if let Some(o) = overlay {
         fs::write(&overlay_path, o).unwrap();
     }
-    let out = dir.path().join("out");
-    fs::create_dir(&out).unwrap();
-    fs::write(out.join("trace.csv"), "earlier trace").unwrap();
-    fs::write(out.join("plot.svg"), "earlier plot").unwrap();
+    let out = folder_with_earlier_outputs(dir.path());
     let err = scenario::run_file(
         &file,
         &out,
@@ -179,15 +198,7 @@ fn failing_run(text: &str, overlay: Option<&str>) -> (ScenarioError, String) {
         &RunOptions::default(),
     )
     .expect_err("the scenario should be rejected");
-    assert_eq!(
-        fs::read_to_string(out.join("trace.csv")).unwrap(),
-        "earlier trace"
-    );
-    assert_eq!(
-        fs::read_to_string(out.join("plot.svg")).unwrap(),
-        "earlier plot"
-    );
-    assert_eq!(fs::read_dir(&out).unwrap().count(), 2, "stray files in out");
+    assert_earlier_outputs_kept(&out);
     (err, file.display().to_string())
 }
 
@@ -331,10 +342,7 @@ fn a_scenario_whose_physics_diverges_is_an_error_and_writes_nothing() {
 #[test]
 fn a_write_that_fails_part_way_stops_the_run_and_keeps_the_earlier_outputs() {
     let dir = tempfile::tempdir().unwrap();
-    let out = dir.path().join("out");
-    fs::create_dir(&out).unwrap();
-    fs::write(out.join("trace.csv"), "earlier trace").unwrap();
-    fs::write(out.join("plot.svg"), "earlier plot").unwrap();
+    let out = folder_with_earlier_outputs(dir.path());
     let tmp = out.join(format!(".trace.csv.{}.tmp", std::process::id()));
     std::os::unix::fs::symlink("/dev/full", &tmp).unwrap();
     // Long enough that the trace outgrows the writer's buffer well before the end.
@@ -357,15 +365,7 @@ output_rate_hz = 1000
         "{msg}"
     );
     assert!(msg.contains("No space left on device"), "{msg}");
-    assert_eq!(
-        fs::read_to_string(out.join("trace.csv")).unwrap(),
-        "earlier trace"
-    );
-    assert_eq!(
-        fs::read_to_string(out.join("plot.svg")).unwrap(),
-        "earlier plot"
-    );
-    assert_eq!(fs::read_dir(&out).unwrap().count(), 2, "stray files in out");
+    assert_earlier_outputs_kept(&out);
 }
 
 /// A stop asked for through [`RunOptions::stop`] ends the run at its next row, with nothing
@@ -373,9 +373,7 @@ output_rate_hz = 1000
 #[test]
 fn a_stopped_run_writes_nothing_and_removes_the_folders_it_made() {
     let dir = tempfile::tempdir().unwrap();
-    let out = dir.path().join("out");
-    fs::create_dir(&out).unwrap();
-    fs::write(out.join("trace.csv"), "earlier trace").unwrap();
+    let out = folder_with_earlier_outputs(dir.path());
     let opts = RunOptions {
         progress: false,
         stop: Some(std::sync::Arc::new(std::sync::atomic::AtomicBool::new(
@@ -388,11 +386,7 @@ fn a_stopped_run_writes_nothing_and_removes_the_folders_it_made() {
         matches!(err, ScenarioError::Interrupted { sim_time_s } if sim_time_s == 0.0),
         "{err}"
     );
-    assert_eq!(
-        fs::read_to_string(out.join("trace.csv")).unwrap(),
-        "earlier trace"
-    );
-    assert_eq!(fs::read_dir(&out).unwrap().count(), 1, "stray files in out");
+    assert_earlier_outputs_kept(&out);
 
     let nested = dir.path().join("new").join("deeper");
     scenario::run_file(&file, &nested, None, &opts).expect_err("asked to stop");
@@ -538,9 +532,7 @@ fn a_signal_stops_the_binary_which_removes_its_temporary_files() {
     )
     .unwrap();
     for signal in ["-INT", "-TERM"] {
-        let out = dir.path().join("out");
-        fs::create_dir_all(&out).unwrap();
-        fs::write(out.join("trace.csv"), "earlier trace").unwrap();
+        let out = folder_with_earlier_outputs(dir.path());
         let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_svquad"))
             .arg("scenario")
             .arg(&file)
@@ -567,15 +559,7 @@ fn a_signal_stops_the_binary_which_removes_its_temporary_files() {
         let stderr = String::from_utf8_lossy(&done.stderr);
         assert_eq!(done.status.code(), Some(130), "{signal}: {stderr}");
         assert!(stderr.contains("interrupted after"), "{signal}: {stderr}");
-        assert_eq!(
-            fs::read_to_string(out.join("trace.csv")).unwrap(),
-            "earlier trace"
-        );
-        assert_eq!(
-            fs::read_dir(&out).unwrap().count(),
-            1,
-            "{signal}: stray files in out"
-        );
+        assert_earlier_outputs_kept(&out);
     }
 }
 
