@@ -4,7 +4,7 @@ use anyhow::Result;
 use clap::Parser;
 use std::process::ExitCode;
 use std::sync::Arc;
-use std::sync::atomic::AtomicBool;
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use svquad::cli::{Cli, Command};
 use svquad::scenario::{RunOptions, ScenarioError};
 
@@ -18,20 +18,28 @@ fn main() -> ExitCode {
                 .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("info")),
         )
         .init();
-    match run(cli.command, &cli.run) {
+    // The signal that stopped a scenario, if one did.
+    let signal = Arc::new(AtomicUsize::new(0));
+    match run(cli.command, &cli.run, &signal) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("Error: {}", report(&e));
             match e.downcast_ref::<ScenarioError>() {
-                // What a shell reports for a program that Ctrl-C stopped (128 + SIGINT).
-                Some(ScenarioError::Interrupted { .. }) => ExitCode::from(130),
+                // What a shell reports for a program a signal stopped: 128 + its number.
+                Some(ScenarioError::Interrupted { .. }) => {
+                    ExitCode::from(128 + signal.load(Ordering::Relaxed).min(127) as u8)
+                }
                 _ => ExitCode::FAILURE,
             }
         }
     }
 }
 
-fn run(command: Option<Command>, default_run: &svquad::cli::RunArgs) -> Result<()> {
+fn run(
+    command: Option<Command>,
+    default_run: &svquad::cli::RunArgs,
+    signal: &Arc<AtomicUsize>,
+) -> Result<()> {
     match command {
         Some(Command::Params) => {
             print!("{}", svquad::params::defaults_file_text());
@@ -39,11 +47,16 @@ fn run(command: Option<Command>, default_run: &svquad::cli::RunArgs) -> Result<(
         }
         Some(Command::Scenario { file, out, params }) => {
             let stop = Arc::new(AtomicBool::new(false));
-            for signal in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
+            for sig in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
                 // The first signal asks the run to stop and clean up; should that hang, a
                 // second one ends the process at once (the order of the two matters).
-                signal_hook::flag::register_conditional_shutdown(signal, 130, Arc::clone(&stop))?;
-                signal_hook::flag::register(signal, Arc::clone(&stop))?;
+                signal_hook::flag::register_conditional_shutdown(
+                    sig,
+                    128 + sig,
+                    Arc::clone(&stop),
+                )?;
+                signal_hook::flag::register_usize(sig, Arc::clone(signal), sig as usize)?;
+                signal_hook::flag::register(sig, Arc::clone(&stop))?;
             }
             let opts = RunOptions {
                 progress: true,

@@ -519,8 +519,8 @@ fn the_binary_runs_a_scenario_and_reports_an_error_with_its_line() {
     );
 }
 
-/// Ctrl-C (SIGINT) or SIGTERM stops a run: status 130, the temporary files removed, the
-/// earlier outputs kept.
+/// Ctrl-C (SIGINT) or SIGTERM stops a run: status 128 + the signal's number, the temporary
+/// files removed, the earlier outputs kept.
 #[cfg(unix)]
 #[test]
 fn a_signal_stops_the_binary_which_removes_its_temporary_files() {
@@ -531,7 +531,7 @@ fn a_signal_stops_the_binary_which_removes_its_temporary_files() {
         "duration_s = 100000\noutput_rate_hz = 1000\n[start]\naltitude_m = 10\n",
     )
     .unwrap();
-    for signal in ["-INT", "-TERM"] {
+    for (signal, status) in [("-INT", 130), ("-TERM", 143)] {
         let out = folder_with_earlier_outputs(dir.path());
         let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_svquad"))
             .arg("scenario")
@@ -557,7 +557,7 @@ fn a_signal_stops_the_binary_which_removes_its_temporary_files() {
         }
         let done = child.wait_with_output().unwrap();
         let stderr = String::from_utf8_lossy(&done.stderr);
-        assert_eq!(done.status.code(), Some(130), "{signal}: {stderr}");
+        assert_eq!(done.status.code(), Some(status), "{signal}: {stderr}");
         assert!(stderr.contains("interrupted after"), "{signal}: {stderr}");
         assert_earlier_outputs_kept(&out);
     }
