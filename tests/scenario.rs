@@ -349,12 +349,7 @@ fn a_write_that_fails_part_way_stops_the_run_and_keeps_the_earlier_outputs() {
     let file = dir.path().join("long.toml");
     fs::write(
         &file,
-        format!(
-            "duration_s = 300
-output_rate_hz = 1000
-{}",
-            &HEAD[16..]
-        ),
+        "duration_s = 300\noutput_rate_hz = 1000\n[start]\naltitude_m = 10\n",
     )
     .unwrap();
     let err = scenario::run_file(&file, &out, None, &RunOptions::default())

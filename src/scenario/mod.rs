@@ -207,19 +207,15 @@ pub fn run_file(
     let params = scenario.resolve_params(&base)?;
     let plan = plan(&scenario, &params);
 
-    let folder_err = |source| ScenarioError::Write {
-        path: out_dir.to_path_buf(),
-        source,
-    };
     if out_dir.exists() && !out_dir.is_dir() {
-        return Err(folder_err(io::ErrorKind::NotADirectory.into()));
+        return Err(write_error(out_dir)(io::ErrorKind::NotADirectory.into()));
     }
     // The folders this run creates, innermost first, to be removed again if it fails.
     let created: Vec<&Path> = out_dir
         .ancestors()
         .take_while(|a| !a.as_os_str().is_empty() && !a.exists())
         .collect();
-    fs::create_dir_all(out_dir).map_err(folder_err)?;
+    fs::create_dir_all(out_dir).map_err(write_error(out_dir))?;
     let trace_path = out_dir.join(TRACE_FILE);
     let plot_path = out_dir.join(PLOT_FILE);
     let pid = std::process::id();
@@ -253,10 +249,16 @@ pub fn run_file(
 }
 
 fn rename(from: &Path, to: &Path) -> Result<(), ScenarioError> {
-    fs::rename(from, to).map_err(|source| ScenarioError::Write {
-        path: to.to_path_buf(),
+    fs::rename(from, to).map_err(write_error(to))
+}
+
+/// [`ScenarioError::Write`] of `path`, for `map_err`. The path is copied only when there is
+/// an error, which matters for the trace: it is written row by row.
+fn write_error(path: &Path) -> impl Fn(io::Error) -> ScenarioError + '_ {
+    move |source| ScenarioError::Write {
+        path: path.to_path_buf(),
         source,
-    })
+    }
 }
 
 /// Rows handed from the simulation to the writer at a time: enough that the hand-over costs
@@ -265,8 +267,8 @@ const ROWS_PER_BATCH: usize = 256;
 
 /// Why the simulation stopped early inside [`write_outputs`].
 enum Halt {
-    /// The scenario itself failed (the physics diverged).
-    Scenario(ScenarioError),
+    /// The physics diverged.
+    Diverged(Divergence),
     /// The writer stopped; its own result says why.
     Writer,
     /// [`RunOptions::stop`] was set.
@@ -278,7 +280,7 @@ enum Halt {
 
 impl From<Divergence> for Halt {
     fn from(d: Divergence) -> Halt {
-        Halt::Scenario(d.into())
+        Halt::Diverged(d)
     }
 }
 
@@ -296,16 +298,12 @@ fn write_outputs(
     tmp_plot: &Path,
     opts: &RunOptions,
 ) -> Result<(), ScenarioError> {
-    let write_err = |path: &Path| {
-        let path = path.to_path_buf();
-        move |source| ScenarioError::Write { path, source }
-    };
-    let file = fs::File::create(tmp_trace).map_err(write_err(tmp_trace))?;
+    let file = fs::File::create(tmp_trace).map_err(write_error(tmp_trace))?;
     let mut csv = CsvSink::new(
         BufWriter::with_capacity(1 << 16, file),
         scenario.output_decimals,
     )
-    .map_err(write_err(tmp_trace))?;
+    .map_err(write_error(tmp_trace))?;
     let mut bar = Progress::new(opts.progress, plan.steps);
     let stopped = || {
         opts.stop
@@ -320,10 +318,10 @@ fn write_outputs(
             for batch in batches {
                 for row in &batch {
                     plot.push(row);
-                    csv.row(row).map_err(write_err(tmp_trace))?;
+                    csv.row(row).map_err(write_error(tmp_trace))?;
                 }
             }
-            csv.finish().map_err(write_err(tmp_trace))?;
+            csv.finish().map_err(write_error(tmp_trace))?;
             Ok::<PlotData, ScenarioError>(plot)
         });
         let mut batch = Vec::with_capacity(ROWS_PER_BATCH);
@@ -355,7 +353,8 @@ fn write_outputs(
     });
     bar.finish();
     let plot = match (simulated, written) {
-        (Err(Halt::Scenario(e)), _) | (_, Err(e)) => return Err(e),
+        (Err(Halt::Diverged(d)), _) => return Err(d.into()),
+        (_, Err(e)) => return Err(e),
         (Err(Halt::Stopped { sim_time_s }), Ok(_)) => {
             return Err(ScenarioError::Interrupted { sim_time_s });
         }
@@ -368,7 +367,7 @@ fn write_outputs(
         |n| n.to_string_lossy().into_owned(),
     );
     let svg = render_svg(plot, &title).map_err(ScenarioError::Plot)?;
-    fs::write(tmp_plot, svg).map_err(write_err(tmp_plot))
+    fs::write(tmp_plot, svg).map_err(write_error(tmp_plot))
 }
 
 /// A progress bar that appears only on a terminal, and only once the run has shown that
