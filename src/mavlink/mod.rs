@@ -544,7 +544,15 @@ impl Node {
             params: &mut self.params,
             summary: &summary,
         };
+        let reboots = ctx.ap.reboots();
         let (result, extra) = command::run(&mut ctx, &req);
+        if self.ap.reboots() != reboots {
+            // A real autopilot's reboot starts its MAVLink streams again at their defaults,
+            // on every link, whatever rates clients had set.
+            for l in &mut self.links {
+                l.schedule = Schedule::default();
+            }
+        }
         let ack = MavMessage::COMMAND_ACK(COMMAND_ACK_DATA {
             command: req.command,
             result,

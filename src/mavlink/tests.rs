@@ -220,6 +220,53 @@ fn telemetry_streams_at_its_default_rates_from_the_first_step() {
     assert_eq!(counts[&53100], 20, "PLATE_STATUS at 10 Hz");
 }
 
+/// ATTITUDE messages each of `n`'s links gets over the next `steps` steps.
+fn attitudes_per_link(n: &mut Node, steps: usize) -> [usize; 2] {
+    let mut counts = [0; 2];
+    for _ in 0..steps {
+        n.step();
+        for q in n.drain() {
+            if let (Dest::Link(l), Outgoing::Msg(MavMessage::ATTITUDE(_))) = (q.dest, q.item) {
+                counts[l] += 1;
+            }
+        }
+    }
+    counts
+}
+
+#[test]
+fn a_reboot_starts_every_links_streams_again_at_their_default_rates() {
+    let mut n = test_node(ParamSet::default(), 2);
+    let interval = |us: f32| {
+        command(
+            MavCmd::MAV_CMD_SET_MESSAGE_INTERVAL,
+            [30.0, us, 0.0, 0.0, 0.0, 0.0, 0.0],
+            (1, 1),
+        )
+    };
+    send(&mut n, interval(1e6));
+    n.handle(1, ground::frame(interval(-1.0)));
+    n.drain().for_each(drop);
+    assert_eq!(attitudes_per_link(&mut n, 999), [1, 0], "1 Hz and off");
+
+    let reboot = command(
+        MavCmd::MAV_CMD_PREFLIGHT_REBOOT_SHUTDOWN,
+        [1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+        (1, 1),
+    );
+    send(&mut n, reboot);
+    let ack = acks(&mut n);
+    assert_eq!(ack[0].result, MavResult::MAV_RESULT_ACCEPTED, "{ack:?}");
+    assert_eq!(attitudes_per_link(&mut n, 999), [50, 50], "50 Hz on both");
+
+    // Asking for nothing (param1 = 0) is no reboot and keeps the rates.
+    send(&mut n, interval(1e6));
+    let nothing = command(MavCmd::MAV_CMD_PREFLIGHT_REBOOT_SHUTDOWN, [0.0; 7], (1, 1));
+    send(&mut n, nothing);
+    assert_eq!(acks(&mut n)[0].result, MavResult::MAV_RESULT_ACCEPTED);
+    assert_eq!(attitudes_per_link(&mut n, 999), [1, 50]);
+}
+
 /// `msg` from the ground station as bytes signed by `signer` (on link 0), then decoded
 /// again, as the transport hands it over.
 fn signed(signer: &mut signing::Signing, msg: &MavMessage) -> (Frame, Option<Signature>) {

@@ -131,6 +131,8 @@ pub struct Autopilot {
     attitude_lost_s: f64,
     /// The physics has diverged and the users have been told; the vehicle is frozen.
     halted: bool,
+    /// Reboots since svquad started.
+    reboots: u32,
 }
 
 impl Autopilot {
@@ -190,6 +192,7 @@ impl Autopilot {
             failures: Failures::default(),
             attitude_lost_s: 0.0,
             halted: false,
+            reboots: 0,
         }
     }
 
@@ -614,9 +617,16 @@ impl Autopilot {
         fresh.fence = std::mem::take(&mut self.fence);
         fresh.rally = std::mem::take(&mut self.rally);
         fresh.events = std::mem::take(&mut self.events);
+        fresh.reboots = self.reboots + 1;
         *self = fresh;
         self.say(Severity::Notice, "Rebooted: disarmed at the boot position");
         Outcome::Accepted
+    }
+
+    /// How many times the vehicle has been rebooted since svquad started: a reboot resets
+    /// what lives outside the vehicle too, such as each link's stream rates.
+    pub fn reboots(&self) -> u32 {
+        self.reboots
     }
 
     /// Refuses a request that the vehicle cannot even express as a [`Command`] (a bad mode
