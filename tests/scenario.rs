@@ -394,6 +394,43 @@ fn a_stopped_run_writes_nothing_and_removes_the_folders_it_made() {
     assert!(nested.join("trace.csv").is_file() && nested.join("plot.svg").is_file());
 }
 
+/// With rows far apart, a stop does not wait for the next row: the run checks for it every
+/// [`scenario::PROGRESS_EVERY_STEPS`] steps too.
+#[test]
+fn a_stop_between_rows_far_apart_ends_the_run_within_a_progress_tick() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = folder_with_earlier_outputs(dir.path());
+    // A day's flight with its two rows at the start and the end: without the check between
+    // rows, the stop would wait for the end.
+    let file = dir.path().join("day.toml");
+    fs::write(
+        &file,
+        "duration_s = 86400\noutput_rate_hz = 1e-5\n[start]\naltitude_m = 10\n",
+    )
+    .unwrap();
+    let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+    let opts = RunOptions {
+        progress: false,
+        stop: Some(stop.clone()),
+    };
+    let err = std::thread::scope(|s| {
+        s.spawn(|| {
+            std::thread::sleep(std::time::Duration::from_millis(20));
+            stop.store(true, std::sync::atomic::Ordering::Relaxed);
+        });
+        scenario::run_file(&file, &out, None, &opts).expect_err("asked to stop")
+    });
+    let ScenarioError::Interrupted { sim_time_s } = err else {
+        panic!("{err}")
+    };
+    let ticks = sim_time_s * 1000.0 / scenario::PROGRESS_EVERY_STEPS as f64;
+    assert!(
+        sim_time_s > 0.0 && sim_time_s < 86400.0 && ticks == ticks.round(),
+        "stopped at {sim_time_s} s"
+    );
+    assert_earlier_outputs_kept(&out);
+}
+
 #[test]
 fn an_output_folder_that_is_a_file_is_reported_as_such() {
     let dir = tempfile::tempdir().unwrap();

@@ -170,7 +170,8 @@ pub const PLOT_FILE: &str = "plot.svg";
 pub struct RunOptions {
     /// Draw a progress bar on stderr when it is a terminal and the run takes a while.
     pub progress: bool,
-    /// Once this is set (by a signal handler, say), the run stops at its next trace row with
+    /// Once this is set (by a signal handler, say), the run stops at its next trace row, or
+    /// within [`PROGRESS_EVERY_STEPS`] steps when the rows are further apart, with
     /// [`ScenarioError::Interrupted`], and its temporary files are removed.
     pub stop: Option<Arc<AtomicBool>>,
 }
@@ -305,11 +306,19 @@ fn write_outputs(
     )
     .map_err(write_error(tmp_trace))?;
     let mut bar = Progress::new(opts.progress, plan.steps);
-    let stopped = || {
-        opts.stop
+    // Checked at each row and at each progress tick, whichever comes first.
+    let stop_at = |sim_time_s: f64| {
+        let asked = opts
+            .stop
             .as_ref()
-            .is_some_and(|s| s.load(Ordering::Relaxed))
+            .is_some_and(|s| s.load(Ordering::Relaxed));
+        if asked {
+            Err(Halt::Stopped { sim_time_s })
+        } else {
+            Ok(())
+        }
     };
+    let rate_hz = f64::from(params.rate_hz);
     let (to_writer, batches) = mpsc::sync_channel::<Vec<Row>>(4);
 
     let (simulated, written) = thread::scope(|s| {
@@ -329,11 +338,7 @@ fn write_outputs(
             scenario,
             params,
             |row: &Row| {
-                if stopped() {
-                    return Err(Halt::Stopped {
-                        sim_time_s: row.t_s,
-                    });
-                }
+                stop_at(row.t_s)?;
                 batch.push(*row);
                 if batch.len() == ROWS_PER_BATCH {
                     let full = std::mem::replace(&mut batch, Vec::with_capacity(ROWS_PER_BATCH));
@@ -341,7 +346,10 @@ fn write_outputs(
                 }
                 Ok(())
             },
-            |done| bar.update(done),
+            |done| {
+                bar.update(done);
+                stop_at(done as f64 / rate_hz)
+            },
         )
         .and_then(|_| to_writer.send(batch).map_err(|_| Halt::Writer));
         // Closing the channel ends the writer's loop, after the last rows when all went well.

@@ -267,7 +267,7 @@ pub fn run(scenario: &Scenario, params: &ParamSet) -> Result<Trace, ScenarioErro
             rows.push(*r);
             Ok::<(), ScenarioError>(())
         },
-        |_| {},
+        |_| Ok(()),
     )?;
     Ok(Trace {
         rows,
@@ -282,13 +282,13 @@ pub const PROGRESS_EVERY_STEPS: u64 = 1 << 14;
 
 /// Flies `scenario` with `params` already resolved (see [`Scenario::resolve_params`]),
 /// handing each row to `sink` and calling `progress(steps_done)` every
-/// [`PROGRESS_EVERY_STEPS`] steps. Stops at the sink's first error, or when the physics
+/// [`PROGRESS_EVERY_STEPS`] steps. Stops at the first error of either, or when the physics
 /// diverges ([`Divergence`]). Returns the steps taken.
 pub fn simulate<E: From<Divergence>>(
     scenario: &Scenario,
     params: &ParamSet,
     mut sink: impl FnMut(&Row) -> Result<(), E>,
-    mut progress: impl FnMut(u64),
+    mut progress: impl FnMut(u64) -> Result<(), E>,
 ) -> Result<u64, E> {
     let rate = f64::from(params.rate_hz);
     let steps = step_at_or_after(scenario.duration_s, rate);
@@ -371,7 +371,7 @@ pub fn simulate<E: From<Divergence>>(
         }
         last_open = is_open(&drive);
         if (k + 1) % PROGRESS_EVERY_STEPS == 0 {
-            progress(k + 1);
+            progress(k + 1)?;
         }
     }
     // The final state is always written, whether or not the schedule lands on it; events
@@ -382,7 +382,7 @@ pub fn simulate<E: From<Divergence>>(
         last_open
     };
     sink(&row(&fl, fl.last_output(), open))?;
-    progress(steps);
+    progress(steps)?;
     Ok(steps)
 }
 
