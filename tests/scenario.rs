@@ -551,35 +551,46 @@ fn the_binary_runs_a_scenario_and_reports_an_error_with_its_line() {
     );
 }
 
+/// A scenario file in `dir` whose flight lasts longer than any test waits (28 h at 1 kHz).
+fn long_flight(dir: &Path) -> PathBuf {
+    let file = dir.join("long.toml");
+    fs::write(
+        &file,
+        "duration_s = 100000\noutput_rate_hz = 1000\n[start]\naltitude_m = 10\n",
+    )
+    .unwrap();
+    file
+}
+
+/// `svquad scenario FILE --out OUT` started, once its temporary trace exists.
+fn binary_under_way(file: &Path, out: &Path) -> std::process::Child {
+    let child = std::process::Command::new(env!("CARGO_BIN_EXE_svquad"))
+        .arg("scenario")
+        .arg(file)
+        .arg("--out")
+        .arg(out)
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let tmp = out.join(format!(".trace.csv.{}.tmp", child.id()));
+    let started = std::time::Instant::now();
+    while !tmp.exists() && started.elapsed().as_secs() < 30 {
+        std::thread::sleep(std::time::Duration::from_millis(10));
+    }
+    std::thread::sleep(std::time::Duration::from_millis(100));
+    child
+}
+
 /// Ctrl-C (SIGINT) or SIGTERM stops a run: status 128 + the signal's number, the temporary
 /// files removed, the earlier outputs kept.
 #[cfg(unix)]
 #[test]
 fn a_signal_stops_the_binary_which_removes_its_temporary_files() {
     let dir = tempfile::tempdir().unwrap();
-    let file = dir.path().join("long.toml");
-    fs::write(
-        &file,
-        "duration_s = 100000\noutput_rate_hz = 1000\n[start]\naltitude_m = 10\n",
-    )
-    .unwrap();
+    let file = long_flight(dir.path());
     for (signal, status) in [("-INT", 130), ("-TERM", 143)] {
         let out = folder_with_earlier_outputs(dir.path());
-        let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_svquad"))
-            .arg("scenario")
-            .arg(&file)
-            .arg("--out")
-            .arg(&out)
-            .stderr(std::process::Stdio::piped())
-            .spawn()
-            .unwrap();
-        // Once its temporary trace exists, the run is under way.
-        let tmp = out.join(format!(".trace.csv.{}.tmp", child.id()));
-        let started = std::time::Instant::now();
-        while !tmp.exists() && started.elapsed().as_secs() < 30 {
-            std::thread::sleep(std::time::Duration::from_millis(10));
-        }
-        std::thread::sleep(std::time::Duration::from_millis(100));
+        let mut child = binary_under_way(&file, &out);
         let sent = std::process::Command::new("kill")
             .arg(signal)
             .arg(child.id().to_string())
@@ -593,6 +604,61 @@ fn a_signal_stops_the_binary_which_removes_its_temporary_files() {
         assert!(stderr.contains("interrupted after"), "{signal}: {stderr}");
         assert_earlier_outputs_kept(&out);
     }
+}
+
+/// A run killed outright (SIGKILL) cannot remove its temporary files. The next run into the
+/// same folder does, once they have been idle a while, but leaves the files a live run holds,
+/// a file too new to tell, and whatever else is there.
+#[cfg(unix)]
+#[test]
+fn the_next_run_removes_what_a_killed_run_left_and_keeps_what_a_live_run_holds() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("out");
+    fs::create_dir(&out).unwrap();
+    let mut child = binary_under_way(&long_flight(dir.path()), &out);
+    let pid = child.id();
+    child.kill().unwrap();
+    child.wait().unwrap();
+    let left = [".trace.csv", ".plot.svg"].map(|f| out.join(format!("{f}.{pid}.tmp")));
+    let long_ago = std::time::SystemTime::now() - std::time::Duration::from_secs(60);
+    let idle = |path: &Path| {
+        let f = fs::OpenOptions::new().write(true).open(path).unwrap();
+        f.set_modified(long_ago).unwrap();
+    };
+    for f in &left {
+        assert!(f.is_file(), "SIGKILL left no {}", f.display());
+        idle(f);
+    }
+    // A live run's file: locked by its open handle.
+    let live = out.join(".trace.csv.4000000.tmp");
+    let held = fs::File::create(&live).unwrap();
+    held.lock().unwrap();
+    held.set_modified(long_ago).unwrap();
+    // Created this moment, perhaps by a run about to lock it.
+    let fresh = out.join(".plot.svg.4000001.tmp");
+    fs::write(&fresh, "").unwrap();
+    // Not a name a run writes under.
+    let others = [".trace.csv.x1.tmp", ".trace.csv..tmp", "notes.tmp"].map(|n| out.join(n));
+    for f in &others {
+        fs::write(f, "keep").unwrap();
+        idle(f);
+    }
+
+    scenario::run_file(
+        &paper_file("ep1_step_10cm"),
+        &out,
+        None,
+        &RunOptions::default(),
+    )
+    .unwrap();
+    for f in &left {
+        assert!(!f.exists(), "{} is still there", f.display());
+    }
+    for f in others.iter().chain([&live, &fresh]) {
+        assert!(f.exists(), "{} was removed", f.display());
+    }
+    assert!(out.join("trace.csv").is_file() && out.join("plot.svg").is_file());
+    drop(held);
 }
 
 // --- The paper's experiments (section 7) ---------------------------------------------------

@@ -18,7 +18,7 @@ use crate::model::Divergence;
 use crate::params::{ParamFileError, ParamSet, parse_overlay};
 use std::fmt;
 use std::fs;
-use std::io::{self, BufWriter, IsTerminal};
+use std::io::{self, BufWriter, IsTerminal, Write};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, mpsc};
@@ -217,17 +217,27 @@ pub fn run_file(
         .take_while(|a| !a.as_os_str().is_empty() && !a.exists())
         .collect();
     fs::create_dir_all(out_dir).map_err(write_error(out_dir))?;
+    remove_abandoned_temporaries(out_dir);
     let trace_path = out_dir.join(TRACE_FILE);
     let plot_path = out_dir.join(PLOT_FILE);
     let pid = std::process::id();
-    let tmp_trace = out_dir.join(format!(".{TRACE_FILE}.{pid}.tmp"));
-    let tmp_plot = out_dir.join(format!(".{PLOT_FILE}.{pid}.tmp"));
+    let tmp_trace = out_dir.join(temporary_name(TRACE_FILE, pid));
+    let tmp_plot = out_dir.join(temporary_name(PLOT_FILE, pid));
 
-    let result =
-        write_outputs(&scenario, &params, plan, &tmp_trace, &tmp_plot, opts).and_then(|()| {
-            rename(&tmp_trace, &trace_path)?;
-            rename(&tmp_plot, &plot_path)
-        });
+    // The open files hold their locks until both are renamed.
+    let result = create_locked(&tmp_trace).and_then(|trace| {
+        let plot = create_locked(&tmp_plot)?;
+        write_outputs(
+            &scenario,
+            &params,
+            plan,
+            (&trace, &tmp_trace),
+            (&plot, &tmp_plot),
+            opts,
+        )?;
+        rename(&tmp_trace, &trace_path)?;
+        rename(&tmp_plot, &plot_path)
+    });
     if let Err(e) = result {
         let _ = fs::remove_file(&tmp_trace);
         let _ = fs::remove_file(&tmp_plot);
@@ -247,6 +257,65 @@ pub fn run_file(
         trace_csv: trace_path,
         plot_svg: plot_path,
     })
+}
+
+/// The name a run with process id `pid` writes `file` under until it renames it.
+fn temporary_name(file: &str, pid: u32) -> String {
+    format!(".{file}.{pid}.tmp")
+}
+
+/// Whether `name` is a temporary name of one of the outputs, whatever the process.
+fn is_temporary_name(name: &str) -> bool {
+    [TRACE_FILE, PLOT_FILE].into_iter().any(|file| {
+        name.strip_prefix('.')
+            .and_then(|n| n.strip_prefix(file))
+            .and_then(|n| n.strip_prefix('.'))
+            .and_then(|n| n.strip_suffix(".tmp"))
+            .is_some_and(|pid| !pid.is_empty() && pid.bytes().all(|b| b.is_ascii_digit()))
+    })
+}
+
+/// A temporary file untouched for this long, and locked by no run, was left by a run that
+/// was killed outright.
+const ABANDONED_AFTER: Duration = Duration::from_secs(10);
+
+/// Creates a temporary output file and locks it for as long as it is open, which tells
+/// [`remove_abandoned_temporaries`] that its run is alive. Where the file system has no
+/// locks, the run goes on without one (and its file is then never taken for abandoned).
+fn create_locked(path: &Path) -> Result<fs::File, ScenarioError> {
+    let file = fs::File::create(path).map_err(write_error(path))?;
+    let _ = file.try_lock();
+    Ok(file)
+}
+
+/// Removes the temporary files that runs killed outright (SIGKILL, the kernel's out-of-memory
+/// killer, a power cut) left in `out_dir`: those no live run holds a lock on and that have
+/// not been written to for [`ABANDONED_AFTER`]. Other runs' files, and anything that is not
+/// a plain file with an output's temporary name, stay.
+fn remove_abandoned_temporaries(out_dir: &Path) {
+    let Ok(entries) = fs::read_dir(out_dir) else {
+        return;
+    };
+    for entry in entries.flatten() {
+        // Only plain files, as a run makes them (not what a symlink points at, say).
+        let plain = entry.file_type().is_ok_and(|t| t.is_file());
+        if !plain || !entry.file_name().to_str().is_some_and(is_temporary_name) {
+            continue;
+        }
+        let path = entry.path();
+        let Ok(file) = fs::File::open(&path) else {
+            continue;
+        };
+        // A run locks its file just after it creates it: only an old file can be one whose
+        // lock is not yet taken, and it is one no run holds if the lock can be had.
+        let idle = file
+            .metadata()
+            .and_then(|m| m.modified())
+            .is_ok_and(|t| t.elapsed().is_ok_and(|age| age >= ABANDONED_AFTER));
+        if idle && file.try_lock().is_ok() {
+            let _ = fs::remove_file(&path);
+        }
+    }
 }
 
 fn rename(from: &Path, to: &Path) -> Result<(), ScenarioError> {
@@ -274,7 +343,7 @@ enum Halt {
     Writer,
     /// [`RunOptions::stop`] was set.
     Stopped {
-        /// Simulated time of the row that saw it, s.
+        /// Simulated time of the row or progress tick that saw it, s.
         sim_time_s: f64,
     },
 }
@@ -285,7 +354,8 @@ impl From<Divergence> for Halt {
     }
 }
 
-/// Flies the scenario and writes its trace to `tmp_trace` and its plot to `tmp_plot`.
+/// Flies the scenario and writes its trace and its plot into these open files (named by
+/// their paths, for errors).
 ///
 /// The simulation runs on this thread while a second one formats the CSV and gathers the
 /// plot's points, fed rows in batches of [`ROWS_PER_BATCH`]: the rows are the same and in
@@ -295,11 +365,11 @@ fn write_outputs(
     scenario: &Scenario,
     params: &ParamSet,
     plan: Plan,
-    tmp_trace: &Path,
-    tmp_plot: &Path,
+    (trace_file, tmp_trace): (&fs::File, &Path),
+    (plot_file, tmp_plot): (&fs::File, &Path),
     opts: &RunOptions,
 ) -> Result<(), ScenarioError> {
-    let file = fs::File::create(tmp_trace).map_err(write_error(tmp_trace))?;
+    let file = trace_file.try_clone().map_err(write_error(tmp_trace))?;
     let mut csv = CsvSink::new(
         BufWriter::with_capacity(1 << 16, file),
         scenario.output_decimals,
@@ -375,7 +445,9 @@ fn write_outputs(
         |n| n.to_string_lossy().into_owned(),
     );
     let svg = render_svg(plot, &title).map_err(ScenarioError::Plot)?;
-    fs::write(tmp_plot, svg).map_err(write_error(tmp_plot))
+    (&*plot_file)
+        .write_all(svg.as_bytes())
+        .map_err(write_error(tmp_plot))
 }
 
 /// A progress bar that appears only on a terminal, and only once the run has shown that
