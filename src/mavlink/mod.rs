@@ -429,8 +429,9 @@ impl Node {
                 self.report(r);
             }
             MavMessage::PLATE_SETPOINT(m) => {
-                plates::setpoint(&mut self.ap, &m);
+                let r = plates::setpoint(&mut self.ap, &m);
                 self.flush_events();
+                self.report(r);
             }
             MavMessage::REQUEST_DATA_STREAM(r) => {
                 let now = self.ap.time_s();

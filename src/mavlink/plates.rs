@@ -2,25 +2,28 @@
 
 use super::dialect::*;
 use crate::control::PlateMode as DomainPlateMode;
-use crate::vehicle::{Autopilot, Command, Outcome};
+use crate::vehicle::{Autopilot, Command};
 
 /// PLATE_SETPOINT.mode value meaning "keep the mode".
 const KEEP_MODE: u8 = 255;
 
-/// Applies a PLATE_SETPOINT: all of it, or nothing (the autopilot says why).
-pub fn setpoint(ap: &mut Autopilot, m: &PLATE_SETPOINT_DATA) -> Outcome {
+/// Applies a PLATE_SETPOINT: all of it, or nothing and why (a streamed setpoint is
+/// reported as the other setpoints are, not refused as a command).
+pub fn setpoint(ap: &mut Autopilot, m: &PLATE_SETPOINT_DATA) -> Result<(), String> {
     let mode = match m.mode {
         KEEP_MODE => None,
         0 => Some(DomainPlateMode::Manual),
         1 => Some(DomainPlateMode::Assist),
         2 => Some(DomainPlateMode::Locked),
-        other => return ap.refuse(format!("Plates denied: {other} is not a plate mode")),
+        other => return Err(format!("{other} is not a plate mode")),
     };
-    // NaN keeps a setpoint; any other non-finite value is refused by the autopilot.
+    // NaN keeps a setpoint; any other non-finite value is refused.
     let keep_or = |v: f32| (!v.is_nan()).then_some(f64::from(v));
-    ap.command(Command::SetPlates {
-        ep1_m: keep_or(m.ep1),
-        ep2_m: keep_or(m.ep2),
-        mode,
-    })
+    let (ep1_m, ep2_m) = (keep_or(m.ep1), keep_or(m.ep2));
+    if let Some(why) = ap.plate_setpoint_error(ep1_m, ep2_m) {
+        return Err(why);
+    }
+    // Checked above, so accepted; anything else the autopilot refuses, it tells itself.
+    ap.command(Command::SetPlates { ep1_m, ep2_m, mode });
+    Ok(())
 }

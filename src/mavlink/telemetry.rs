@@ -632,9 +632,12 @@ pub fn statustext(severity: Severity, text: &str, id: u16) -> Vec<MavMessage> {
         Severity::Notice => MavSeverity::MAV_SEVERITY_NOTICE,
         Severity::Info => MavSeverity::MAV_SEVERITY_INFO,
     };
+    // In ASCII: pymavlink, MAVProxy and most ground stations read the 50 bytes as ASCII and
+    // show any other character's bytes as garbage (± would come out as two of them).
+    let ascii = deunicode::deunicode(text);
     // Cut on character boundaries into pieces of at most 50 bytes.
     let mut pieces: Vec<&str> = Vec::new();
-    let mut rest = text;
+    let mut rest = ascii.as_str();
     while !rest.is_empty() {
         let mut end = rest.len().min(50);
         while !rest.is_char_boundary(end) {
@@ -643,7 +646,7 @@ pub fn statustext(severity: Severity, text: &str, id: u16) -> Vec<MavMessage> {
         pieces.push(&rest[..end]);
         rest = &rest[end..];
     }
-    let single = pieces.len() <= 1 && text.len() < 50;
+    let single = pieces.len() <= 1 && ascii.len() < 50;
     if !single && pieces.last().is_some_and(|p| p.len() == 50) {
         pieces.push("");
     }
@@ -669,6 +672,16 @@ pub fn statustext(severity: Severity, text: &str, id: u16) -> Vec<MavMessage> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn status_texts_go_out_in_ascii() {
+        let parts = statustext(Severity::Info, "EP1 0.500 m beyond ±0.150 m; motors 1…4", 5);
+        let MavMessage::STATUSTEXT(t) = &parts[0] else {
+            panic!()
+        };
+        let text = t.text.to_str().unwrap();
+        assert_eq!(text, "EP1 0.500 m beyond +-0.150 m; motors 1...4");
+    }
 
     #[test]
     fn long_status_texts_are_chunked_and_short_ones_are_not() {

@@ -220,6 +220,52 @@ fn telemetry_streams_at_its_default_rates_from_the_first_step() {
     assert_eq!(counts[&53100], 20, "PLATE_STATUS at 10 Hz");
 }
 
+#[test]
+fn a_stream_of_bad_plate_setpoints_is_reported_as_a_bad_setpoint_once_a_second() {
+    let mut n = node();
+    let plates = |ep1: f32, mode: u8| {
+        MavMessage::PLATE_SETPOINT(PLATE_SETPOINT_DATA {
+            target_system: 1,
+            target_component: 1,
+            ep1,
+            ep2: f32::NAN,
+            mode,
+        })
+    };
+    n.drain().for_each(drop);
+    // 50 Hz for 2.5 s: one notice at 0, 1 and 2 s.
+    let mut texts = Vec::new();
+    for _ in 0..125 {
+        send(&mut n, plates(0.5, 255));
+        texts.extend(setpoint_notices(&mut n));
+        for _ in 0..20 {
+            n.step();
+        }
+    }
+    assert_eq!(texts, ["Setpoint ignored: EP1 0.500 m beyond +-0.150 m"; 3]);
+    for (bad, why) in [
+        (plates(f32::INFINITY, 255), "EP1 inf is not a number"),
+        (plates(f32::NEG_INFINITY, 255), "EP1 -inf is not a number"),
+        (plates(0.1, 7), "7 is not a plate mode"),
+    ] {
+        send(&mut n, bad);
+        assert_eq!(
+            setpoint_notices(&mut n),
+            [format!("Setpoint ignored: {why}")]
+        );
+    }
+    assert_eq!(n.counters().setpoints_ignored, 128);
+    assert_eq!(
+        n.autopilot().plate_setpoint().pos_m,
+        [0.0; 2],
+        "nothing applied"
+    );
+    // A good one is applied, and says nothing.
+    send(&mut n, plates(0.1, 255));
+    assert!(setpoint_notices(&mut n).is_empty());
+    assert_eq!(n.autopilot().plate_setpoint().pos_m[0], 0.1_f32 as f64);
+}
+
 /// ATTITUDE messages each of `n`'s links gets over the next `steps` steps.
 fn attitudes_per_link(n: &mut Node, steps: usize) -> [usize; 2] {
     let mut counts = [0; 2];

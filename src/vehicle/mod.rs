@@ -729,8 +729,10 @@ impl Autopilot {
             None => self.params.takeoff_alt,
         };
         if !(0.5..=1000.0).contains(&rel) {
+            // param7 is an AMSL altitude: say so, for the client that sent a height.
+            let asked = alt_amsl_m.map_or(String::new(), |a| format!("{a:.1} m AMSL is "));
             return self.deny(format!(
-                "Takeoff denied: {rel:.1} m above home is out of range"
+                "Takeoff denied: {asked}{rel:.1} m above home (0.5 to 1000 m allowed)"
             ));
         }
         if let Some(y) = yaw_rad {
@@ -912,26 +914,34 @@ impl Autopilot {
         Outcome::Accepted
     }
 
+    /// Why plate setpoints `ep1`, `ep2` (m, None = keep) cannot be applied, if they cannot:
+    /// not finite, or beyond the plates' travel.
+    pub fn plate_setpoint_error(&self, ep1: Option<f64>, ep2: Option<f64>) -> Option<String> {
+        let travel = self.params.plate_travel;
+        [("EP1", ep1), ("EP2", ep2)]
+            .into_iter()
+            .find_map(|(name, v)| match v {
+                Some(v) if !v.is_finite() => Some(format!("{name} {v} is not a number")),
+                // A value sent as f32 may sit a hair beyond the stop it names.
+                Some(v) if v.abs() > travel + TRAVEL_TOLERANCE_M => Some(if v.abs() < 1e3 {
+                    format!("{name} {v:.3} m beyond ±{travel:.3} m")
+                } else {
+                    format!("{name} {v:.1e} m beyond ±{travel:.3} m")
+                }),
+                _ => None,
+            })
+    }
+
     fn set_plates(
         &mut self,
         ep1: Option<f64>,
         ep2: Option<f64>,
         mode: Option<PlateMode>,
     ) -> Outcome {
-        let travel = self.params.plate_travel;
-        for (name, v) in [("EP1", ep1), ("EP2", ep2)] {
-            if let Some(v) = v {
-                if !v.is_finite() {
-                    return self.deny(format!("Plates denied: {name} setpoint is not a number"));
-                }
-                // A value sent as f32 may sit a hair beyond the stop it names.
-                if v.abs() > travel + TRAVEL_TOLERANCE_M {
-                    return self.deny(format!(
-                        "Plates denied: {name} {v:.3} m beyond ±{travel:.3} m"
-                    ));
-                }
-            }
+        if let Some(why) = self.plate_setpoint_error(ep1, ep2) {
+            return self.deny(format!("Plates denied: {why}"));
         }
+        let travel = self.params.plate_travel;
         if let Some(v) = ep1 {
             self.plates.pos_m[0] = v.clamp(-travel, travel);
         }

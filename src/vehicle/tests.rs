@@ -43,6 +43,23 @@ fn airborne_at(alt: f64) -> Autopilot {
     ap
 }
 
+/// MAVProxy's `takeoff 10` sends 10 as param7, which is AMSL: the refusal says so.
+#[test]
+fn a_takeoff_to_a_height_given_as_amsl_is_refused_saying_what_it_meant() {
+    let mut ap = autopilot();
+    let takeoff = |alt| Command::Takeoff {
+        alt_amsl_m: Some(alt),
+        yaw_rad: None,
+    };
+    assert_eq!(
+        ap.command(takeoff(10.0)),
+        Outcome::Denied(
+            "Takeoff denied: 10.0 m AMSL is -478.0 m above home (0.5 to 1000 m allowed)".into()
+        )
+    );
+    assert_eq!(ap.command(takeoff(498.0)), Outcome::Accepted);
+}
+
 #[test]
 fn arm_takeoff_hold_land_and_auto_disarm() {
     let mut ap = autopilot();

@@ -801,7 +801,7 @@ def test_plate_setpoint_nan_keeps_and_inf_or_bad_modes_change_nothing(sim, diale
         conn.mav.plate_setpoint_send(1, 1, ep1, ep2, mode)
         sync(conn, replies)
         texts = [t.text for t in replies.since(mark, "STATUSTEXT")]
-        if not any(t.startswith("Plates denied") for t in texts):
+        if not any(t.startswith("Setpoint ignored") for t in texts):
             failures.append(f"({ep1}, {ep2}, {mode}): no refusal, STATUSTEXTs {texts}")
     after = snapshot(conn)
     assert not failures, "\n".join(failures)
@@ -1360,7 +1360,7 @@ def test_absurd_targets_are_refused_and_absurd_speeds_clamped(sim, dialect):
     mark = replies.mark()
     conn.mav.plate_setpoint_send(1, 1, 1e30, -1e30, 255)
     sync(conn, replies)
-    if not any(t.text.startswith("Plates denied") for t in replies.since(mark, "STATUSTEXT")):
+    if not any(t.text.startswith("Setpoint ignored") for t in replies.since(mark, "STATUSTEXT")):
         failures.append("PLATE_SETPOINT 1e30: no refusal")
     after = snapshot(conn)
     assert not failures, "\n".join(failures)
