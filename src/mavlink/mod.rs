@@ -602,12 +602,15 @@ impl Node {
         r
     }
 
-    /// Tells the node the wall time, s since any fixed origin. Only the mission upload's retry
-    /// timer reads it (a client answers in wall time, whatever the speed-up); the vehicle and
-    /// everything else it does stay on simulation time. A node never told runs on simulation
-    /// time alone, as in tests and scenarios.
+    /// Tells the node the wall time, s since any fixed origin. Only the timers that wait for a
+    /// client read it, since a client keeps its pace in wall time whatever the speed-up: the
+    /// mission upload's retries and the autopilot's data-link, offboard, stick and
+    /// no-takeoff-after-arming timers run out only when both clocks say so. The physics and
+    /// everything else stay on simulation time. A node never told runs on simulation time
+    /// alone, as in tests and scenarios.
     pub fn set_wall_time(&mut self, wall_s: f64) {
         self.mission.set_wall_time(wall_s);
+        self.ap.set_wall_time(wall_s);
     }
 
     /// One fixed step: the autopilot and plant move, then the services queue what is due.

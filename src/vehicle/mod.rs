@@ -64,20 +64,28 @@ struct Target {
     speed_mps: Option<f64>,
 }
 
-/// The last offboard setpoint and when it came, s.
+/// When a client was last heard from: in simulation time, and in wall time when the
+/// autopilot is told it ([`Autopilot::set_wall_time`]).
+#[derive(Clone, Copy, Debug)]
+struct Heard {
+    sim_s: f64,
+    wall_s: Option<f64>,
+}
+
+/// The last offboard setpoint and when it came.
 #[derive(Clone, Copy, Debug)]
 struct OffboardInput {
     setpoint: OffboardSetpoint,
-    time_s: f64,
+    heard: Heard,
     /// Where "keep" axes hold, captured when the setpoint kind started.
     anchor: Target,
 }
 
-/// The last stick input and when it came, s.
+/// The last stick input and when it came.
 #[derive(Clone, Copy, Debug)]
 struct StickInput {
     sticks: Sticks,
-    time_s: f64,
+    heard: Heard,
 }
 
 /// The simulated autopilot and the vehicle it flies.
@@ -96,8 +104,8 @@ pub struct Autopilot {
     landed_state: LandedState,
     /// Time the vehicle has spent on the ground since the last touchdown began, s.
     ground_time_s: f64,
-    /// When the motors were armed, and whether the vehicle has flown since.
-    armed_at_s: f64,
+    /// When the motors were armed (a client's arming), and whether the vehicle has flown since.
+    armed_at: Heard,
     flown_since_arming: bool,
     landed_at_s: f64,
     target: Target,
@@ -108,7 +116,7 @@ pub struct Autopilot {
     plates: PlateSetpoint,
     offboard: Option<OffboardInput>,
     sticks: Option<StickInput>,
-    gcs_heartbeat_s: Option<f64>,
+    gcs_heartbeat: Option<Heard>,
     dl_failsafe_active: bool,
     /// The worst battery level announced so far (0 normal, 1 low, 2 critical, 3 emergency).
     battery_level: u8,
@@ -131,6 +139,9 @@ pub struct Autopilot {
     attitude_lost_s: f64,
     /// The physics has diverged and the users have been told; the vehicle is frozen.
     halted: bool,
+    /// The wall time, s, as last told ([`Autopilot::set_wall_time`]); none in a purely
+    /// simulated run.
+    wall_s: Option<f64>,
     /// Reboots since svquad started.
     reboots: u32,
 }
@@ -167,7 +178,10 @@ impl Autopilot {
             landed: true,
             landed_state: LandedState::OnGround,
             ground_time_s: 0.0,
-            armed_at_s: 0.0,
+            armed_at: Heard {
+                sim_s: 0.0,
+                wall_s: None,
+            },
             flown_since_arming: false,
             landed_at_s: 0.0,
             takeoff_alt_m: 0.0,
@@ -177,7 +191,8 @@ impl Autopilot {
             plates,
             offboard: None,
             sticks: None,
-            gcs_heartbeat_s: None,
+            gcs_heartbeat: None,
+            wall_s: None,
             dl_failsafe_active: false,
             battery_level: 0,
             battery,
@@ -492,7 +507,7 @@ impl Autopilot {
 
     /// Notes a ground station's heartbeat (for the data-link failsafe).
     pub fn gcs_heartbeat(&mut self) {
-        self.gcs_heartbeat_s = Some(self.time_s());
+        self.gcs_heartbeat = Some(self.heard_now());
         if self.dl_failsafe_active {
             self.dl_failsafe_active = false;
             self.say(Severity::Info, "Data link regained");
@@ -503,14 +518,13 @@ impl Autopilot {
     pub fn manual_control(&mut self, sticks: Sticks) {
         self.sticks = Some(StickInput {
             sticks,
-            time_s: self.time_s(),
+            heard: self.heard_now(),
         });
     }
 
     /// Takes an offboard setpoint; non-finite values are refused and change nothing.
     pub fn offboard_setpoint(&mut self, setpoint: OffboardSetpoint) -> Result<(), String> {
         validate_offboard(&setpoint)?;
-        let now = self.time_s();
         let same_kind = self.offboard.as_ref().is_some_and(|o| {
             std::mem::discriminant(&o.setpoint) == std::mem::discriminant(&setpoint)
         });
@@ -520,7 +534,7 @@ impl Autopilot {
         };
         self.offboard = Some(OffboardInput {
             setpoint,
-            time_s: now,
+            heard: self.heard_now(),
             anchor,
         });
         Ok(())
@@ -529,13 +543,40 @@ impl Autopilot {
     fn offboard_fresh(&self) -> bool {
         self.offboard
             .as_ref()
-            .is_some_and(|o| self.time_s() - o.time_s <= self.params.of_loss_t)
+            .is_some_and(|o| self.time_since(o.heard) <= self.params.of_loss_t)
     }
 
     fn sticks_fresh(&self) -> bool {
         self.sticks
             .as_ref()
-            .is_some_and(|s| self.time_s() - s.time_s <= self.params.rc_loss_t)
+            .is_some_and(|s| self.time_since(s.heard) <= self.params.rc_loss_t)
+    }
+
+    /// Tells the autopilot the wall time, s since any fixed origin. A client keeps its pace in
+    /// wall time whatever the speed-up, so the timers that wait for one (data link, offboard
+    /// stream, sticks, a takeoff after arming) must then run out in wall time as well as in
+    /// simulation time: at 1× nothing changes, and at 30× a client sending at its usual rate
+    /// is not taken for lost. An autopilot never told runs on simulation time alone, as in
+    /// tests and headless runs.
+    pub fn set_wall_time(&mut self, wall_s: f64) {
+        self.wall_s = Some(wall_s);
+    }
+
+    fn heard_now(&self) -> Heard {
+        Heard {
+            sim_s: self.time_s(),
+            wall_s: self.wall_s,
+        }
+    }
+
+    /// The time since `heard`, s, as the slower of the two clocks counts it: simulation
+    /// time, or wall time when it is known then and now and has run less.
+    fn time_since(&self, heard: Heard) -> f64 {
+        let sim = self.time_s() - heard.sim_s;
+        match (self.wall_s, heard.wall_s) {
+            (Some(now), Some(then)) => sim.min(now - then),
+            _ => sim,
+        }
     }
 
     /// The current position and heading as a hold target.
@@ -618,6 +659,7 @@ impl Autopilot {
         fresh.rally = std::mem::take(&mut self.rally);
         fresh.events = std::mem::take(&mut self.events);
         fresh.reboots = self.reboots + 1;
+        fresh.wall_s = self.wall_s;
         *self = fresh;
         self.say(Severity::Notice, "Rebooted: disarmed at the boot position");
         Outcome::Accepted
@@ -687,7 +729,7 @@ impl Autopilot {
             }
         }
         self.armed = true;
-        self.armed_at_s = self.time_s();
+        self.armed_at = self.heard_now();
         self.flown_since_arming = false;
         self.flight.controller.reset();
         if self.landed {
@@ -1056,13 +1098,17 @@ impl Autopilot {
         };
         if self.armed && self.landed {
             let now = self.time_s();
-            let (since, delay) = if self.flown_since_arming {
-                (now - self.landed_at_s, self.params.disarm_land)
+            // After a landing the vehicle's own clock decides; before a takeoff it waits for
+            // the client that armed it, which keeps wall time.
+            let due = if self.flown_since_arming {
+                let delay = self.params.disarm_land;
+                delay >= 0.0 && now - self.landed_at_s >= delay
             } else {
-                (now - self.armed_at_s, self.params.disarm_prflt)
+                let delay = self.params.disarm_prflt;
+                delay >= 0.0 && self.time_since(self.armed_at) >= delay
             };
             let idle = !self.wants_to_climb(&self.current_setpoint());
-            if delay >= 0.0 && since >= delay && idle {
+            if due && idle {
                 self.do_disarm(if self.flown_since_arming {
                     "Disarmed after landing"
                 } else {
@@ -1113,9 +1159,9 @@ impl Autopilot {
         }
     }
 
-    /// Failsafes on simulation time: data link, offboard stream, sticks.
+    /// Failsafes: data link, offboard stream, sticks (on both clocks, see
+    /// [`Autopilot::set_wall_time`]), battery, attitude, position.
     fn failsafes(&mut self) {
-        let now = self.time_s();
         if !self.armed || self.landed {
             return;
         }
@@ -1135,11 +1181,11 @@ impl Autopilot {
         // As PX4, a landing carries on without the ground station.
         let landing = self.mode == FlightMode::Auto(AutoMode::Land)
             || (self.mode == FlightMode::Auto(AutoMode::Rtl) && self.rtl_phase == RtlPhase::Land);
-        if let Some(t) = self.gcs_heartbeat_s
+        if let Some(heard) = self.gcs_heartbeat
             && !self.dl_failsafe_active
             && auto_or_offboard
             && !landing
-            && now - t > self.params.dl_loss_t
+            && self.time_since(heard) > self.params.dl_loss_t
             && self.params.dll_act != 0
         {
             self.dl_failsafe_active = true;

@@ -9,7 +9,10 @@ allowed only with SYS_FAILURE_EN 1.
 
 Times are simulation time: a failsafe's delay is measured from the timestamp of the newest
 message received just before the last heartbeat (or setpoint) was sent to the timestamp of the
-newest message received just before the failsafe's STATUSTEXT. Flights run at --speedup
+newest message received just before the failsafe's STATUSTEXT. The timers that wait for a
+client run out only once their time has passed on the wall clock too (a client keeps wall
+time), so a client-loss delay is also measured in wall time, from the last send to the
+STATUSTEXT's arrival. Flights run at --speedup
 SVQUAD_FAULT_SPEEDUP (default 10), with the high-rate streams the tests do not read switched
 off and the position streams slowed down, so that Python keeps up with the telemetry.
 """
@@ -140,6 +143,21 @@ def newest_sim_time(conn, wall_s=0.5):
 # How much earlier than the truth a failsafe can seem to come: its STATUSTEXT goes out at once,
 # while the telemetry that dates it is sent in batches (under load, several steps apart).
 TIMING_SLACK_S = 0.3
+
+
+# How much later than the truth a client-loss failsafe can seem to come in wall time: the
+# STATUSTEXT crosses a socket and waits for Python to read it.
+WALL_SLACK_S = 1.0
+
+
+def assert_client_loss_delay(sim_s, wall_s, timeout_s, what):
+    """A client-loss failsafe came ``sim_s`` of simulation and ``wall_s`` of wall time after
+    the client's last ``what``: once ``timeout_s`` had passed on both clocks, and (at this
+    speed-up, where wall time is the slower) not much later in wall time."""
+    said = f"failsafe {sim_s:.2f} s (simulation) and {wall_s:.2f} s (wall) after the last {what}"
+    assert sim_s >= timeout_s - TIMING_SLACK_S, f"{said}: before {timeout_s} s of simulation"
+    assert sim_s <= SPEEDUP * (timeout_s + WALL_SLACK_S), f"{said}: too late"
+    assert timeout_s <= wall_s <= timeout_s + WALL_SLACK_S, f"{said}, timeout {timeout_s} s"
 
 
 def heartbeat_after(conn, text_s):
@@ -275,13 +293,13 @@ def test_data_link_loss_acts_as_nav_dll_act_after_com_dl_loss_t(
     # The last heartbeat, sent from here so that its simulation time is known.
     last_heartbeat_s = newest_sim_time(conn)
     send_gcs_heartbeat(conn)
+    sent_wall = time.monotonic()
 
-    failsafe_s, text = wait_text_at(conn, r"Failsafe: data link lost", 3 * DL_LOSS_T)
-    assert text == f"Failsafe: data link lost, {name}"
-    assert DL_LOSS_T - TIMING_SLACK_S <= failsafe_s - last_heartbeat_s <= DL_LOSS_T + 0.5, (
-        f"failsafe {failsafe_s - last_heartbeat_s:.2f} s after the last heartbeat, "
-        f"COM_DL_LOSS_T {DL_LOSS_T}"
+    failsafe_s, text = wait_text_at(conn, r"Failsafe: data link lost", 3 * SPEEDUP * DL_LOSS_T)
+    assert_client_loss_delay(
+        failsafe_s - last_heartbeat_s, time.monotonic() - sent_wall, DL_LOSS_T, "heartbeat"
     )
+    assert text == f"Failsafe: data link lost, {name}"
     hb = heartbeat_after(conn, failsafe_s)
     assert hb.custom_mode == mode, f"mode {mode_name(hb.custom_mode)} after the failsafe"
     assert hb.system_status == m.MAV_STATE_CRITICAL
@@ -299,7 +317,7 @@ def test_data_link_loss_acts_as_nav_dll_act_after_com_dl_loss_t(
         )
         held = collect(conn, "GLOBAL_POSITION_INT", 3.0, timeout=wall(6))
         assert ground_distance_m(held[0].lat, held[0].lon, held[-1].lat, held[-1].lon) < 0.3
-        assert ground_distance_m(held[-1].lat, held[-1].lon, *far) > 150.0
+        assert ground_distance_m(held[-1].lat, held[-1].lon, *far) > 20.0, "went on to the goto"
         assert ground_distance_m(held[-1].lat, held[-1].lon, at_failsafe.lat, at_failsafe.lon) < 4
         assert abs(held[-1].relative_alt / 1e3 - ALT_M) < 0.5
         assert all(h.custom_mode == LOITER for h in collect_heartbeats(conn, 2))
@@ -307,11 +325,14 @@ def test_data_link_loss_acts_as_nav_dll_act_after_com_dl_loss_t(
         since = len(conn.svquad_statustexts)
         last_heartbeat_s = newest_sim_time(conn)
         send_gcs_heartbeat(conn)
+        sent_wall = time.monotonic()
         wait_text(conn, r"Data link regained", since, timeout=wall(2))
         # ...and when it is lost again, the failsafe comes again, as late as the first time.
-        failsafe_s, text = wait_text_at(conn, r"Failsafe: data link lost", 3 * DL_LOSS_T)
+        failsafe_s, text = wait_text_at(conn, r"Failsafe: data link lost", 3 * SPEEDUP * DL_LOSS_T)
         assert text == f"Failsafe: data link lost, {name}"
-        assert DL_LOSS_T - TIMING_SLACK_S <= failsafe_s - last_heartbeat_s <= DL_LOSS_T + 0.5
+        assert_client_loss_delay(
+            failsafe_s - last_heartbeat_s, time.monotonic() - sent_wall, DL_LOSS_T, "heartbeat"
+        )
     elif action == 2:
         # Return: flies home and lands there.
         wait_disarmed_on_ground(conn, timeout=wall(60))
@@ -398,13 +419,13 @@ def test_offboard_loss_acts_as_com_obl_rc_act_after_com_of_loss_t(
         )
     last_setpoint_s = newest_sim_time(conn)
     setpoint()
+    sent_wall = time.monotonic()
 
-    failsafe_s, text = wait_text_at(conn, r"Failsafe: offboard lost", 3 * OF_LOSS_T)
-    assert text == f"Failsafe: offboard lost, {name}"
-    assert OF_LOSS_T - TIMING_SLACK_S <= failsafe_s - last_setpoint_s <= OF_LOSS_T + 0.5, (
-        f"failsafe {failsafe_s - last_setpoint_s:.2f} s after the last setpoint, "
-        f"COM_OF_LOSS_T {OF_LOSS_T}"
+    failsafe_s, text = wait_text_at(conn, r"Failsafe: offboard lost", 3 * SPEEDUP * OF_LOSS_T)
+    assert_client_loss_delay(
+        failsafe_s - last_setpoint_s, time.monotonic() - sent_wall, OF_LOSS_T, "setpoint"
     )
+    assert text == f"Failsafe: offboard lost, {name}"
     hb = heartbeat_after(conn, failsafe_s)
     assert hb.custom_mode == mode, f"mode {mode_name(hb.custom_mode)} after the failsafe"
     if action == 4:

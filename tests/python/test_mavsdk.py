@@ -693,6 +693,38 @@ def test_action_reboot_is_denied_while_armed_and_starts_the_vehicle_again_when_d
     assert vehicle_param(observer, "NAV_ACC_RAD").param_value == pytest.approx(3.5)
 
 
+@pytest.mark.timeout(90)
+def test_offboard_holds_at_30x_real_time_while_mavsdk_keeps_streaming(sim, dialect, tmp_path):
+    """MAVSDK streams offboard setpoints at 20 Hz of wall time: at 30x real time one comes
+    every 1.5 s of simulation time, longer than COM_OF_LOSS_T (1 s). The stream is alive all
+    the same (the timers that wait for a client run out on both clocks), so OFFBOARD holds
+    through 3 s of wall time, 90 s of flight; once MAVSDK stops streaming, HOLD follows."""
+    vehicle, api_port = start_vehicle(sim, tmp_path, "--speedup", "30")
+
+    async def body():
+        async with connected(api_port) as (system, _):
+            telemetry, action = TelemetryAsync(system), ActionAsync(system)
+            offboard = OffboardAsync(system)
+            await wait_for(telemetry.health_all_ok, bool, 5, "health_all_ok")
+            await arm_and_take_off(action, telemetry, 2.5)
+            here = (await telemetry.position_velocity_ned()).position
+            yaw = (await telemetry.attitude_euler()).yaw_deg
+            await offboard.set_position_ned(PositionNedYaw(here.north_m, here.east_m, -4.0, yaw))
+            await offboard.start()
+            await wait_for(telemetry.flight_mode, lambda m: m == FlightMode.OFFBOARD, 3, "OFFBOARD")
+            left = time.monotonic() + 3.0
+            while time.monotonic() < left:
+                mode = await telemetry.flight_mode()
+                assert mode == FlightMode.OFFBOARD, f"{mode} while MAVSDK streamed setpoints"
+                await asyncio.sleep(0.1)
+            pos = (await telemetry.position_velocity_ned()).position
+            assert abs(pos.down_m + 4.0) < 0.3, f"at {pos.down_m:.2f} m down, not 4 m up"
+            await offboard.stop()
+            await wait_for(telemetry.flight_mode, lambda m: m == FlightMode.HOLD, 5, "HOLD")
+
+    run(body(), 60)
+
+
 # --------------------------------------------------------------------------------------------
 # MavlinkDirect with the svquad dialect
 # --------------------------------------------------------------------------------------------
