@@ -78,10 +78,13 @@ pub enum ConfigError {
     #[error("--speedup: '{0}' is not a positive number or 'max'")]
     Speedup(String),
     /// A bad home.
-    #[error(
-        "--home: '{0}' is not LAT,LON,ALT,YAW with latitude within ±90° and longitude within ±180°"
-    )]
-    Home(String),
+    #[error("--home: '{value}' {why}")]
+    Home {
+        /// What was given.
+        value: String,
+        /// What is wrong with it.
+        why: String,
+    },
     /// The parameter file could not be read.
     #[error("--params {path}: {source}")]
     ParamsRead {
@@ -117,11 +120,20 @@ pub enum ConfigError {
     },
 }
 
+/// An address `IP:PORT`; `localhost:PORT` is 127.0.0.1 (svquad resolves no other name).
 fn addr(flag: &'static str, value: &str) -> Result<SocketAddr, ConfigError> {
-    value.parse().map_err(|_| ConfigError::Address {
-        flag,
-        value: value.to_string(),
-    })
+    let localhost = || {
+        let port = value.strip_prefix("localhost:")?.parse::<u16>().ok()?;
+        Some(SocketAddr::from(([127, 0, 0, 1], port)))
+    };
+    value
+        .parse()
+        .ok()
+        .or_else(localhost)
+        .ok_or_else(|| ConfigError::Address {
+            flag,
+            value: value.to_string(),
+        })
 }
 
 /// Parses `--speedup`.
@@ -137,13 +149,23 @@ pub fn parse_pace(s: &str) -> Result<Pace, ConfigError> {
 
 /// Parses `--home LAT,LON,ALT,YAW` (degrees, m, degrees).
 pub fn parse_home(s: &str) -> Result<(GeoPoint, f64), ConfigError> {
-    let v: Vec<f64> = s
-        .split(',')
-        .map(|x| x.trim().parse::<f64>())
-        .collect::<Result<_, _>>()
-        .map_err(|_| ConfigError::Home(s.to_string()))?;
+    let bad = |why: String| ConfigError::Home {
+        value: s.to_string(),
+        why,
+    };
+    let fields: Vec<&str> = s.split(',').map(str::trim).collect();
+    let v: Vec<f64> = fields
+        .iter()
+        .map(|x| {
+            x.parse::<f64>()
+                .map_err(|_| bad(format!("has '{x}', not a number")))
+        })
+        .collect::<Result<_, _>>()?;
     let [lat, lon, alt, yaw] = v[..] else {
-        return Err(ConfigError::Home(s.to_string()));
+        return Err(bad(format!(
+            "has {} field(s), not the 4 of LAT,LON,ALT,YAW",
+            v.len()
+        )));
     };
     let p = GeoPoint {
         lat_deg: lat,
@@ -151,7 +173,9 @@ pub fn parse_home(s: &str) -> Result<(GeoPoint, f64), ConfigError> {
         alt_amsl_m: alt,
     };
     if !p.is_valid() || !yaw.is_finite() {
-        return Err(ConfigError::Home(s.to_string()));
+        return Err(bad(
+            "is not LAT,LON,ALT,YAW with latitude within ±90° and longitude within ±180°".into(),
+        ));
     }
     Ok((p, crate::control::wrap_pi(yaw.to_radians())))
 }
@@ -317,7 +341,19 @@ impl RunConfig {
         if let Some((path, plans)) = &self.mission
             && let Err(e) = node.load_plans(plans)
         {
-            anyhow::bail!("--mission {}: {e}", path.display());
+            // Where the file has it, when the file said (a WPL line).
+            let written = (e.plan == "mission")
+                .then(|| plans.mission_sources.get(e.seq))
+                .flatten();
+            match written {
+                Some(at) => anyhow::bail!(
+                    "--mission {}: {at} (mission item {}): {}",
+                    path.display(),
+                    e.seq,
+                    e.error
+                ),
+                None => anyhow::bail!("--mission {}: {e}", path.display()),
+            }
         }
         Ok(node)
     }
@@ -334,19 +370,38 @@ async fn open_link(
     bind: SocketAddr,
     index: usize,
     sink: &InboundSink,
-) -> std::io::Result<(LinkSender, String)> {
+) -> anyhow::Result<(LinkSender, String)> {
+    // Which link failed, and for a port in use the likely reason.
+    let what = match *spec {
+        LinkSpec::UdpClient(peer) => format!("udp to {peer} (sending from {bind})"),
+        LinkSpec::UdpServer(at) => format!("udp {at}"),
+        LinkSpec::TcpServer(at) => format!("tcp {at}"),
+    };
+    let context = |e: std::io::Error| {
+        let hint = if e.kind() == std::io::ErrorKind::AddrInUse {
+            " (another svquad on the same ports? --instance N moves them all)"
+        } else {
+            ""
+        };
+        anyhow::anyhow!("cannot open link {what}: {e}{hint}")
+    };
     Ok(match *spec {
         LinkSpec::UdpClient(peer) => {
-            let (l, s) =
-                transport::spawn_udp(bind, UdpRole::Client(peer), index, sink.clone()).await?;
+            let (l, s) = transport::spawn_udp(bind, UdpRole::Client(peer), index, sink.clone())
+                .await
+                .map_err(context)?;
             (s, format!("svquad: sending udp {peer} from {l}"))
         }
         LinkSpec::UdpServer(at) => {
-            let (l, s) = transport::spawn_udp(at, UdpRole::Server, index, sink.clone()).await?;
+            let (l, s) = transport::spawn_udp(at, UdpRole::Server, index, sink.clone())
+                .await
+                .map_err(context)?;
             (s, format!("svquad: listening udp {l}"))
         }
         LinkSpec::TcpServer(at) => {
-            let (l, s) = transport::spawn_tcp(at, index, sink.clone()).await?;
+            let (l, s) = transport::spawn_tcp(at, index, sink.clone())
+                .await
+                .map_err(context)?;
             (s, format!("svquad: listening tcp {l}"))
         }
     })
@@ -393,9 +448,17 @@ pub fn run(cfg: RunConfig) -> anyhow::Result<()> {
             }
             vehicles.push(Vehicle::new(node, ids));
         }
-        Ok::<(), std::io::Error>(())
+        Ok::<(), anyhow::Error>(())
     })?;
     drop(sink);
+    // The log too is opened before the vehicle says it is ready.
+    let tlog = match &cfg.tlog {
+        Some(path) => Some(
+            crate::sim::tlog::Tlog::create(path)
+                .with_context(|| format!("--tlog {}", path.display()))?,
+        ),
+        None => None,
+    };
     for l in &lines {
         println!("{l}");
     }
@@ -409,9 +472,7 @@ pub fn run(cfg: RunConfig) -> anyhow::Result<()> {
     use std::io::Write as _;
     let _ = std::io::stdout().flush();
     let mut runner = Runner::new(vehicles, transports, rx, cfg.pace);
-    if let Some(path) = &cfg.tlog {
-        let log = crate::sim::tlog::Tlog::create(path)
-            .with_context(|| format!("--tlog {}", path.display()))?;
+    if let Some(log) = tlog {
         runner = runner.with_tlog(log, unix_start_us);
     }
     if let Some(d) = cfg.duration_s {
@@ -461,11 +522,38 @@ mod tests {
     }
 
     #[test]
-    fn bad_homes_and_speedups_are_refused() {
-        assert!(parse_home("91,0,0,0").is_err());
-        assert!(parse_home("1,2,3").is_err());
+    fn bad_homes_and_speedups_are_refused_saying_what_is_wrong() {
+        let home = |s| parse_home(s).unwrap_err().to_string();
+        assert!(home("91,0,0,0").ends_with("latitude within ±90° and longitude within ±180°"));
+        assert_eq!(
+            home("47,8"),
+            "--home: '47,8' has 2 field(s), not the 4 of LAT,LON,ALT,YAW"
+        );
+        assert_eq!(home("47,x,0,0"), "--home: '47,x,0,0' has 'x', not a number");
         assert!(parse_pace("0").is_err());
         assert!(parse_pace("nan").is_err());
         assert_eq!(parse_pace("max").ok(), Some(Pace::Max));
+        // A negative number reaches the check rather than clap's "unexpected argument".
+        for args in [
+            ["svquad", "--speedup", "-3"],
+            ["svquad", "--duration", "-1"],
+        ] {
+            let cli = crate::cli::Cli::try_parse_from(args).unwrap_or_else(|e| panic!("{e}"));
+            let e = RunConfig::from_args(&cli.run).unwrap_err().to_string();
+            assert!(e.starts_with(&format!("{}: ", args[1])), "{e}");
+        }
+    }
+
+    #[test]
+    fn localhost_is_127_0_0_1_and_other_names_are_refused() {
+        assert_eq!(
+            addr("--tcp", "localhost:5760").ok(),
+            Some(SocketAddr::from(([127, 0, 0, 1], 5760)))
+        );
+        let e = addr("--tcp", "example.org:5760").unwrap_err().to_string();
+        assert_eq!(
+            e,
+            "--tcp: 'example.org:5760' is not an address like 127.0.0.1:14550"
+        );
     }
 }

@@ -76,7 +76,7 @@ pub struct RunArgs {
     #[arg(long, default_value = "127.0.0.1:0", value_name = "ADDR")]
     pub bind: String,
     /// Simulation speed: a factor of real time (e.g. 20), or `max` for as fast as possible.
-    #[arg(long, default_value = "1")]
+    #[arg(long, default_value = "1", allow_hyphen_values = true)]
     pub speedup: String,
     /// Home (and start) position: latitude°, longitude°, altitude AMSL m, heading°.
     #[arg(
@@ -96,7 +96,7 @@ pub struct RunArgs {
     pub shared_links: bool,
     /// Stop after this much simulation time, s, and print what was done (for benchmarks and
     /// scripted runs); without it svquad runs until SIGINT or SIGTERM.
-    #[arg(long, value_name = "SECONDS")]
+    #[arg(long, value_name = "SECONDS", allow_negative_numbers = true)]
     pub duration: Option<f64>,
     /// Record every frame in and out to this telemetry log (.tlog).
     #[arg(long, value_name = "FILE")]

@@ -74,6 +74,9 @@ pub struct PlanSet {
     pub fence: Vec<PlanItem>,
     /// Rally points.
     pub rally: Vec<PlanItem>,
+    /// Where each mission item was written, when it was read from a `QGC WPL` file (`line 6`),
+    /// for errors that only the checks after parsing find; empty otherwise.
+    pub mission_sources: Vec<String>,
 }
 
 /// Why a mission file's text is not a plan.

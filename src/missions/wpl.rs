@@ -28,6 +28,7 @@ pub fn parse(text: &str) -> Result<PlanSet, ParseError> {
         return Err(bad(1, format!("expected '{HEADER}', found '{header}'")));
     }
     let mut items = Vec::new();
+    let mut sources = Vec::new();
     let mut expected_index = 0i64;
     for (line, raw) in lines {
         let content = raw.trim();
@@ -83,6 +84,7 @@ pub fn parse(text: &str) -> Result<PlanSet, ParseError> {
             }
             params[0] = target - 1.0;
         }
+        sources.push(format!("line {line}"));
         items.push(PlanItem {
             command,
             frame,
@@ -99,6 +101,7 @@ pub fn parse(text: &str) -> Result<PlanSet, ParseError> {
     }
     Ok(PlanSet {
         mission: items,
+        mission_sources: sources,
         ..PlanSet::default()
     })
 }

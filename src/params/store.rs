@@ -40,7 +40,7 @@ pub trait ParamStore: Send {
 #[derive(Debug, thiserror::Error)]
 pub enum StoreError {
     /// Reading, writing or creating failed.
-    #[error("{path}: {error}")]
+    #[error("state directory: {path}: {error}")]
     Io {
         /// The file or directory.
         path: PathBuf,

@@ -156,7 +156,7 @@ pub enum MissionError {
     #[error("{0} items, at most {MAX_ITEMS} fit")]
     TooMany(usize),
     /// A jump leads past the last item.
-    #[error("item {seq}: DO_JUMP to item {target}, past the last item")]
+    #[error("DO_JUMP to item {target} (counted from 0), past the last item")]
     JumpTarget {
         /// The jump's index.
         seq: usize,

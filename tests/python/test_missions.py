@@ -492,9 +492,30 @@ def test_every_mission_file_loads_at_start_with_dash_dash_mission(sim, dialect, 
         assert_same_items(got, items, f"{path.name} type {mission_type}")
 
 
-def test_a_bad_mission_file_stops_the_start_naming_the_line(tmp_path):
+WPL_HOME = "0\t1\t0\t16\t0\t0\t0\t0\t0\t0\t0\t1"
+WPL_TAKEOFF = "1\t0\t3\t22\t0\t0\t0\t0\t0\t0\t10\t1"
+
+
+@pytest.mark.parametrize(
+    "items, expected",
+    [
+        # Found by the parser.
+        (["1\t0\t3\t16\t0\t0"], "line 3: expected 12 fields"),
+        # Found by the checks an upload gets: the line still, and the item's seq.
+        (
+            [WPL_TAKEOFF, "2\t0\t77\t16\t0\t0\t0\t0\t47.39\t8.54\t10\t1"],
+            "line 4 (mission item 1): frame 77",
+        ),
+        (
+            [WPL_TAKEOFF, "2\t0\t2\t177\t99\t1\t0\t0\t0\t0\t0\t1"],
+            "line 4 (mission item 1): DO_JUMP to item 98 (counted from 0), past the last item",
+        ),
+    ],
+    ids=["parse", "frame", "jump"],
+)
+def test_a_bad_mission_file_stops_the_start_naming_the_line(tmp_path, items, expected):
     bad = tmp_path / "bad.waypoints"
-    bad.write_text("QGC WPL 110\n0\t1\t0\t16\t0\t0\t0\t0\t0\t0\t0\t1\n1\t0\t3\t16\t0\t0\n")
+    bad.write_text("\n".join(["QGC WPL 110", WPL_HOME, *items]) + "\n")
     args = ["--gcs", "off", "--api", "off", "--tcp", "off", "--udp", "127.0.0.1:0"]
     args += ["--state-dir", str(tmp_path / "s"), "--mission", str(bad)]
     result = subprocess.run(
@@ -505,7 +526,7 @@ def test_a_bad_mission_file_stops_the_start_naming_the_line(tmp_path):
         env={"PATH": "/usr/bin:/bin"},
     )
     assert result.returncode != 0
-    assert "bad.waypoints" in result.stderr and "line 3" in result.stderr, result.stderr
+    assert f"bad.waypoints: {expected}" in result.stderr, result.stderr
 
 
 # --------------------------------------------------------------------------------------------
