@@ -244,8 +244,8 @@ fn a_stream_of_bad_plate_setpoints_is_reported_as_a_bad_setpoint_once_a_second()
     }
     assert_eq!(texts, ["Setpoint ignored: EP1 0.500 m beyond +-0.150 m"; 3]);
     for (bad, why) in [
-        (plates(f32::INFINITY, 255), "EP1 inf is not a number"),
-        (plates(f32::NEG_INFINITY, 255), "EP1 -inf is not a number"),
+        (plates(f32::INFINITY, 255), "EP1 inf is not finite"),
+        (plates(f32::NEG_INFINITY, 255), "EP1 -inf is not finite"),
         (plates(0.1, 7), "7 is not a plate mode"),
     ] {
         send(&mut n, bad);

@@ -963,7 +963,7 @@ impl Autopilot {
         [("EP1", ep1), ("EP2", ep2)]
             .into_iter()
             .find_map(|(name, v)| match v {
-                Some(v) if !v.is_finite() => Some(format!("{name} {v} is not a number")),
+                Some(v) if !v.is_finite() => Some(format!("{name} {v} is not finite")),
                 // A value sent as f32 may sit a hair beyond the stop it names.
                 Some(v) if v.abs() > travel + TRAVEL_TOLERANCE_M => Some(if v.abs() < 1e3 {
                     format!("{name} {v:.3} m beyond ±{travel:.3} m")
