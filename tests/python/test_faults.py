@@ -148,6 +148,9 @@ TIMING_SLACK_S = 0.3
 # How much later than the truth a client-loss failsafe can seem to come in wall time: the
 # STATUSTEXT crosses a socket and waits for Python to read it.
 WALL_SLACK_S = 1.0
+# And how much earlier: the vehicle reads the wall clock once per round of its runner (a few
+# milliseconds), so it may date a message it has just received a little before its arrival.
+WALL_EARLY_S = 0.05
 
 
 def assert_client_loss_delay(sim_s, wall_s, timeout_s, what):
@@ -157,7 +160,9 @@ def assert_client_loss_delay(sim_s, wall_s, timeout_s, what):
     said = f"failsafe {sim_s:.2f} s (simulation) and {wall_s:.2f} s (wall) after the last {what}"
     assert sim_s >= timeout_s - TIMING_SLACK_S, f"{said}: before {timeout_s} s of simulation"
     assert sim_s <= SPEEDUP * (timeout_s + WALL_SLACK_S), f"{said}: too late"
-    assert timeout_s <= wall_s <= timeout_s + WALL_SLACK_S, f"{said}, timeout {timeout_s} s"
+    assert timeout_s - WALL_EARLY_S <= wall_s <= timeout_s + WALL_SLACK_S, (
+        f"{said}, timeout {timeout_s} s"
+    )
 
 
 def heartbeat_after(conn, text_s):
