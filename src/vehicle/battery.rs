@@ -1,7 +1,10 @@
 //! A simple battery: capacity, series cells, and the current the rotors draw.
 //!
 //! Rotor power follows momentum theory, P = T^1.5 / sqrt(2·ρ·A) per rotor, over a fixed
-//! electrical efficiency; the open-circuit voltage falls linearly with the charge used.
+//! electrical efficiency; the open-circuit voltage falls linearly with the charge used. Only an
+//! armed vehicle draws from it: a disarmed one sits on the bench (as PX4's simulated battery
+//! does not drain disarmed), so waiting on the ground at a large speed-up, hours of
+//! simulation time in seconds of wall time, does not empty it before the flight.
 
 /// Air density for the power model, kg/m³ (the spec's ρ).
 const AIR_DENSITY: f64 = 1.255;
@@ -32,7 +35,7 @@ impl Battery {
             v_full,
             v_empty,
             consumed_mah: 0.0,
-            current_a: AVIONICS_A,
+            current_a: 0.0,
         }
     }
 
@@ -44,8 +47,13 @@ impl Battery {
         self.v_empty = v_empty;
     }
 
-    /// Draws the current for rotor thrusts `thrust_n` over `dt_s`.
-    pub fn step(&mut self, thrust_n: &[f64; 4], dt_s: f64) {
+    /// Draws the current for rotor thrusts `thrust_n` over `dt_s`, when `armed`; disarmed, it
+    /// draws nothing.
+    pub fn step(&mut self, thrust_n: &[f64; 4], dt_s: f64, armed: bool) {
+        if !armed {
+            self.current_a = 0.0;
+            return;
+        }
         // T^1.5 as T·√T: a square root instead of a call to pow, every step and rotor.
         let per_rotor = (2.0 * AIR_DENSITY * DISC_AREA_M2).sqrt() * EFFICIENCY;
         let power_w = thrust_n
@@ -102,7 +110,7 @@ mod tests {
         // A reverse thrust (a failed or idle motor's command) draws nothing.
         let thrust = [0.5, 4.63, 12.0, -1.0];
         let volts = b.voltage_v();
-        b.step(&thrust, 1e-3);
+        b.step(&thrust, 1e-3, true);
         let power: f64 = thrust.iter().map(|t| t.max(0.0).powf(1.5)).sum::<f64>()
             / (2.0 * AIR_DENSITY * DISC_AREA_M2).sqrt()
             / EFFICIENCY;
@@ -121,11 +129,23 @@ mod tests {
         let mut minutes = 0;
         while b.remaining() > 0.0 && minutes < 600 {
             for _ in 0..60 {
-                b.step(&[4.63; 4], 1.0);
+                b.step(&[4.63; 4], 1.0, true);
             }
             minutes += 1;
         }
         assert!((15..40).contains(&minutes), "{minutes} min");
         assert!((b.voltage_v() - 14.0).abs() < 1e-9);
+    }
+
+    #[test]
+    fn a_disarmed_vehicle_draws_nothing_however_long_it_waits() {
+        let mut b = Battery::new(5000.0, 4, 4.2, 3.5);
+        // Ten hours on the ground: ten seconds of wall time at 3,600x.
+        for _ in 0..36_000 {
+            b.step(&[0.0; 4], 1.0, false);
+        }
+        assert_eq!((b.remaining(), b.current_a()), (1.0, 0.0));
+        b.step(&[0.0; 4], 1.0, true);
+        assert_eq!(b.current_a(), AVIONICS_A, "armed, the electronics draw");
     }
 }

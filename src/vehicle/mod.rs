@@ -1030,7 +1030,7 @@ impl Autopilot {
         }
         self.last_ctrl = self.flight.last_output().thrust_cmd_n;
         let thrust_n = self.state().thrust_n;
-        self.battery.step(&thrust_n, dt);
+        self.battery.step(&thrust_n, dt, self.armed);
         self.progress();
         self.update_landed(dt);
     }
