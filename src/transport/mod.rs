@@ -26,6 +26,12 @@ const MAX_PEERS: usize = 32;
 const TCP_WRITE_TIMEOUT: Duration = Duration::from_secs(2);
 /// Telemetry batches queued per link before new ones are dropped.
 const TELEMETRY_QUEUE: usize = 64;
+/// Batches queued per TCP connection.
+const TCP_CONN_QUEUE: usize = 1024;
+/// Room in a TCP connection's queue that telemetry leaves for replies: a client that falls
+/// behind (MAVProxy at `--speedup max`) misses telemetry, and is dropped only when it stops
+/// reading its replies too.
+const TCP_REPLY_ROOM: usize = 256;
 /// Receive buffer asked for each UDP socket, bytes. The system's default (about 208 KB on
 /// Linux) overflows under a client's burst, a few hundred datagrams sent at once, and the
 /// kernel then drops whatever comes next, replies' requests included; the system caps the
@@ -288,11 +294,18 @@ pub async fn spawn_tcp(
 async fn tcp_task(listener: TcpListener, link: usize, sink: InboundSink, mut out: Outbound) {
     let mut conns: Vec<mpsc::Sender<Arc<[u8]>>> = Vec::new();
     let fan_out = |b: Arc<[u8]>, conns: &mut Vec<mpsc::Sender<Arc<[u8]>>>, reliable: bool| {
-        conns.retain(|c| match c.try_send(b.clone()) {
-            Ok(()) => true,
-            // A peer that cannot keep up with replies is dropped; telemetry just skips it.
-            Err(mpsc::error::TrySendError::Full(_)) => !reliable,
-            Err(mpsc::error::TrySendError::Closed(_)) => false,
+        conns.retain(|c| {
+            // Telemetry skips a peer that is behind, leaving room for its replies.
+            if !reliable && c.capacity() <= TCP_REPLY_ROOM {
+                sink.stats.telemetry_dropped.fetch_add(1, Ordering::Relaxed);
+                return !c.is_closed();
+            }
+            match c.try_send(b.clone()) {
+                Ok(()) => true,
+                // A peer that cannot keep up with its replies is dropped.
+                Err(mpsc::error::TrySendError::Full(_)) => !reliable,
+                Err(mpsc::error::TrySendError::Closed(_)) => false,
+            }
         });
         sink.stats
             .bytes_out
@@ -308,7 +321,7 @@ async fn tcp_task(listener: TcpListener, link: usize, sink: InboundSink, mut out
             a = listener.accept() => {
                 let Ok((stream, _)) = a else { continue };
                 let _ = stream.set_nodelay(true);
-                let (tx, rx) = mpsc::channel(1024);
+                let (tx, rx) = mpsc::channel(TCP_CONN_QUEUE);
                 conns.push(tx);
                 tokio::spawn(tcp_conn(stream, link, sink.clone(), rx));
             }
@@ -377,6 +390,52 @@ mod tests {
             got >= granted,
             "{got} bytes, {granted} asked for and allowed"
         );
+    }
+
+    #[test]
+    fn a_tcp_client_that_falls_behind_misses_telemetry_but_keeps_its_replies() {
+        let rt = tokio::runtime::Builder::new_multi_thread()
+            .worker_threads(1)
+            .enable_all()
+            .build()
+            .unwrap_or_else(|e| panic!("{e}"));
+        rt.block_on(async {
+            let (tx, _inbound) = std::sync::mpsc::sync_channel(16);
+            let sink = InboundSink::new(tx, Arc::new(Stats::default()), false);
+            let any = "127.0.0.1:0".parse().unwrap_or_else(|e| panic!("{e}"));
+            let (at, link) = spawn_tcp(any, 0, sink)
+                .await
+                .unwrap_or_else(|e| panic!("{e}"));
+            let mut client = tokio::net::TcpStream::connect(at)
+                .await
+                .unwrap_or_else(|e| panic!("{e}"));
+            tokio::time::sleep(Duration::from_millis(100)).await;
+            // Far more telemetry than the socket and the connection's queue hold, unread.
+            let batch = vec![0u8; 16_384];
+            // Paced so that the link's own queue (TELEMETRY_QUEUE) never drops any: all of it
+            // reaches the connection's queue.
+            for k in 0..4 * TCP_CONN_QUEUE {
+                link.send(&batch, false);
+                if k % (TELEMETRY_QUEUE / 2) == 0 {
+                    tokio::time::sleep(Duration::from_millis(1)).await;
+                }
+            }
+            link.send(b"REPLY", true);
+            // Read it all: the reply comes, after whatever telemetry got through.
+            let mut seen: Vec<u8> = Vec::new();
+            let mut buf = vec![0u8; 1 << 16];
+            let read_all = async {
+                while !seen.windows(5).any(|w| w == b"REPLY") {
+                    match client.read(&mut buf).await {
+                        Ok(0) | Err(_) => return false,
+                        Ok(n) => seen.extend(buf[..n].iter().filter(|&&b| b != 0)),
+                    }
+                }
+                true
+            };
+            let got = tokio::time::timeout(Duration::from_secs(20), read_all).await;
+            assert_eq!(got, Ok(true), "the connection closed, or no reply");
+        });
     }
 
     #[test]
