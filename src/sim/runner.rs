@@ -72,6 +72,8 @@ pub struct Runner {
     /// Simulation time at which to stop, s.
     until_s: Option<f64>,
     frames_out: u64,
+    /// Where [`Runner::run`]'s wall clock starts.
+    wall_origin: Instant,
 }
 
 /// What a run did, for the closing summary.
@@ -153,6 +155,7 @@ impl Runner {
             tel_every,
             until_s: None,
             frames_out: 0,
+            wall_origin: Instant::now(),
         }
     }
 
@@ -183,9 +186,12 @@ impl Runner {
         self.unix_start_us + (self.sim_time_s() * 1e6).round() as u64
     }
 
-    /// Hands an inbound frame to the vehicles of its link that it is addressed to.
+    /// Hands an inbound frame to the vehicles of its link that it is addressed to, each told
+    /// the wall time first: a client's message is dated when it is taken in, never earlier,
+    /// so the timers that wait for clients (see `Node::set_wall_time`) cannot run out early.
     fn handle(&mut self, ev: Inbound) {
         let stamp = self.stamp_us();
+        let wall_s = self.wall_origin.elapsed().as_secs_f64();
         if let (Some(t), Some(raw)) = (self.tlog.as_mut(), ev.raw.as_deref()) {
             t.record(stamp, raw);
         }
@@ -197,16 +203,16 @@ impl Runner {
         for &(vi, local) in served {
             let addressed = target == 0 || target == self.vehicles[vi].node.sysid();
             if addressed && let Some(prev) = last.replace((vi, local)) {
-                self.vehicles[prev.0]
-                    .node
-                    .receive(prev.1, ev.frame.clone(), ev.signature.clone());
+                let node = &mut self.vehicles[prev.0].node;
+                node.set_wall_time(wall_s);
+                node.receive(prev.1, ev.frame.clone(), ev.signature.clone());
             }
         }
         // The last (usually the only) recipient takes the frame without a copy.
         if let Some((vi, local)) = last {
-            self.vehicles[vi]
-                .node
-                .receive(local, ev.frame, ev.signature);
+            let node = &mut self.vehicles[vi].node;
+            node.set_wall_time(wall_s);
+            node.receive(local, ev.frame, ev.signature);
         }
     }
 
@@ -282,7 +288,8 @@ impl Runner {
     /// Runs until the stop flag is set or the duration is reached; flushes the log and says
     /// what was done.
     pub fn run(mut self) -> RunStats {
-        let started = Instant::now();
+        self.wall_origin = Instant::now();
+        let started = self.wall_origin;
         let mut wall0 = Instant::now();
         let mut sim0 = self.sim_time_s();
         let mut last_report = Instant::now();

@@ -148,9 +148,6 @@ TIMING_SLACK_S = 0.3
 # How much later than the truth a client-loss failsafe can seem to come in wall time: the
 # STATUSTEXT crosses a socket and waits for Python to read it.
 WALL_SLACK_S = 1.0
-# And how much earlier: the vehicle reads the wall clock once per round of its runner (a few
-# milliseconds), so it may date a message it has just received a little before its arrival.
-WALL_EARLY_S = 0.05
 
 
 def assert_client_loss_delay(sim_s, wall_s, timeout_s, what):
@@ -160,9 +157,7 @@ def assert_client_loss_delay(sim_s, wall_s, timeout_s, what):
     said = f"failsafe {sim_s:.2f} s (simulation) and {wall_s:.2f} s (wall) after the last {what}"
     assert sim_s >= timeout_s - TIMING_SLACK_S, f"{said}: before {timeout_s} s of simulation"
     assert sim_s <= SPEEDUP * (timeout_s + WALL_SLACK_S), f"{said}: too late"
-    assert timeout_s - WALL_EARLY_S <= wall_s <= timeout_s + WALL_SLACK_S, (
-        f"{said}, timeout {timeout_s} s"
-    )
+    assert timeout_s <= wall_s <= timeout_s + WALL_SLACK_S, f"{said}, timeout {timeout_s} s"
 
 
 def heartbeat_after(conn, text_s):
@@ -297,8 +292,8 @@ def test_data_link_loss_acts_as_nav_dll_act_after_com_dl_loss_t(
     streams[0].stop()
     # The last heartbeat, sent from here so that its simulation time is known.
     last_heartbeat_s = newest_sim_time(conn)
-    send_gcs_heartbeat(conn)
     sent_wall = time.monotonic()
+    send_gcs_heartbeat(conn)
 
     failsafe_s, text = wait_text_at(conn, r"Failsafe: data link lost", 3 * SPEEDUP * DL_LOSS_T)
     assert_client_loss_delay(
@@ -329,8 +324,8 @@ def test_data_link_loss_acts_as_nav_dll_act_after_com_dl_loss_t(
         # Heartbeats again: the link is back (and the vehicle goes on holding)...
         since = len(conn.svquad_statustexts)
         last_heartbeat_s = newest_sim_time(conn)
-        send_gcs_heartbeat(conn)
         sent_wall = time.monotonic()
+        send_gcs_heartbeat(conn)
         wait_text(conn, r"Data link regained", since, timeout=wall(2))
         # ...and when it is lost again, the failsafe comes again, as late as the first time.
         failsafe_s, text = wait_text_at(conn, r"Failsafe: data link lost", 3 * SPEEDUP * DL_LOSS_T)
@@ -423,8 +418,8 @@ def test_offboard_loss_acts_as_com_obl_rc_act_after_com_of_loss_t(
             hold_s=0.5,
         )
     last_setpoint_s = newest_sim_time(conn)
-    setpoint()
     sent_wall = time.monotonic()
+    setpoint()
 
     failsafe_s, text = wait_text_at(conn, r"Failsafe: offboard lost", 3 * SPEEDUP * OF_LOSS_T)
     assert_client_loss_delay(
