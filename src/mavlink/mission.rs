@@ -6,9 +6,9 @@
 //! the vehicle asks that partner for each item in turn with MISSION_REQUEST_INT (addressed to
 //! the partner, which MAVProxy requires), asks again after [`RETRY_S`] of silence and gives up
 //! after [`MAX_RETRIES`] with MAV_MISSION_OPERATION_CANCELLED. The partner lives on the wall
-//! clock, so when the caller tells the service the wall time ([`Service::set_wall_time`]) a
-//! retry also waits [`RETRY_S`] of wall time: at a speed-up of 100, half a second of simulation
-//! is 5 ms, far less than a client may take to answer. Others trying to upload or clear
+//! clock, so when the autopilot is told the wall time a retry also waits [`RETRY_S`] of wall
+//! time ([`Autopilot::time_since`]): at a speed-up of 100, half a second of simulation is
+//! 5 ms, far less than a client may take to answer. Others trying to upload or clear
 //! meanwhile get MAV_MISSION_DENIED. Items are checked as they arrive and the finished plan as
 //! a whole; any error ends the upload with the MISSION_ACK code that names the problem, and the
 //! stored plan stays as it was: items are staged and swapped in only on success. Plans are
@@ -28,7 +28,8 @@ use crate::vehicle::mission::{
     AltRef, ItemPosition, MAX_ITEMS, Mission, MissionError, MissionItem, RallyPoint, SpeedChange,
 };
 use crate::vehicle::{
-    AutoMode, Autopilot, Command, FlightMode, MissionState as DomainState, Outcome, Severity,
+    AutoMode, Autopilot, Command, FlightMode, MissionState as DomainState, Moment, Outcome,
+    Severity,
 };
 
 /// Silence from the uploading partner after which the item is requested again, s: of
@@ -589,9 +590,7 @@ struct Upload {
     kind: Kind,
     count: u16,
     staged: Vec<PlanItem>,
-    last_request_s: f64,
-    /// Wall time of the last request, s, when the wall time is known.
-    last_request_wall_s: Option<f64>,
+    last_request: Moment,
     retries: u32,
 }
 
@@ -619,8 +618,6 @@ pub struct Service {
     finished: Option<Finished>,
     outbox: Vec<(Dest, MavMessage)>,
     announced: Option<(u16, u16, MissionState)>,
-    /// The wall time, s, as last told by the caller (none in a purely simulated run).
-    wall_s: Option<f64>,
 }
 
 /// The answer to a mission message whose mission_type is no MAV_MISSION_TYPE: unsupported
@@ -941,8 +938,7 @@ impl Service {
             kind,
             count: c.count,
             staged: Vec::with_capacity(usize::from(c.count)),
-            last_request_s: ap.time_s(),
-            last_request_wall_s: self.wall_s,
+            last_request: ap.moment(),
             retries: 0,
         });
         self.reply(link, request(from, 0, kind));
@@ -1013,14 +1009,13 @@ impl Service {
                 return;
             }
         };
-        let now = ap.time_s();
+        let now = ap.moment();
         let Some(up) = self.upload.as_mut() else {
             return;
         };
         up.staged.push(item);
         up.retries = 0;
-        up.last_request_s = now;
-        up.last_request_wall_s = self.wall_s;
+        up.last_request = now;
         if up.staged.len() < usize::from(up.count) {
             let next = request(up.partner, up.staged.len() as u16, up.kind);
             let link = up.link;
@@ -1112,23 +1107,11 @@ impl Service {
         );
     }
 
-    /// Tells the service the wall time, s (any monotonic origin), so that upload retries wait
-    /// for a partner that answers in wall time. Without it, retries run on simulation time alone.
-    pub fn set_wall_time(&mut self, wall_s: f64) {
-        self.wall_s = Some(wall_s);
-    }
-
     /// One step: retries and timeouts of the upload, MISSION_ITEM_REACHED for every item the
     /// vehicle reached, and MISSION_CURRENT whenever the current item, count or state changes.
     pub fn step(&mut self, ap: &mut Autopilot) {
-        let now = ap.time_s();
-        let wall = self.wall_s;
         if let Some(up) = self.upload.as_mut()
-            && now - up.last_request_s >= RETRY_S
-            && match (wall, up.last_request_wall_s) {
-                (Some(w), Some(w0)) => w - w0 >= RETRY_S,
-                _ => true,
-            }
+            && ap.time_since(up.last_request) >= RETRY_S
         {
             if up.retries >= MAX_RETRIES {
                 let why = format!(
@@ -1138,8 +1121,7 @@ impl Service {
                 self.fail_upload(ap, MavMissionResult::MAV_MISSION_OPERATION_CANCELLED, &why);
             } else {
                 up.retries += 1;
-                up.last_request_s = now;
-                up.last_request_wall_s = wall;
+                up.last_request = ap.moment();
                 let again = request(up.partner, up.staged.len() as u16, up.kind);
                 let link = up.link;
                 self.reply(link, again);

@@ -609,7 +609,6 @@ impl Node {
     /// everything else stay on simulation time. A node never told runs on simulation time
     /// alone, as in tests and scenarios.
     pub fn set_wall_time(&mut self, wall_s: f64) {
-        self.mission.set_wall_time(wall_s);
         self.ap.set_wall_time(wall_s);
     }
 

@@ -64,10 +64,11 @@ struct Target {
     speed_mps: Option<f64>,
 }
 
-/// When a client was last heard from: in simulation time, and in wall time when the
-/// autopilot is told it ([`Autopilot::set_wall_time`]).
+/// A moment on both clocks: simulation time, and wall time when the autopilot is told it
+/// ([`Autopilot::set_wall_time`]). The timers that wait for a client start at one
+/// ([`Autopilot::moment`]) and measure from it with [`Autopilot::time_since`].
 #[derive(Clone, Copy, Debug)]
-struct Heard {
+pub struct Moment {
     sim_s: f64,
     wall_s: Option<f64>,
 }
@@ -76,7 +77,7 @@ struct Heard {
 #[derive(Clone, Copy, Debug)]
 struct OffboardInput {
     setpoint: OffboardSetpoint,
-    heard: Heard,
+    heard: Moment,
     /// Where "keep" axes hold, captured when the setpoint kind started.
     anchor: Target,
 }
@@ -85,7 +86,7 @@ struct OffboardInput {
 #[derive(Clone, Copy, Debug)]
 struct StickInput {
     sticks: Sticks,
-    heard: Heard,
+    heard: Moment,
 }
 
 /// The simulated autopilot and the vehicle it flies.
@@ -105,7 +106,7 @@ pub struct Autopilot {
     /// Time the vehicle has spent on the ground since the last touchdown began, s.
     ground_time_s: f64,
     /// When the motors were armed (a client's arming), and whether the vehicle has flown since.
-    armed_at: Heard,
+    armed_at: Moment,
     flown_since_arming: bool,
     landed_at_s: f64,
     target: Target,
@@ -116,7 +117,7 @@ pub struct Autopilot {
     plates: PlateSetpoint,
     offboard: Option<OffboardInput>,
     sticks: Option<StickInput>,
-    gcs_heartbeat: Option<Heard>,
+    gcs_heartbeat: Option<Moment>,
     dl_failsafe_active: bool,
     /// The worst battery level announced so far (0 normal, 1 low, 2 critical, 3 emergency).
     battery_level: u8,
@@ -178,7 +179,7 @@ impl Autopilot {
             landed: true,
             landed_state: LandedState::OnGround,
             ground_time_s: 0.0,
-            armed_at: Heard {
+            armed_at: Moment {
                 sim_s: 0.0,
                 wall_s: None,
             },
@@ -507,7 +508,7 @@ impl Autopilot {
 
     /// Notes a ground station's heartbeat (for the data-link failsafe).
     pub fn gcs_heartbeat(&mut self) {
-        self.gcs_heartbeat = Some(self.heard_now());
+        self.gcs_heartbeat = Some(self.moment());
         if self.dl_failsafe_active {
             self.dl_failsafe_active = false;
             self.say(Severity::Info, "Data link regained");
@@ -518,7 +519,7 @@ impl Autopilot {
     pub fn manual_control(&mut self, sticks: Sticks) {
         self.sticks = Some(StickInput {
             sticks,
-            heard: self.heard_now(),
+            heard: self.moment(),
         });
     }
 
@@ -534,7 +535,7 @@ impl Autopilot {
         };
         self.offboard = Some(OffboardInput {
             setpoint,
-            heard: self.heard_now(),
+            heard: self.moment(),
             anchor,
         });
         Ok(())
@@ -562,18 +563,19 @@ impl Autopilot {
         self.wall_s = Some(wall_s);
     }
 
-    fn heard_now(&self) -> Heard {
-        Heard {
+    /// Now, on both clocks.
+    pub fn moment(&self) -> Moment {
+        Moment {
             sim_s: self.time_s(),
             wall_s: self.wall_s,
         }
     }
 
-    /// The time since `heard`, s, as the slower of the two clocks counts it: simulation
+    /// The time since `then`, s, as the slower of the two clocks counts it: simulation
     /// time, or wall time when it is known then and now and has run less.
-    fn time_since(&self, heard: Heard) -> f64 {
-        let sim = self.time_s() - heard.sim_s;
-        match (self.wall_s, heard.wall_s) {
+    pub fn time_since(&self, then: Moment) -> f64 {
+        let sim = self.time_s() - then.sim_s;
+        match (self.wall_s, then.wall_s) {
             (Some(now), Some(then)) => sim.min(now - then),
             _ => sim,
         }
@@ -729,7 +731,7 @@ impl Autopilot {
             }
         }
         self.armed = true;
-        self.armed_at = self.heard_now();
+        self.armed_at = self.moment();
         self.flown_since_arming = false;
         self.flight.controller.reset();
         if self.landed {
