@@ -409,7 +409,16 @@ mod tests {
             let mut client = tokio::net::TcpStream::connect(at)
                 .await
                 .unwrap_or_else(|e| panic!("{e}"));
-            tokio::time::sleep(Duration::from_millis(100)).await;
+            // Accepted once a reply reaches it (until then the server has no one to send to).
+            let mut hello = [0u8; 5];
+            loop {
+                link.send(b"HELLO", true);
+                let read = client.read_exact(&mut hello);
+                if let Ok(Ok(_)) = tokio::time::timeout(Duration::from_millis(50), read).await {
+                    break;
+                }
+            }
+            assert_eq!(&hello, b"HELLO");
             // Far more telemetry than the socket and the connection's queue hold, unread.
             let batch = vec![0u8; 16_384];
             // Paced so that the link's own queue (TELEMETRY_QUEUE) never drops any: all of it
