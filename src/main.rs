@@ -5,6 +5,7 @@ use clap::Parser;
 use std::process::ExitCode;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::time::{Duration, Instant};
 use svquad::cli::{Cli, Command};
 use svquad::scenario::{RunOptions, ScenarioError};
 
@@ -47,17 +48,7 @@ fn run(
         }
         Some(Command::Scenario { file, out, params }) => {
             let stop = Arc::new(AtomicBool::new(false));
-            for sig in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
-                // The first signal asks the run to stop and clean up; should that hang, a
-                // second one ends the process at once (the order of the two matters).
-                signal_hook::flag::register_conditional_shutdown(
-                    sig,
-                    128 + sig,
-                    Arc::clone(&stop),
-                )?;
-                signal_hook::flag::register_usize(sig, Arc::clone(signal), sig as usize)?;
-                signal_hook::flag::register(sig, Arc::clone(&stop))?;
-            }
+            watch_stop_signals(Arc::clone(&stop), Arc::clone(signal))?;
             let opts = RunOptions {
                 progress: true,
                 stop: Some(stop),
@@ -84,6 +75,39 @@ fn run(
         Some(Command::Run(args)) => svquad::app::run(svquad::app::RunConfig::from_args(&args)?),
         None => svquad::app::run(svquad::app::RunConfig::from_args(default_run)?),
     }
+}
+
+/// A second SIGINT or SIGTERM this soon after the first is the same request again:
+/// GNU `timeout` signals the process and then its process group, which holds the process,
+/// so one timeout delivers two.
+const SAME_REQUEST_WITHIN: Duration = Duration::from_secs(1);
+
+/// Watches for SIGINT and SIGTERM on a thread of its own. The first asks the scenario run to
+/// stop and clean up, and is remembered for the exit status; one that follows within
+/// [`SAME_REQUEST_WITHIN`] is ignored; one after that ends the process at once, should the
+/// clean-up hang (its temporary files are then left for the next run to remove).
+fn watch_stop_signals(stop: Arc<AtomicBool>, signal: Arc<AtomicUsize>) -> Result<()> {
+    use signal_hook::consts::{SIGINT, SIGTERM};
+    let mut signals = signal_hook::iterator::Signals::new([SIGINT, SIGTERM])?;
+    std::thread::Builder::new()
+        .name("signals".into())
+        .spawn(move || {
+            let mut first: Option<Instant> = None;
+            for sig in signals.forever() {
+                match first {
+                    None => {
+                        signal.store(sig as usize, Ordering::Relaxed);
+                        stop.store(true, Ordering::Relaxed);
+                        first = Some(Instant::now());
+                    }
+                    Some(at) if at.elapsed() >= SAME_REQUEST_WITHIN => {
+                        std::process::exit(128 + sig);
+                    }
+                    Some(_) => {}
+                }
+            }
+        })?;
+    Ok(())
 }
 
 /// The error, followed by those of its causes that add to what it already says, on one line.

@@ -606,6 +606,30 @@ fn a_signal_stops_the_binary_which_removes_its_temporary_files() {
     }
 }
 
+/// Two signals at once, as GNU `timeout` sends them (to the process, then to its process
+/// group), are one request to stop: the run still cleans up and says it was interrupted.
+#[cfg(unix)]
+#[test]
+fn two_signals_at_once_stop_the_binary_as_one_does() {
+    let dir = tempfile::tempdir().unwrap();
+    let file = long_flight(dir.path());
+    let out = folder_with_earlier_outputs(dir.path());
+    let mut child = binary_under_way(&file, &out);
+    let pid = child.id();
+    let sent = std::process::Command::new("sh")
+        .arg("-c")
+        .arg(format!("kill -INT {pid}; kill -INT {pid}"))
+        .status();
+    if !sent.is_ok_and(|s| s.success()) {
+        let _ = child.kill();
+    }
+    let done = child.wait_with_output().unwrap();
+    let stderr = String::from_utf8_lossy(&done.stderr);
+    assert_eq!(done.status.code(), Some(130), "{stderr}");
+    assert!(stderr.contains("interrupted after"), "{stderr}");
+    assert_earlier_outputs_kept(&out);
+}
+
 /// A run killed outright (SIGKILL) cannot remove its temporary files. The next run into the
 /// same folder does, once they have been idle a while, but leaves the files a live run holds,
 /// a file too new to tell, and whatever else is there.
