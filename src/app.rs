@@ -327,9 +327,17 @@ impl RunConfig {
             dir.display(),
             store.saved().len()
         );
+        let params = store.overlay(&self.params);
+        if let Some(c) = params.conflict() {
+            anyhow::bail!(
+                "state directory {}: its saved parameters and --params together break a rule: \
+                 {c} (change --params, or start with --wipe to forget the saved values)",
+                dir.display()
+            );
+        }
         let mut node = Node::new(NodeConfig {
             sysid: self.sysid_of(i),
-            params: store.overlay(&self.params),
+            params,
             home: self.home,
             home_yaw_rad: self.home_yaw_rad,
             unix_start_us,

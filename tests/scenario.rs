@@ -274,6 +274,17 @@ fn a_bad_value_is_reported_at_its_line() {
         3,
         &["SV_NO_SUCH"],
     );
+    // Values each in range can still break a rule together: the later line is named.
+    assert_line(
+        "duration_s = 2\n[params]\nSV_THR_MIN = 10\nSV_THR_MAX = 5\n",
+        4,
+        &["SV_THR_MIN (10) must be at most SV_THR_MAX (5)"],
+    );
+    assert_line(
+        "duration_s = 2\n[params]\nBAT_LOW_THR = 0.06\n",
+        3,
+        &["BAT_CRIT_THR (0.07) must be below BAT_LOW_THR (0.06)"],
+    );
     // A commanded thrust beyond the motor limit names the parameter that sets it.
     assert_line(
         &format!("{HEAD}\n[[event]]\nt_s = 1\nthrusts_n = [15, 15, 15, 15]\n"),
@@ -307,6 +318,43 @@ fn a_bad_parameter_overlay_names_its_file_and_line() {
         msg.contains("overlay.params: line 2") && msg.contains("SV_BOGUS"),
         "{msg}"
     );
+}
+
+#[test]
+fn an_overlay_that_contradicts_the_scenario_or_itself_names_its_line() {
+    // HEAD says model = "paper": a SIM_MODEL 1 overlay would be silently overridden.
+    let (err, path) = failing_run(HEAD, Some("# multibody\nSIM_MODEL 1\n"));
+    let msg = err.to_string();
+    assert!(matches!(err, ScenarioError::ParamFile { .. }), "{msg}");
+    assert!(
+        msg.contains("overlay.params: line 2")
+            && msg.contains(&format!(
+                "SIM_MODEL 1 contradicts model = \"paper\" in {path}"
+            )),
+        "{msg}"
+    );
+    let (err, _) = failing_run(HEAD, Some("SV_THR_MIN 10\nSV_THR_MAX 5\n"));
+    let msg = err.to_string();
+    assert!(
+        msg.contains("overlay.params: line 2") && msg.contains("must be at most"),
+        "{msg}"
+    );
+    // The same model, or none in the scenario, is no contradiction.
+    let dir = tempfile::tempdir().unwrap();
+    for (scenario, overlay) in [
+        (
+            HEAD.replace("duration_s = 10", "duration_s = 0.1"),
+            "SIM_MODEL 0\n",
+        ),
+        ("duration_s = 0.1\n".to_string(), "SIM_MODEL 1\n"),
+    ] {
+        let file = dir.path().join("s.toml");
+        let params = dir.path().join("o.params");
+        fs::write(&file, scenario).unwrap();
+        fs::write(&params, overlay).unwrap();
+        let out = dir.path().join("out");
+        scenario::run_file(&file, &out, Some(&params), &RunOptions::default()).unwrap();
+    }
 }
 
 #[test]

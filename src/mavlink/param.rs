@@ -201,6 +201,11 @@ impl Service {
             Ok(v) => v,
             Err(_) => return refuse(MavParamError::MAV_PARAM_ERROR_VALUE_OUT_OF_RANGE, ap),
         };
+        // In range on its own, but not with the others (a thrust range upside down, say).
+        if let Some(c) = next.conflict() {
+            ap.notify(Severity::Warning, format!("{name} not set: {c}"));
+            return refuse(MavParamError::MAV_PARAM_ERROR_VALUE_OUT_OF_RANGE, ap);
+        }
         // Saved first: a value the vehicle could not keep is not taken at all.
         if let Some(store) = self.store.as_mut()
             && let Err(e) = store.set(index, typed)
@@ -245,7 +250,10 @@ pub fn storage_command(ctx: &mut Context<'_>, action: f32) -> (MavResult, Vec<Ma
         0.0 => match svc.store.as_mut().map(|s| s.load(&svc.base)) {
             None => failed(ctx.ap, "load", &"no storage"),
             Some(Err(e)) => failed(ctx.ap, "load", &e),
-            Some(Ok(p)) => (MavResult::MAV_RESULT_ACCEPTED, apply(ctx.ap, p)),
+            Some(Ok(p)) => match p.conflict() {
+                Some(c) => failed(ctx.ap, "load", &c),
+                None => (MavResult::MAV_RESULT_ACCEPTED, apply(ctx.ap, p)),
+            },
         },
         1.0 => match svc
             .store
@@ -345,6 +353,42 @@ mod tests {
         assert!(got.iter().any(|m| matches!(m, MavMessage::STATUSTEXT(_))));
         assert_eq!(n.autopilot().params().alt_p, 10.1);
         assert!(store.saved().is_empty());
+    }
+
+    #[test]
+    fn a_set_that_breaks_a_rule_with_another_parameter_is_refused_saying_which() {
+        let store = MemoryStore::default();
+        let mut n = node_with(Some(store.clone()), ParamSet::default());
+        let got = send(&mut n, set("SV_THR_MIN", 13.0));
+        assert!(got.iter().any(|m| matches!(m, MavMessage::PARAM_ERROR(e)
+            if e.error == MavParamError::MAV_PARAM_ERROR_VALUE_OUT_OF_RANGE)));
+        assert_eq!(values(&got, "SV_THR_MIN"), vec![0.0]);
+        // One text, in 50-byte chunks as MAVLink 2 sends a long one.
+        let text: String = got
+            .iter()
+            .filter_map(|m| match m {
+                MavMessage::STATUSTEXT(t) => {
+                    Some(String::from_utf8_lossy(&t.text[..]).into_owned())
+                }
+                _ => None,
+            })
+            .collect::<String>()
+            .replace('\0', "");
+        assert_eq!(
+            text,
+            "SV_THR_MIN not set: SV_THR_MIN (13) must be at most SV_THR_MAX (12)"
+        );
+        assert_eq!(n.autopilot().params().thrust_min, 0.0);
+        assert!(store.saved().is_empty());
+        // In the other order, both go through.
+        assert_eq!(
+            values(&send(&mut n, set("SV_THR_MAX", 20.0)), "SV_THR_MAX"),
+            vec![20.0]
+        );
+        assert_eq!(
+            values(&send(&mut n, set("SV_THR_MIN", 13.0)), "SV_THR_MIN"),
+            vec![13.0]
+        );
     }
 
     #[test]

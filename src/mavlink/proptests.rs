@@ -169,8 +169,36 @@ fn model_index(id: &[u8; 16]) -> Option<usize> {
     DEFS.iter().position(|d| d.name.as_bytes() == &id[..end])
 }
 
-/// What a PARAM_SET must do: `Ok` with the new value, or `Err` (refused).
-fn model_set(index: usize, value: f32, ty: MavParamType) -> Result<ParamValue, ()> {
+/// Pairs of parameters whose values must stay in order (lower, upper, whether they may be
+/// equal), as the README lists them.
+const IN_ORDER: [(&str, &str, bool); 4] = [
+    ("SV_THR_MIN", "SV_THR_MAX", true),
+    ("BAT1_V_EMPTY", "BAT1_V_CHARGED", false),
+    ("BAT_CRIT_THR", "BAT_LOW_THR", false),
+    ("BAT_EMERGEN_THR", "BAT_CRIT_THR", false),
+];
+
+/// What a PARAM_SET must do to the values in `model`: `Ok` with the new value, or `Err`
+/// (refused) for a wrong type, a value out of range, or one out of order with another.
+fn model_set(
+    model: &[ParamValue],
+    index: usize,
+    value: f32,
+    ty: MavParamType,
+) -> Result<ParamValue, ()> {
+    let typed = model_typed(index, value, ty)?;
+    let mut next = model.to_vec();
+    next[index] = typed;
+    let at = |name: &str| next[DEFS.iter().position(|d| d.name == name).unwrap()].as_f64();
+    let in_order = IN_ORDER.iter().all(|&(lower, upper, may_equal)| {
+        let (lo, hi) = (at(lower), at(upper));
+        if may_equal { lo <= hi } else { lo < hi }
+    });
+    if in_order { Ok(typed) } else { Err(()) }
+}
+
+/// The value a PARAM_SET of parameter `index` carries, if its type and range are right.
+fn model_typed(index: usize, value: f32, ty: MavParamType) -> Result<ParamValue, ()> {
     let d = &DEFS[index];
     let typed = match (d.kind, ty) {
         (ParamType::Real, MavParamType::MAV_PARAM_TYPE_REAL32) => {
@@ -228,6 +256,7 @@ fn assert_in_range(params: &ParamSet) -> Result<(), TestCaseError> {
             d.max
         );
     }
+    prop_assert_eq!(params.conflict(), None);
     Ok(())
 }
 
@@ -270,7 +299,7 @@ fn run_params(ops: &[ParamOp]) -> Result<Option<Vec<u16>>, TestCaseError> {
                     prop_assert_eq!(n.autopilot().params(), &before);
                     continue;
                 }
-                match index.map(|i| (i, model_set(i, value, ty))) {
+                match index.map(|i| (i, model_set(&model, i, value, ty))) {
                     Some((i, Ok(v))) => {
                         model[i] = v;
                         prop_assert_eq!(values, vec![(i as u16, wire_bits(v), count)]);

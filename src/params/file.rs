@@ -17,18 +17,43 @@ pub struct ParamFileError {
 }
 
 /// Applies every `NAME VALUE` line of `text` on top of `base`, or changes nothing on error.
+/// Values that break a rule between parameters ([`ParamSet::conflict`]) are an error of the
+/// last line that set one of the two.
 pub fn parse_overlay(text: &str, base: &ParamSet) -> Result<ParamSet, ParamFileError> {
     let mut out = base.clone();
-    for (index, value) in parse_entries(text)? {
+    let entries = parse_lines(text)?;
+    for &(_, index, value) in &entries {
         // Already checked against the declaration: cannot fail.
         let _ = out.set(index, value);
+    }
+    if let Some(c) = out.conflict() {
+        let line = entries
+            .iter()
+            .rev()
+            .find(|(_, index, _)| c.names().contains(&DEFS[*index].name))
+            .map_or(text.lines().count().max(1), |(line, _, _)| *line);
+        return Err(ParamFileError {
+            line,
+            reason: c.to_string(),
+        });
     }
     Ok(out)
 }
 
 /// Every `NAME VALUE` line of `text` as (index in [`DEFS`], checked value), in file order.
+/// A name given twice is an error (of its second line): only one of them could count.
 pub fn parse_entries(text: &str) -> Result<Vec<(usize, ParamValue)>, ParamFileError> {
-    let mut out = Vec::new();
+    Ok(parse_lines(text)?
+        .into_iter()
+        .map(|(_, index, value)| (index, value))
+        .collect())
+}
+
+/// [`parse_entries`] with each entry's 1-based line number first: (line, index, value).
+pub fn parse_lines(text: &str) -> Result<Vec<(usize, usize, ParamValue)>, ParamFileError> {
+    // A byte-order mark, as some Windows editors begin a file with, is not part of a name.
+    let text = text.strip_prefix('\u{feff}').unwrap_or(text);
+    let mut out: Vec<(usize, usize, ParamValue)> = Vec::new();
     for (i, raw) in text.lines().enumerate() {
         let line = i + 1;
         let content = raw.split('#').next().unwrap_or("").trim();
@@ -56,7 +81,13 @@ pub fn parse_entries(text: &str) -> Result<Vec<(usize, ParamValue)>, ParamFileEr
                 line,
                 reason: e.to_string(),
             })?;
-        out.push((index, typed));
+        if let Some((first, _, _)) = out.iter().find(|(_, seen, _)| *seen == index) {
+            return Err(ParamFileError {
+                line,
+                reason: format!("{name} is already set on line {first}"),
+            });
+        }
+        out.push((line, index, typed));
     }
     Ok(out)
 }
@@ -126,6 +157,38 @@ mod tests {
         assert_eq!(e.line, 3);
         let e = parse_overlay("SV_ALT_P 1 2\n", &base).unwrap_err();
         assert_eq!(e.line, 1);
+    }
+
+    #[test]
+    fn a_name_given_twice_is_an_error_of_its_second_line() {
+        let e = parse_overlay("SV_ALT_P 8\n# more\nSV_ALT_P 9\n", &ParamSet::default());
+        assert_eq!(
+            e,
+            Err(ParamFileError {
+                line: 3,
+                reason: "SV_ALT_P is already set on line 1".into()
+            })
+        );
+    }
+
+    #[test]
+    fn a_byte_order_mark_is_not_part_of_the_first_name() {
+        let p = parse_overlay("\u{feff}SV_ALT_P 8.5\r\n", &ParamSet::default()).unwrap();
+        assert_eq!(p.alt_p, 8.5);
+    }
+
+    #[test]
+    fn values_that_break_a_rule_together_are_an_error_of_the_later_line() {
+        let base = ParamSet::default();
+        let e = parse_overlay("SV_THR_MAX 5\nSV_ALT_P 9\nSV_THR_MIN 10\n", &base).unwrap_err();
+        assert_eq!(e.line, 3);
+        assert_eq!(e.reason, "SV_THR_MIN (10) must be at most SV_THR_MAX (5)");
+        // With only one of the two in the file, that one's line.
+        let e = parse_overlay("# x\nBAT1_V_EMPTY 4.3\n", &base).unwrap_err();
+        assert_eq!(e.line, 2);
+        // Set in the right order, each in range: fine, whichever comes first.
+        let p = parse_overlay("SV_THR_MIN 13\nSV_THR_MAX 20\n", &base).unwrap();
+        assert_eq!((p.thrust_min, p.thrust_max), (13.0, 20.0));
     }
 
     #[test]

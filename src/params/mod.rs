@@ -9,7 +9,7 @@ mod file;
 mod store;
 mod table;
 
-pub use file::{ParamFileError, defaults_file_text, parse_entries, parse_overlay};
+pub use file::{ParamFileError, defaults_file_text, parse_entries, parse_lines, parse_overlay};
 pub use store::{MemoryStore, ParamStore, STATE_FILE, StateDir, StoreError, default_state_dir};
 pub use table::{DEFS, ParamSet};
 
@@ -209,6 +209,80 @@ impl ParamSet {
     }
 }
 
+/// Two parameters whose values must stay in order, and the values that are not.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("{lower} ({lower_value}) must be {order} {upper} ({upper_value})")]
+pub struct Conflict {
+    /// The parameter that must be the smaller.
+    pub lower: &'static str,
+    /// Its value.
+    pub lower_value: f64,
+    /// The parameter that must be the larger.
+    pub upper: &'static str,
+    /// Its value.
+    pub upper_value: f64,
+    /// "below", or "at most" where the two may be equal.
+    order: &'static str,
+}
+
+impl Conflict {
+    /// The names of the two parameters.
+    pub fn names(&self) -> [&'static str; 2] {
+        [self.lower, self.upper]
+    }
+}
+
+impl ParamSet {
+    /// The first rule between parameters that these values break, if any. Each value may be
+    /// within its own range and still make no sense with another: a motor's thrust range
+    /// upside down, an empty cell at a higher voltage than a full one, or battery thresholds
+    /// out of order (PX4 documents each threshold as below the one before it).
+    pub fn conflict(&self) -> Option<Conflict> {
+        let rules = [
+            (
+                "SV_THR_MIN",
+                self.thrust_min,
+                "SV_THR_MAX",
+                self.thrust_max,
+                true,
+            ),
+            (
+                "BAT1_V_EMPTY",
+                self.bat_v_empty,
+                "BAT1_V_CHARGED",
+                self.bat_v_charged,
+                false,
+            ),
+            (
+                "BAT_CRIT_THR",
+                self.bat_crit_thr,
+                "BAT_LOW_THR",
+                self.bat_low_thr,
+                false,
+            ),
+            (
+                "BAT_EMERGEN_THR",
+                self.bat_emergen_thr,
+                "BAT_CRIT_THR",
+                self.bat_crit_thr,
+                false,
+            ),
+        ];
+        rules
+            .into_iter()
+            .find_map(|(lower, lo, upper, hi, may_equal)| {
+                let in_order = if may_equal { lo <= hi } else { lo < hi };
+                (!in_order).then_some(Conflict {
+                    lower,
+                    lower_value: lo,
+                    upper,
+                    upper_value: hi,
+                    order: if may_equal { "at most" } else { "below" },
+                })
+            })
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -227,6 +301,37 @@ mod tests {
             assert!(!d.description.is_empty(), "{} has no description", d.name);
             assert_eq!(d.validate(d.default_value()), Ok(d.default_value()));
         }
+    }
+
+    #[test]
+    fn the_defaults_break_no_rule_and_each_rule_names_both_parameters() {
+        assert_eq!(ParamSet::default().conflict(), None);
+        let with = |name: &str, v: f64| {
+            let mut p = ParamSet::default();
+            p.set_by_name(name, ParamValue::Real(v)).unwrap();
+            p.conflict()
+        };
+        let c = with("SV_THR_MIN", 13.0).unwrap();
+        assert_eq!(c.names(), ["SV_THR_MIN", "SV_THR_MAX"]);
+        assert_eq!(
+            c.to_string(),
+            "SV_THR_MIN (13) must be at most SV_THR_MAX (12)"
+        );
+        // Equal thrust limits are a fixed thrust, not a contradiction.
+        assert_eq!(with("SV_THR_MIN", 12.0), None);
+        let names = |n: &str, v: f64| with(n, v).map(|c| c.names());
+        assert_eq!(
+            names("BAT1_V_EMPTY", 4.2),
+            Some(["BAT1_V_EMPTY", "BAT1_V_CHARGED"])
+        );
+        assert_eq!(
+            names("BAT_CRIT_THR", 0.2),
+            Some(["BAT_CRIT_THR", "BAT_LOW_THR"])
+        );
+        assert_eq!(
+            names("BAT_EMERGEN_THR", 0.07),
+            Some(["BAT_EMERGEN_THR", "BAT_CRIT_THR"])
+        );
     }
 
     #[test]

@@ -7,7 +7,7 @@
 use super::{Location, ScenarioError};
 use crate::control::PlateMode;
 use crate::model::Variant;
-use crate::params::{ParamSet, ParamValue, index_of};
+use crate::params::{ParamFileError, ParamSet, ParamValue, index_of, parse_lines};
 use serde::Deserialize;
 use std::collections::BTreeMap;
 use std::ops::Range;
@@ -393,21 +393,17 @@ impl Scenario {
         }
 
         let model = raw.model.as_ref().map(|m| *m.get_ref());
-        if let (Some(model), Some(p)) = (model, params.iter().find(|p| p.name == "SIM_MODEL")) {
-            let index = match model {
-                Variant::Paper => 0.0,
-                Variant::Multibody => 1.0,
-            };
-            if p.value.as_f64() != index {
-                return Err(ScenarioError::Invalid {
-                    at: p.at.clone(),
-                    message: format!(
-                        "SIM_MODEL = {} contradicts model = \"{}\"; give only one of them",
-                        p.value,
-                        model_name(model)
-                    ),
-                });
-            }
+        if let (Some(model), Some(p)) = (model, params.iter().find(|p| p.name == "SIM_MODEL"))
+            && p.value.as_f64() != model_index(model)
+        {
+            return Err(ScenarioError::Invalid {
+                at: p.at.clone(),
+                message: format!(
+                    "SIM_MODEL = {} contradicts model = \"{}\"; give only one of them",
+                    p.value,
+                    model_name(model)
+                ),
+            });
         }
 
         let start = match &raw.start {
@@ -481,6 +477,19 @@ impl Scenario {
                 Variant::Multibody => 1,
             };
         }
+        if let Some(c) = p.conflict() {
+            // Only [params] can bring one in: the --params file was checked on its own.
+            let at = self
+                .params
+                .iter()
+                .filter(|o| c.names().contains(&o.name.as_str()))
+                .max_by_key(|o| o.at.line())
+                .map_or_else(|| Location::file(&self.origin), |o| o.at.clone());
+            return Err(ScenarioError::Invalid {
+                at,
+                message: c.to_string(),
+            });
+        }
         let rate = f64::from(p.rate_hz);
         if self.output_rate_hz > rate {
             return Err(ScenarioError::Invalid {
@@ -507,7 +516,7 @@ impl Scenario {
         for r in self.start.plates_m {
             plate_check(&self.start.plates_at, r)?;
         }
-        let (lo, hi) = (p.thrust_min, p.thrust_max.max(p.thrust_min));
+        let (lo, hi) = (p.thrust_min, p.thrust_max);
         let thrust_check = |at: &Location, what: &str, motor: usize, t: f64| {
             if t < lo || t > hi {
                 Err(ScenarioError::Invalid {
@@ -549,6 +558,40 @@ impl Scenario {
             }
         }
         Ok(p)
+    }
+
+    /// Checks a `--params` file's text against the scenario: a `SIM_MODEL` line that says
+    /// another model than the scenario's `model` is an error of that line, as the same
+    /// contradiction in `[params]` is, rather than a value the scenario silently overrides.
+    pub fn check_overlay(&self, text: &str) -> Result<(), ParamFileError> {
+        let Some(model) = self.model else {
+            return Ok(());
+        };
+        let Some(sim_model) = index_of("SIM_MODEL") else {
+            return Ok(());
+        };
+        let wanted = model_index(model);
+        for (line, index, value) in parse_lines(text)? {
+            if index == sim_model && value.as_f64() != wanted {
+                return Err(ParamFileError {
+                    line,
+                    reason: format!(
+                        "SIM_MODEL {value} contradicts model = \"{}\" in {}; give only one of them",
+                        model_name(model),
+                        self.origin
+                    ),
+                });
+            }
+        }
+        Ok(())
+    }
+}
+
+/// SIM_MODEL's value for a variant.
+fn model_index(v: Variant) -> f64 {
+    match v {
+        Variant::Paper => 0.0,
+        Variant::Multibody => 1.0,
     }
 }
 

@@ -198,12 +198,16 @@ pub fn run_file(
     let scenario = Scenario::from_toml_str(&text, &path.display().to_string())?;
     let base = match params_overlay {
         None => ParamSet::default(),
-        Some(p) => parse_overlay(&read(p)?, &ParamSet::default()).map_err(|source| {
-            ScenarioError::ParamFile {
+        Some(p) => {
+            let text = read(p)?;
+            let in_file = |source| ScenarioError::ParamFile {
                 path: p.to_path_buf(),
                 source,
-            }
-        })?,
+            };
+            let base = parse_overlay(&text, &ParamSet::default()).map_err(in_file)?;
+            scenario.check_overlay(&text).map_err(in_file)?;
+            base
+        }
     };
     let params = scenario.resolve_params(&base)?;
     let plan = plan(&scenario, &params);

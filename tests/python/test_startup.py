@@ -56,3 +56,24 @@ def test_localhost_is_127_0_0_1(tmp_path):
     )
     assert result.returncode == 0, result.stderr
     assert "svquad: listening udp 127.0.0.1:" in result.stdout, result.stdout
+
+
+@pytest.mark.timeout(30)
+def test_saved_parameters_that_break_a_rule_with_params_stop_the_start(tmp_path):
+    """SV_THR_MAX 5, saved over MAVLink in an earlier run, and SV_THR_MIN 10 from --params
+    are each in range but together an upside-down thrust range: the start says so and how to
+    get out of it, rather than flying a vehicle pinned at one thrust."""
+    state = tmp_path / "s"
+    state.mkdir()
+    (state / "saved.params").write_text("SV_THR_MAX 5\n")
+    overlay = tmp_path / "o.params"
+    overlay.write_text("SV_THR_MIN 10\n")
+    result = run_binary(
+        "--udp", "127.0.0.1:0", "--state-dir", state, "--params", overlay, "--duration", "0.1"
+    )
+    assert_refused(result, "SV_THR_MIN (10) must be at most SV_THR_MAX (5)")
+    assert "--wipe" in result.stderr
+    # A --params file alone that does the same names its line.
+    overlay.write_text("SV_THR_MAX 5\nSV_THR_MIN 10\n")
+    result = run_binary("--udp", "127.0.0.1:0", "--state-dir", tmp_path / "t", "--params", overlay)
+    assert_refused(result, f"{overlay}: line 2: SV_THR_MIN (10) must be at most SV_THR_MAX (5)")
