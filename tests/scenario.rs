@@ -296,6 +296,45 @@ fn a_bad_value_is_reported_at_its_line() {
         9,
         &["travel"],
     );
+    // The start's plates, each at its own line.
+    assert_line(
+        "duration_s = 2\n[start]\naltitude_m = 10\nep1_m = 0.05\nyaw_rad = 0\nep2_m = 0.3\n",
+        6,
+        &["plate position 0.3 m"],
+    );
+    // A yaw rate no setpoint may ask for saturates the mixer and climbs.
+    assert_line(
+        &format!("{HEAD}\n[[event]]\nt_s = 1\nyaw_rate_radps = 1000\n"),
+        9,
+        &["yaw_rate_radps = 1000 is beyond ±50 rad/s"],
+    );
+    assert_line(
+        &format!("{HEAD}\n[[event]]\nt_s = 1\naltitude_m = -5\n"),
+        9,
+        &["below the ground, got -5"],
+    );
+    // Named choices say which names there are, whatever was written instead.
+    assert_line(
+        "duration_s = 2\nmodel = 1\n",
+        2,
+        &["model must be \"paper\" or \"multibody\", got 1"],
+    );
+    assert_line(
+        "duration_s = 2\nmodel = { multibody = {} }\n",
+        2,
+        &["model must be"],
+    );
+    assert_line(
+        &format!("{HEAD}\n[[event]]\nt_s = 1\nplate_mode = 2\n"),
+        9,
+        &["plate_mode must be \"manual\" or \"assist\" or \"locked\", got 2"],
+    );
+    // One bracket pair instead of two.
+    assert_line(
+        &format!("{HEAD}\n[event]\nt_s = 1\nyaw_rad = 1\n"),
+        7,
+        &["written [[event]] (two brackets)"],
+    );
 }
 
 #[test]
@@ -305,6 +344,21 @@ fn events_out_of_order_or_past_the_end_are_reported_at_their_line() {
     assert_line(&text, 12, &["time order"]);
     let text = format!("{HEAD}\n[[event]]\nt_s = 12\nyaw_rad = 1\n");
     assert_line(&text, 8, &["past the end"]);
+    // At the end, or between the last step's start and the end: no step would apply it.
+    for t in ["10", "9.9995"] {
+        let text = format!("{HEAD}\n[[event]]\nt_s = {t}\nyaw_rad = 1\n");
+        assert_line(&text, 8, &["after the run's last step starts (at 9.999 s)"]);
+    }
+    assert_line("duration_s = 1e-12\n", 1, &["shorter than one step"]);
+    // Rows that would come every 3 or 4 steps.
+    assert_line(
+        "duration_s = 1\noutput_rate_hz = 300\n",
+        2,
+        &[
+            "does not divide SIM_RATE_HZ = 1000",
+            "1000, 500, 250, 200, 125, 100",
+        ],
+    );
     let text = format!("{HEAD}\n[[event]]\nt_s = 1\nyaw_rad = 1\naltitude_m = 4\n");
     assert_line(&text, 10, &["2 actions"]);
 }
@@ -477,6 +531,56 @@ fn a_stop_between_rows_far_apart_ends_the_run_within_a_progress_tick() {
         "stopped at {sim_time_s} s"
     );
     assert_earlier_outputs_kept(&out);
+}
+
+#[test]
+fn the_time_keeps_its_places_when_the_other_columns_have_none() {
+    let (_, rows) = trace_text("duration_s = 1\noutput_rate_hz = 4\noutput_decimals = 0\n");
+    let times: Vec<&str> = rows.iter().map(|r| r[0].as_str()).collect();
+    assert_eq!(
+        times,
+        ["0.000000", "0.250000", "0.500000", "0.750000", "1.000000"]
+    );
+    assert!(rows.iter().all(|r| !r[1].contains('.')), "{rows:?}");
+}
+
+#[test]
+fn sv_plate_mode_sets_the_plate_mode_at_the_start() {
+    let text = "duration_s = 3\n[params]\nSV_PLATE_MODE = 1\n[start]\naltitude_m = 10\n\
+                [[event]]\nt_s = 1\nattitude = { roll_rad = 0.4 }\n";
+    let s = Scenario::from_toml_str(text, "assist.toml").unwrap();
+    let t = scenario::run(&s, &ParamSet::default()).unwrap();
+    // Assist moves EP1 toward the side the vehicle rolls to (eqs 57–58); manual keeps it at 0.
+    let ep1 = at(&t, 3.0).plates_m[0];
+    assert!(ep1 > 0.05, "EP1 at {ep1} m after 2 s of roll");
+    let manual = text.replace("SV_PLATE_MODE = 1", "SV_PLATE_MODE = 0");
+    let s = Scenario::from_toml_str(&manual, "manual.toml").unwrap();
+    let t = scenario::run(&s, &ParamSet::default()).unwrap();
+    assert!(at(&t, 3.0).plates_m[0].abs() < 1e-6);
+}
+
+#[test]
+fn an_output_that_is_a_folder_stops_the_run_before_either_output_is_replaced() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = folder_with_earlier_outputs(dir.path());
+    fs::remove_file(out.join("plot.svg")).unwrap();
+    fs::create_dir(out.join("plot.svg")).unwrap();
+    let err = scenario::run_file(
+        &paper_file("ep1_step_10cm"),
+        &out,
+        None,
+        &RunOptions::default(),
+    )
+    .expect_err("plot.svg is a folder");
+    assert!(
+        err.to_string().ends_with("plot.svg: is a directory"),
+        "{err}"
+    );
+    assert_eq!(
+        fs::read_to_string(out.join("trace.csv")).unwrap(),
+        "earlier trace"
+    );
+    assert_eq!(fs::read_dir(&out).unwrap().count(), 2, "stray files in out");
 }
 
 #[test]

@@ -229,7 +229,9 @@ def simulate(scenario: Scenario, params: dict, plant) -> Trace:
     ctrl = Controller(ControllerConfig.from_params(params))
     sp = Setpoint.hold(start_pos, st["yaw_rad"])
     target_ne = [start_pos[0], start_pos[1]]
-    plates = PlateSetpoint("manual", list(st["plates_m"]))
+    # SV_PLATE_MODE chooses the plate mode at the start (runner.rs, PlateMode::from_index).
+    start_mode = {1: "assist", 2: "locked"}.get(int(params["SV_PLATE_MODE"]), "manual")
+    plates = PlateSetpoint(start_mode, list(st["plates_m"]))
     # Who drives the motors: ["closed"], ["constant", thrusts] or
     # ["sine", start_step, mean, amplitude, omega, phase] (runner.rs's Drive).
     drive = ["closed"]

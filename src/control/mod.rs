@@ -18,6 +18,14 @@ use crate::model::{EulerAngles, PlantState};
 use nalgebra::{UnitQuaternion, Vector2, Vector3};
 use std::f64::consts::PI;
 
+/// Fastest yaw rate a setpoint may ask for, rad/s: the limit the autopilot puts on the body
+/// rates of a rate setpoint. A faster one is refused, like other out-of-range values, by
+/// the MAVLink setpoints and by scenario files alike: a finite but absurd rate (1e30)
+/// winds the yaw loop's target round and round and its derivative term saturates the
+/// mixer, taking roll, pitch and collective thrust authority (and the position and
+/// altitude hold) with it.
+pub const YAW_RATE_LIMIT_RADPS: f64 = 50.0;
+
 /// What the horizontal channel is asked to do.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Horizontal {

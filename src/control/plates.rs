@@ -15,6 +15,17 @@ pub enum PlateMode {
     Locked,
 }
 
+impl PlateMode {
+    /// The mode `SV_PLATE_MODE` numbers `i`: 1 assist, 2 locked, anything else manual.
+    pub fn from_index(i: i32) -> PlateMode {
+        match i {
+            1 => PlateMode::Assist,
+            2 => PlateMode::Locked,
+            _ => PlateMode::Manual,
+        }
+    }
+}
+
 /// The plate channel's setpoint.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct PlateSetpoint {

@@ -7,12 +7,7 @@ use nalgebra::{Quaternion, UnitQuaternion, Vector3};
 
 type Mask = PositionTargetTypemask;
 
-/// Fastest yaw rate a position-target setpoint may ask for, rad/s: the limit the autopilot
-/// puts on the body rates of a rate setpoint. A faster one is refused, like other
-/// out-of-range values: a finite but absurd rate (1e30) winds the yaw loop's target round
-/// and round and its derivative term saturates the mixer, taking roll and pitch authority
-/// (and the position hold) with it. Non-finite rates are refused by the autopilot.
-const YAW_RATE_LIMIT_RADPS: f64 = 50.0;
+use crate::control::YAW_RATE_LIMIT_RADPS;
 
 fn axis(mask: Mask, ignore: Mask, v: f32) -> Option<f64> {
     (!mask.contains(ignore)).then_some(f64::from(v))

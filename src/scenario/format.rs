@@ -4,8 +4,9 @@
 //! error names its `file:line:column`. Depends on the parameter declaration and the control
 //! setpoint types only; knows nothing of the runner or of output files.
 
+use super::runner::step_at_or_after;
 use super::{Location, ScenarioError};
-use crate::control::PlateMode;
+use crate::control::{PlateMode, YAW_RATE_LIMIT_RADPS};
 use crate::model::Variant;
 use crate::params::{ParamFileError, ParamSet, ParamValue, index_of, parse_lines};
 use serde::Deserialize;
@@ -23,6 +24,8 @@ pub struct Scenario {
     pub origin: String,
     /// Simulated time to run, s.
     pub duration_s: f64,
+    /// Where `duration_s` is written.
+    pub duration_at: Location,
     /// Trace rows per second, Hz.
     pub output_rate_hz: f64,
     /// Where `output_rate_hz` is written (the file, when it is left at its default).
@@ -63,8 +66,8 @@ pub struct Start {
     pub yaw_rad: f64,
     /// EP1 and EP2 positions at the start, m (also their initial setpoints).
     pub plates_m: [f64; 2],
-    /// Where the plate positions are written, for the travel check.
-    pub plates_at: Location,
+    /// Where each plate's position is written (or the `[start]` table), for the travel check.
+    pub plates_at: [Location; 2],
 }
 
 /// Something that happens to the vehicle at a given time.
@@ -76,6 +79,8 @@ pub struct Event {
     pub action: Action,
     /// Where the action is written.
     pub at: Location,
+    /// Where its time is written.
+    pub t_at: Location,
 }
 
 /// The action of one event.
@@ -146,7 +151,7 @@ struct RawScenario {
     duration_s: Spanned<f64>,
     output_rate_hz: Option<Spanned<f64>>,
     output_decimals: Option<Spanned<i64>>,
-    model: Option<Spanned<Variant>>,
+    model: Option<Spanned<toml::Value>>,
     #[serde(default)]
     params: BTreeMap<Spanned<String>, Spanned<toml::Value>>,
     start: Option<Spanned<RawStart>>,
@@ -178,7 +183,7 @@ struct RawEvent {
     yaw_rad: Option<Spanned<f64>>,
     yaw_rate_radps: Option<Spanned<f64>>,
     plates: Option<Spanned<RawPlates>>,
-    plate_mode: Option<Spanned<PlateMode>>,
+    plate_mode: Option<Spanned<toml::Value>>,
     thrusts_n: Option<Spanned<[f64; 4]>>,
     thrusts_sine: Option<Spanned<RawSine>>,
     closed_loop: Option<Spanned<bool>>,
@@ -329,15 +334,44 @@ fn all_finite(
     }
 }
 
+/// The value named by the string in `v`, one of `choices`, or an error listing them.
+fn one_of<T: Copy>(
+    src: &Source,
+    v: &Spanned<toml::Value>,
+    what: &str,
+    choices: &[(&str, T)],
+) -> Result<T, ScenarioError> {
+    let name = v.get_ref().as_str();
+    if let Some((_, value)) = choices.iter().find(|(n, _)| Some(*n) == name) {
+        return Ok(*value);
+    }
+    let names: Vec<String> = choices.iter().map(|(n, _)| format!("\"{n}\"")).collect();
+    let got = match name {
+        Some(n) => format!("\"{n}\""),
+        None => v.get_ref().to_string(),
+    };
+    Err(src.error(
+        v.span(),
+        format!("{what} must be {}, got {got}", names.join(" or ")),
+    ))
+}
+
 impl Scenario {
     /// Parses and checks a scenario written in TOML; `origin` names it in error messages
     /// (`origin:line:column: what is wrong`).
     pub fn from_toml_str(text: &str, origin: &str) -> Result<Scenario, ScenarioError> {
         let src = Source::new(origin, text);
         let raw: RawScenario = toml::from_str(text).map_err(|e| {
-            let message = plain_types(e.message());
+            let mut message = plain_types(e.message());
             match e.span() {
-                Some(span) => src.error(span, message),
+                Some(span) => {
+                    if text[span.clone()].trim_start().starts_with("[event]") {
+                        message.push_str(
+                            "; each event is a table of its own, written [[event]] (two brackets)",
+                        );
+                    }
+                    src.error(span, message)
+                }
                 None => ScenarioError::Invalid {
                     at: Location::file(origin),
                     message,
@@ -392,7 +426,15 @@ impl Scenario {
             params.push(param_override(&src, key, value)?);
         }
 
-        let model = raw.model.as_ref().map(|m| *m.get_ref());
+        let model = match &raw.model {
+            None => None,
+            Some(m) => Some(one_of(
+                &src,
+                m,
+                "model",
+                &[("paper", Variant::Paper), ("multibody", Variant::Multibody)],
+            )?),
+        };
         if let (Some(model), Some(p)) = (model, params.iter().find(|p| p.name == "SIM_MODEL"))
             && p.value.as_f64() != model_index(model)
         {
@@ -413,7 +455,7 @@ impl Scenario {
                 east_m: 0.0,
                 yaw_rad: 0.0,
                 plates_m: [0.0; 2],
-                plates_at: Location::file(origin),
+                plates_at: [Location::file(origin), Location::file(origin)],
             },
             Some(s) => start(&src, s)?,
         };
@@ -449,6 +491,7 @@ impl Scenario {
         Ok(Scenario {
             origin: origin.to_string(),
             duration_s,
+            duration_at: src.span(raw.duration_s.span()),
             output_rate_hz,
             output_rate_at,
             output_decimals,
@@ -500,6 +543,7 @@ impl Scenario {
                 ),
             });
         }
+        self.check_timing(rate)?;
         let travel = p.plate_travel;
         let plate_check = |at: &Location, r: f64| {
             if r.abs() > travel {
@@ -513,8 +557,8 @@ impl Scenario {
                 Ok(())
             }
         };
-        for r in self.start.plates_m {
-            plate_check(&self.start.plates_at, r)?;
+        for (r, at) in self.start.plates_m.iter().zip(&self.start.plates_at) {
+            plate_check(at, *r)?;
         }
         let (lo, hi) = (p.thrust_min, p.thrust_max);
         let thrust_check = |at: &Location, what: &str, motor: usize, t: f64| {
@@ -558,6 +602,62 @@ impl Scenario {
             }
         }
         Ok(p)
+    }
+
+    /// Checks the times against the simulation's steps at `rate` Hz: the run must have a
+    /// step, every event a step that applies it, and the rows an even spacing.
+    fn check_timing(&self, rate: f64) -> Result<(), ScenarioError> {
+        let invalid = |at: &Location, message: String| ScenarioError::Invalid {
+            at: at.clone(),
+            message,
+        };
+        let steps = step_at_or_after(self.duration_s, rate);
+        if steps == 0 {
+            return Err(invalid(
+                &self.duration_at,
+                format!(
+                    "duration_s = {} is shorter than one step (1/SIM_RATE_HZ = {} s)",
+                    self.duration_s,
+                    1.0 / rate
+                ),
+            ));
+        }
+        // An event applies before the first step that starts at or after its time.
+        let last_start = (steps - 1) as f64 / rate;
+        if let Some(ev) = self
+            .events
+            .iter()
+            .find(|e| step_at_or_after(e.t_s, rate) >= steps)
+        {
+            return Err(invalid(
+                &ev.t_at,
+                format!(
+                    "t_s = {} comes after the run's last step starts (at {last_start} s), so \
+                     nothing would apply it; end the run later or move the event earlier",
+                    ev.t_s
+                ),
+            ));
+        }
+        let per_row = rate / self.output_rate_hz;
+        if (per_row - per_row.round()).abs() > 1e-9 * per_row {
+            // SIM_RATE_HZ is an integer parameter.
+            let whole = rate as u32;
+            let divisors: Vec<String> = (1..=whole)
+                .filter(|n| whole.is_multiple_of(*n))
+                .map(|n| (whole / n).to_string())
+                .take(6)
+                .collect();
+            return Err(invalid(
+                &self.output_rate_at,
+                format!(
+                    "output_rate_hz = {} does not divide SIM_RATE_HZ = {rate} into whole steps, \
+                     so the rows would be unevenly spaced; use a rate that does ({}, …)",
+                    self.output_rate_hz,
+                    divisors.join(", ")
+                ),
+            ));
+        }
+        Ok(())
     }
 
     /// Checks a `--params` file's text against the scenario: a `SIM_MODEL` line that says
@@ -673,11 +773,10 @@ fn start(src: &Source, s: &Spanned<RawStart>) -> Result<Start, ScenarioError> {
             ));
         }
     };
-    let plates_at = r
-        .ep1_m
-        .as_ref()
-        .or(r.ep2_m.as_ref())
-        .map_or_else(|| src.span(s.span()), |v| src.span(v.span()));
+    let plates_at = [&r.ep1_m, &r.ep2_m].map(|v| {
+        v.as_ref()
+            .map_or_else(|| src.span(s.span()), |v| src.span(v.span()))
+    });
     Ok(Start {
         altitude_m,
         north_m: opt(&r.north_m, "start.north_m")?,
@@ -764,13 +863,30 @@ fn event(src: &Source, ev: &Spanned<RawEvent>, t_s: f64) -> Result<Event, Scenar
             east_mps: r.east_mps,
         }
     } else if let Some(v) = &e.altitude_m {
-        Action::Altitude(f(v, "altitude_m")?)
+        let alt = f(v, "altitude_m")?;
+        if alt < 0.0 {
+            return Err(src.error(
+                v.span(),
+                format!("altitude_m is above home and must not be below the ground, got {alt}"),
+            ));
+        }
+        Action::Altitude(alt)
     } else if let Some(v) = &e.climb_rate_mps {
         Action::ClimbRate(f(v, "climb_rate_mps")?)
     } else if let Some(v) = &e.yaw_rad {
         Action::Yaw(f(v, "yaw_rad")?)
     } else if let Some(v) = &e.yaw_rate_radps {
-        Action::YawRate(f(v, "yaw_rate_radps")?)
+        let rate = f(v, "yaw_rate_radps")?;
+        if rate.abs() > YAW_RATE_LIMIT_RADPS {
+            return Err(src.error(
+                v.span(),
+                format!(
+                    "yaw_rate_radps = {rate} is beyond ±{YAW_RATE_LIMIT_RADPS} rad/s, \
+                     the most any setpoint may ask"
+                ),
+            ));
+        }
+        Action::YawRate(rate)
     } else if let Some(p) = &e.plates {
         let r = p.get_ref();
         if r.ep1_m.is_none() && r.ep2_m.is_none() {
@@ -783,7 +899,16 @@ fn event(src: &Source, ev: &Spanned<RawEvent>, t_s: f64) -> Result<Event, Scenar
             ep2_m: r.ep2_m,
         }
     } else if let Some(m) = &e.plate_mode {
-        Action::PlateMode(*m.get_ref())
+        Action::PlateMode(one_of(
+            src,
+            m,
+            "plate_mode",
+            &[
+                ("manual", PlateMode::Manual),
+                ("assist", PlateMode::Assist),
+                ("locked", PlateMode::Locked),
+            ],
+        )?)
     } else if let Some(t) = &e.thrusts_n {
         all_finite(src, t.span(), "thrusts_n", t.get_ref())?;
         Action::Thrusts(*t.get_ref())
@@ -823,6 +948,7 @@ fn event(src: &Source, ev: &Spanned<RawEvent>, t_s: f64) -> Result<Event, Scenar
         t_s,
         action,
         at: src.span(span),
+        t_at: src.span(e.t_s.span()),
     })
 }
 

@@ -215,6 +215,14 @@ pub fn run_file(
     if out_dir.exists() && !out_dir.is_dir() {
         return Err(write_error(out_dir)(io::ErrorKind::NotADirectory.into()));
     }
+    // Each output replaces a file (or is new): were one of them a folder, its rename would
+    // fail after the other's had replaced the earlier output, and the two would not match.
+    for name in [TRACE_FILE, PLOT_FILE] {
+        let dest = out_dir.join(name);
+        if dest.is_dir() {
+            return Err(write_error(&dest)(io::ErrorKind::IsADirectory.into()));
+        }
+    }
     // The folders this run creates, innermost first, to be removed again if it fails.
     let created: Vec<&Path> = out_dir
         .ancestors()

@@ -116,12 +116,17 @@ fn round_half_away(x: f64) -> i64 {
     }
 }
 
-/// Appends one CSV line for `row` to `out`, its reals with `decimals` places.
+/// The fewest decimal places of the time column, whatever `output_decimals` says: enough
+/// to tell the steps of any SIM_RATE_HZ apart (the fastest, 20 kHz, steps by 5e-5 s).
+pub const TIME_DECIMALS: u32 = 6;
+
+/// Appends one CSV line for `row` to `out`, its reals with `decimals` places (the time with
+/// at least [`TIME_DECIMALS`]).
 pub fn push_row(out: &mut Vec<u8>, row: &Row, decimals: u32) {
-    for (i, v) in row.values().iter().enumerate() {
-        if i > 0 {
-            out.push(b',');
-        }
+    let values = row.values();
+    push_fixed(out, values[0], decimals.max(TIME_DECIMALS));
+    for v in &values[1..] {
+        out.push(b',');
         push_fixed(out, *v, decimals);
     }
     out.extend_from_slice(if row.open_loop { b",1\n" } else { b",0\n" });

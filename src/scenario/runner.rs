@@ -182,7 +182,7 @@ pub struct Plan {
 
 /// The first step whose start time k·dt is at or after `t_s` (with a tolerance for the
 /// rounding of decimal times).
-fn step_at_or_after(t_s: f64, rate_hz: f64) -> u64 {
+pub(crate) fn step_at_or_after(t_s: f64, rate_hz: f64) -> u64 {
     let x = t_s * rate_hz;
     let nearest = x.round();
     let k = if (x - nearest).abs() < 1e-6 {
@@ -304,7 +304,7 @@ pub fn simulate<E: From<Divergence>>(
     let mut sp = Setpoint::hold(start_pos, st.yaw_rad);
     let mut target_ne = start_pos.xy();
     let mut plates = PlateSetpoint {
-        mode: PlateMode::Manual,
+        mode: PlateMode::from_index(params.plate_mode),
         pos_m: st.plates_m,
     };
     let mut drive = Drive::Closed;

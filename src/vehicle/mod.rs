@@ -153,7 +153,7 @@ impl Autopilot {
         let mut flight = FlightLoop::new(&params);
         flight.plant.place(Vector3::zeros(), home_yaw_rad);
         let plates = PlateSetpoint {
-            mode: plate_mode_from_index(params.plate_mode),
+            mode: PlateMode::from_index(params.plate_mode),
             pos_m: [0.0; 2],
         };
         let battery = Battery::new(
@@ -1684,14 +1684,6 @@ impl Autopilot {
     /// The thrust commands of the last step, N.
     pub fn motor_commands(&self) -> [f64; 4] {
         self.last_ctrl
-    }
-}
-
-fn plate_mode_from_index(i: i32) -> PlateMode {
-    match i {
-        1 => PlateMode::Assist,
-        2 => PlateMode::Locked,
-        _ => PlateMode::Manual,
     }
 }
 
