@@ -203,28 +203,31 @@ fn cdeg_heading(yaw: f64) -> u16 {
     (yaw.to_degrees().rem_euclid(360.0) * 100.0).round() as u16 % 36000
 }
 
-/// The mode flags and custom mode word for the HEARTBEAT.
+/// The mode flags of the HEARTBEAT, as PX4 sets them for a multicopter in each mode
+/// (`get_mavlink_navigation_mode`): the automatic modes and OFFBOARD are auto, guided and
+/// stabilised; POSCTL manual input, stabilised and guided; MANUAL (a multicopter's is
+/// levelled), STABILIZED and ALTCTL manual input and stabilised; ACRO manual input alone.
 pub fn base_mode(ap: &Autopilot) -> MavModeFlag {
-    let mut m = MavModeFlag::MAV_MODE_FLAG_CUSTOM_MODE_ENABLED;
+    let mut m = MavModeFlag::MAV_MODE_FLAG_CUSTOM_MODE_ENABLED | mode_flags(ap.mode());
     if ap.armed() {
         m |= MavModeFlag::MAV_MODE_FLAG_SAFETY_ARMED;
     }
-    m |= match ap.mode() {
-        FlightMode::Auto(_) => {
-            MavModeFlag::MAV_MODE_FLAG_AUTO_ENABLED
-                | MavModeFlag::MAV_MODE_FLAG_GUIDED_ENABLED
-                | MavModeFlag::MAV_MODE_FLAG_STABILIZE_ENABLED
-        }
-        FlightMode::Offboard => {
-            MavModeFlag::MAV_MODE_FLAG_GUIDED_ENABLED | MavModeFlag::MAV_MODE_FLAG_STABILIZE_ENABLED
-        }
-        FlightMode::PosCtl | FlightMode::AltCtl | FlightMode::Stabilized => {
-            MavModeFlag::MAV_MODE_FLAG_MANUAL_INPUT_ENABLED
-                | MavModeFlag::MAV_MODE_FLAG_STABILIZE_ENABLED
-        }
-        FlightMode::Manual | FlightMode::Acro => MavModeFlag::MAV_MODE_FLAG_MANUAL_INPUT_ENABLED,
-    };
     m
+}
+
+/// The flags that say what kind of mode `mode` is.
+fn mode_flags(mode: FlightMode) -> MavModeFlag {
+    let manual = MavModeFlag::MAV_MODE_FLAG_MANUAL_INPUT_ENABLED;
+    let stabilized = MavModeFlag::MAV_MODE_FLAG_STABILIZE_ENABLED;
+    let guided = MavModeFlag::MAV_MODE_FLAG_GUIDED_ENABLED;
+    match mode {
+        FlightMode::Auto(_) | FlightMode::Offboard => {
+            MavModeFlag::MAV_MODE_FLAG_AUTO_ENABLED | guided | stabilized
+        }
+        FlightMode::PosCtl => manual | stabilized | guided,
+        FlightMode::Manual | FlightMode::AltCtl | FlightMode::Stabilized => manual | stabilized,
+        FlightMode::Acro => manual,
+    }
 }
 
 /// HEARTBEAT: PX4 identity, mode and state.
@@ -672,6 +675,29 @@ pub fn statustext(severity: Severity, text: &str, id: u16) -> Vec<MavMessage> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::vehicle::AutoMode;
+
+    #[test]
+    fn each_mode_has_the_flags_px4_gives_it() {
+        // PX4's get_mavlink_navigation_mode for a multicopter, as numbers: MANUAL_INPUT 64,
+        // STABILIZE 16, GUIDED 8, AUTO 4 (CUSTOM_MODE 1 and SAFETY_ARMED 128 come on top).
+        let px4 = [
+            (FlightMode::Manual, 64 | 16),
+            (FlightMode::Acro, 64),
+            (FlightMode::Stabilized, 64 | 16),
+            (FlightMode::AltCtl, 64 | 16),
+            (FlightMode::PosCtl, 64 | 16 | 8),
+            (FlightMode::Offboard, 4 | 16 | 8),
+            (FlightMode::Auto(AutoMode::Takeoff), 4 | 16 | 8),
+            (FlightMode::Auto(AutoMode::Loiter), 4 | 16 | 8),
+            (FlightMode::Auto(AutoMode::Mission), 4 | 16 | 8),
+            (FlightMode::Auto(AutoMode::Rtl), 4 | 16 | 8),
+            (FlightMode::Auto(AutoMode::Land), 4 | 16 | 8),
+        ];
+        for (mode, bits) in px4 {
+            assert_eq!(mode_flags(mode).bits(), bits, "{mode:?}");
+        }
+    }
 
     #[test]
     fn status_texts_go_out_in_ascii() {
