@@ -7,7 +7,7 @@ use super::dialect::*;
 use super::mission;
 use super::mode;
 use super::param;
-use super::telemetry::{self, MissionSummary, Schedule, stream_index};
+use super::telemetry::{self, MissionSummary, STREAMS, Schedule, stream_index};
 use crate::control::PlateMode as DomainPlateMode;
 use crate::vehicle::{Autopilot, Command, Outcome, TargetPoint, geo::GeoPoint};
 
@@ -375,6 +375,11 @@ fn set_interval(ctx: &mut Context<'_>, id: f32, interval_us: f32) -> (MavResult,
     let Some(index) = valid_id(id).and_then(stream_index) else {
         return (MavResult::MAV_RESULT_UNSUPPORTED, Vec::new());
     };
+    // The HEARTBEAT keeps its 1 Hz whatever is asked (as PX4 keeps it): a link without one
+    // is a link its ground station takes for lost.
+    if STREAMS[index].id == 0 {
+        return (MavResult::MAV_RESULT_DENIED, Vec::new());
+    }
     if !interval_us.is_finite() {
         return (MavResult::MAV_RESULT_DENIED, Vec::new());
     }
@@ -392,12 +397,12 @@ fn set_interval(ctx: &mut Context<'_>, id: f32, interval_us: f32) -> (MavResult,
 }
 
 /// REQUEST_DATA_STREAM (MAVProxy, ArduPilot-style GCSs): sets the rate of a stream group.
+/// `MAV_DATA_STREAM_ALL` is every stream but HEARTBEAT, which no request stops.
 pub fn request_data_stream(schedule: &mut Schedule, r: &REQUEST_DATA_STREAM_DATA, now_s: f64) {
     use MavDataStream::*;
+    let all: Vec<u32> = STREAMS.iter().map(|s| s.id).filter(|id| *id != 0).collect();
     let ids: &[u32] = match r.req_stream_id {
-        MAV_DATA_STREAM_ALL => &[
-            1, 2, 24, 30, 31, 32, 33, 36, 42, 74, 141, 147, 242, 245, 53100,
-        ],
+        MAV_DATA_STREAM_ALL => &all,
         MAV_DATA_STREAM_RAW_SENSORS => &[105],
         MAV_DATA_STREAM_EXTENDED_STATUS => &[1, 24, 42, 147, 245],
         MAV_DATA_STREAM_RC_CHANNELS => &[36, 65],

@@ -1200,10 +1200,18 @@ pub fn command(ctx: &mut Context<'_>, req: &Request) -> (MavResult, Vec<MavMessa
                     }
                 }
             };
-            let o = ctx.ap.command(Command::SetMissionCurrent {
-                seq,
-                reset_jumps: p[1] == 1.0,
-            });
+            // param2: 1 resets the jumps, 0 (or unset) does not, anything else is invalid.
+            let reset_jumps = match p[1] {
+                1.0 => true,
+                v if v == 0.0 || v.is_nan() => false,
+                v => {
+                    let text = format!("Set mission item denied: reset {v} is not 0 or 1");
+                    return (result_of(&ctx.ap.refuse(text)), Vec::new());
+                }
+            };
+            let o = ctx
+                .ap
+                .command(Command::SetMissionCurrent { seq, reset_jumps });
             let mut extra = Vec::new();
             if o == Outcome::Accepted {
                 let summary = MissionSummary {

@@ -240,7 +240,16 @@ fn apply(ap: &mut Autopilot, next: ParamSet) -> Vec<MavMessage> {
 /// MAV_CMD_PREFLIGHT_STORAGE param1: 0 = read the saved values again, 1 = save the values in
 /// force (those that differ from the defaults and `--params`), 2 or 4 = reset to the defaults
 /// and `--params` and forget what was saved. The parameters that change are sent again.
+/// Refused while armed, as PX4 refuses it: a reset or a reload in flight would change gains
+/// and limits under the vehicle.
 pub fn storage_command(ctx: &mut Context<'_>, action: f32) -> (MavResult, Vec<MavMessage>) {
+    if ctx.ap.armed() {
+        ctx.ap.notify(
+            Severity::Warning,
+            "Parameter storage refused: disarm first".to_string(),
+        );
+        return (MavResult::MAV_RESULT_TEMPORARILY_REJECTED, Vec::new());
+    }
     let svc = &mut *ctx.params;
     let failed = |ap: &mut Autopilot, what: &str, e: &dyn std::fmt::Display| {
         ap.notify(Severity::Error, format!("Parameter {what} failed: {e}"));
@@ -389,6 +398,23 @@ mod tests {
             values(&send(&mut n, set("SV_THR_MIN", 13.0)), "SV_THR_MIN"),
             vec![13.0]
         );
+    }
+
+    #[test]
+    fn storage_is_refused_while_armed_and_changes_nothing() {
+        let store = MemoryStore::default();
+        let mut n = node_with(Some(store.clone()), ParamSet::default());
+        send(&mut n, set("SV_ALT_P", 9.0));
+        let arm = crate::mavlink::ground::arm(true);
+        send(&mut n, arm);
+        assert!(n.autopilot().armed());
+        for action in [0.0, 1.0, 2.0] {
+            let got = send(&mut n, storage(action));
+            assert_eq!(ack(&got), Some(MavResult::MAV_RESULT_TEMPORARILY_REJECTED));
+            assert!(values(&got, "SV_ALT_P").is_empty());
+        }
+        assert_eq!(n.autopilot().params().alt_p, 9.0);
+        assert_eq!(store.saved(), vec![("SV_ALT_P", ParamValue::Real(9.0))]);
     }
 
     #[test]

@@ -390,7 +390,12 @@ fn build(id: u32, ap: &Autopilot, mission: &MissionSummary) -> Option<MavMessage
         }
         42 => MavMessage::MISSION_CURRENT(MISSION_CURRENT_DATA {
             seq: mission.current,
-            total: mission.total,
+            // "UINT16_MAX if no mission is present" (0 would mean "not supported").
+            total: if mission.total == 0 {
+                u16::MAX
+            } else {
+                mission.total
+            },
             mission_state: mission.state,
             mission_mode: u8::from(
                 ap.mode() == FlightMode::Auto(crate::vehicle::AutoMode::Mission),

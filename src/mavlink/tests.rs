@@ -463,3 +463,95 @@ fn a_stream_of_bad_setpoints_is_reported_once_a_second_per_reason() {
     // Every one of them was counted.
     assert_eq!(n.counters().setpoints_ignored, 128);
 }
+
+/// The message ids link 0 gets over the next `steps` steps, sorted, each once.
+fn kinds_on_link_0(n: &mut Node, steps: usize) -> Vec<u32> {
+    let mut ids = std::collections::BTreeSet::new();
+    for _ in 0..steps {
+        n.step();
+        for q in n.drain() {
+            if let (Dest::Link(0), Outgoing::Msg(m)) = (q.dest, q.item) {
+                ids.insert(m.message_id());
+            }
+        }
+    }
+    ids.into_iter().collect()
+}
+
+#[test]
+fn the_heartbeat_cannot_be_slowed_or_stopped_and_all_stops_every_other_stream() {
+    let mut n = node();
+    for us in [-1.0, 10e6] {
+        send(
+            &mut n,
+            command(
+                MavCmd::MAV_CMD_SET_MESSAGE_INTERVAL,
+                [0.0, us, 0.0, 0.0, 0.0, 0.0, 0.0],
+                (1, 1),
+            ),
+        );
+        assert_eq!(acks(&mut n)[0].result, MavResult::MAV_RESULT_DENIED);
+    }
+    // The streams that are off until asked, on.
+    for id in [65.0, 105.0, 331.0, 436.0] {
+        send(
+            &mut n,
+            command(
+                MavCmd::MAV_CMD_SET_MESSAGE_INTERVAL,
+                [id, 1e5, 0.0, 0.0, 0.0, 0.0, 0.0],
+                (1, 1),
+            ),
+        );
+        assert_eq!(acks(&mut n)[0].result, MavResult::MAV_RESULT_ACCEPTED);
+    }
+    let before = kinds_on_link_0(&mut n, 2000);
+    for id in [0, 65, 105, 331, 436] {
+        assert!(before.contains(&id), "{id} missing from {before:?}");
+    }
+    send(
+        &mut n,
+        MavMessage::REQUEST_DATA_STREAM(REQUEST_DATA_STREAM_DATA {
+            req_message_rate: 0,
+            target_system: 1,
+            target_component: 1,
+            req_stream_id: MavDataStream::MAV_DATA_STREAM_ALL,
+            start_stop: 0,
+        }),
+    );
+    n.drain().for_each(drop);
+    assert_eq!(kinds_on_link_0(&mut n, 3000), [0], "only HEARTBEAT is left");
+}
+
+#[test]
+fn set_mission_current_answers_as_its_definition_says_and_no_mission_is_a_total_of_65535() {
+    let mut n = node();
+    let request = command(
+        MavCmd::MAV_CMD_REQUEST_MESSAGE,
+        [42.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+        (1, 1),
+    );
+    send(&mut n, request);
+    let current: Vec<MISSION_CURRENT_DATA> = n
+        .drain()
+        .filter_map(|q| match q.item {
+            Outgoing::Msg(MavMessage::MISSION_CURRENT(c)) => Some(c),
+            _ => None,
+        })
+        .collect();
+    assert_eq!(current.len(), 1);
+    assert_eq!((current[0].seq, current[0].total), (0, u16::MAX));
+
+    let set_current = |seq: f32, reset: f32| {
+        command(
+            MavCmd::MAV_CMD_DO_SET_MISSION_CURRENT,
+            [seq, reset, 0.0, 0.0, 0.0, 0.0, 0.0],
+            (1, 1),
+        )
+    };
+    // No item 0 without a mission: out of range is FAILED.
+    send(&mut n, set_current(0.0, 0.0));
+    assert_eq!(acks(&mut n)[0].result, MavResult::MAV_RESULT_FAILED);
+    // A reset flag other than 0 or 1 is an invalid parameter.
+    send(&mut n, set_current(0.0, 5.0));
+    assert_eq!(acks(&mut n)[0].result, MavResult::MAV_RESULT_DENIED);
+}

@@ -408,7 +408,12 @@ impl Autopilot {
                 self.guidance = None;
                 Outcome::Accepted
             }
-            Err(e) => self.deny(format!("Set mission item denied: {e}")),
+            // The command's definition: FAILED when the item is out of range.
+            Err(e) => {
+                let text = format!("Set mission item failed: {e}");
+                self.say(Severity::Critical, text.clone());
+                Outcome::Failed(text)
+            }
         }
     }
 

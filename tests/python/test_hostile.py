@@ -1431,7 +1431,8 @@ def test_commands_in_the_wrong_state_are_refused_or_harmless(sim, dialect):
     """What PX4 does, and svquad with it:
 
     * on the ground, disarmed, no mission: MISSION_START, AUTO.MISSION, DO_PAUSE_CONTINUE
-      (continue) and DO_SET_MISSION_CURRENT are DENIED (no mission); DO_REPOSITION is DENIED
+      (continue) are DENIED (no mission), DO_SET_MISSION_CURRENT is FAILED (out of range, as
+      its definition says); DO_REPOSITION is DENIED
       (not flying); OFFBOARD without setpoints is TEMPORARILY_REJECTED; DISARM when disarmed
       is ACCEPTED and changes nothing; NAV_LAND is ACCEPTED (AUTO.LAND) and nothing moves;
       NAV_TAKEOFF is ACCEPTED (PX4 and QGroundControl: AUTO.TAKEOFF waits for arming) and
@@ -1440,12 +1441,13 @@ def test_commands_in_the_wrong_state_are_refused_or_harmless(sim, dialect):
       DISARM without force is refused (PX4: TEMPORARILY_REJECTED, svquad: DENIED) and the
       vehicle stays armed and in the air; MISSION_START without a mission, OFFBOARD without
       setpoints and STABILIZED without stick input are refused and the mode stays LOITER;
-      DO_SET_MISSION_CURRENT past the end of a mission is DENIED;
+      DO_SET_MISSION_CURRENT past the end of a mission is FAILED;
     * landed again and disarmed: DISARM is ACCEPTED, a no-op."""
     m = dialect
     vehicle = sim(*FLIGHT)
     conn = vehicle.connect()
     D, T, A = m.MAV_RESULT_DENIED, m.MAV_RESULT_TEMPORARILY_REJECTED, m.MAV_RESULT_ACCEPTED
+    F = m.MAV_RESULT_FAILED
     failures = []
 
     def expect(ack, results, what):
@@ -1457,7 +1459,7 @@ def test_commands_in_the_wrong_state_are_refused_or_harmless(sim, dialect):
     expect(command_long(conn, 300, 0, 0), [D], "MISSION_START, no mission")
     expect(command_long(conn, 176, 1, 4, 4), [D], "AUTO.MISSION, no mission")
     expect(command_long(conn, 193, 1), [D], "DO_PAUSE_CONTINUE continue, no mission")
-    expect(command_long(conn, 224, 3, 0), [D], "DO_SET_MISSION_CURRENT, no mission")
+    expect(command_long(conn, 224, 3, 0), [F], "DO_SET_MISSION_CURRENT, no mission")
     expect(command_long(conn, 192, -1, 0, 0, NAN, NAN, NAN, NAN), [D], "DO_REPOSITION landed")
     expect(command_long(conn, 176, 1, 6, 0), [T], "OFFBOARD without setpoints")
     expect(command_long(conn, 400, 0, 0), [A], "DISARM when disarmed")
@@ -1488,7 +1490,7 @@ def test_commands_in_the_wrong_state_are_refused_or_harmless(sim, dialect):
     wait_time(conn, 1.0)
     assert_same_state(flying, snapshot(conn), pos_tol=0.5, what="refused commands in the air")
     assert upload_plan(conn, square_items(home)).type == m.MAV_MISSION_ACCEPTED
-    expect(command_long(conn, 224, 99, 0), [D], "DO_SET_MISSION_CURRENT past the end")
+    expect(command_long(conn, 224, 99, 0), [F], "DO_SET_MISSION_CURRENT past the end")
     cur = wait_msg(conn, "MISSION_CURRENT")
     assert cur.seq == 0, cur
     assert not failures, "\n".join(failures)
