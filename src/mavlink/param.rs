@@ -6,7 +6,7 @@
 
 use super::command::Context;
 use super::dialect::*;
-use crate::params::{DEFS, ParamSet, ParamStore, ParamType, ParamValue, index_of};
+use crate::params::{DEFS, ParamDef, ParamSet, ParamStore, ParamType, ParamValue, index_of};
 use crate::vehicle::{Autopilot, Severity};
 
 /// Parameters sent per step while a list download runs on a link.
@@ -99,6 +99,16 @@ fn error(index: i16, name: &str, err: MavParamError, to: (u8, u8)) -> MavMessage
     })
 }
 
+/// A REAL32 value as the parameter's f64: a limit comes back as the float nearest to it
+/// (0.3 as 0.30000001192…), which is the limit itself, not a value beyond it, so that a
+/// value read from the vehicle can always be written back.
+fn wire_real(def: &ParamDef, value: f32) -> f64 {
+    [def.min, def.max]
+        .into_iter()
+        .find(|limit| *limit as f32 == value)
+        .unwrap_or(f64::from(value))
+}
+
 /// The parameter name in a 16-byte field that may lack its NUL.
 fn name_of(id: &CharArray16) -> String {
     let bytes: &[u8] = &id[..];
@@ -181,7 +191,7 @@ impl Service {
         let def = &DEFS[index];
         let value = match (def.kind, p.param_type) {
             (ParamType::Real, MavParamType::MAV_PARAM_TYPE_REAL32) => {
-                Some(ParamValue::Real(f64::from(p.param_value)))
+                Some(ParamValue::Real(wire_real(def, p.param_value)))
             }
             (ParamType::Int, MavParamType::MAV_PARAM_TYPE_INT32) => {
                 Some(ParamValue::Int(p.param_value.to_bits() as i32))
@@ -362,6 +372,26 @@ mod tests {
         assert!(got.iter().any(|m| matches!(m, MavMessage::STATUSTEXT(_))));
         assert_eq!(n.autopilot().params().alt_p, 10.1);
         assert!(store.saved().is_empty());
+    }
+
+    #[test]
+    fn every_limit_read_as_a_float_can_be_written_back() {
+        let mut beyond = 0;
+        for d in DEFS.iter().filter(|d| d.kind == ParamType::Real) {
+            for limit in [d.min, d.max] {
+                let wire = limit as f32;
+                beyond += usize::from(d.validate(ParamValue::Real(f64::from(wire))).is_err());
+                assert_eq!(wire_real(d, wire), limit, "{}", d.name);
+                assert!(d.validate(ParamValue::Real(wire_real(d, wire))).is_ok());
+            }
+        }
+        // The float nearest to many a limit lies beyond it: what this is about.
+        assert!(beyond >= 5, "{beyond}");
+        // In a set, too.
+        let mut n = node_with(None, ParamSet::default());
+        let got = send(&mut n, set("SIM_ROTOR_J", 0.001));
+        assert_eq!(values(&got, "SIM_ROTOR_J"), vec![0.001f32]);
+        assert_eq!(n.autopilot().params().rotor_j, 0.001);
     }
 
     #[test]

@@ -201,6 +201,13 @@ fn model_set(
 fn model_typed(index: usize, value: f32, ty: MavParamType) -> Result<ParamValue, ()> {
     let d = &DEFS[index];
     let typed = match (d.kind, ty) {
+        // The float nearest to a limit stands for the limit.
+        (ParamType::Real, MavParamType::MAV_PARAM_TYPE_REAL32) if value == d.min as f32 => {
+            ParamValue::Real(d.min)
+        }
+        (ParamType::Real, MavParamType::MAV_PARAM_TYPE_REAL32) if value == d.max as f32 => {
+            ParamValue::Real(d.max)
+        }
         (ParamType::Real, MavParamType::MAV_PARAM_TYPE_REAL32) => {
             ParamValue::Real(f64::from(value))
         }
