@@ -32,6 +32,9 @@ pub struct Request {
     /// True when COMMAND_LONG's latitude or longitude is ±Inf (not a value, and not NaN's
     /// "unset" either).
     pub infinite_location: bool,
+    /// COMMAND_INT's frame, when it is not one of the global frames this vehicle reads x, y
+    /// and z in (a local or body frame, or MAV_FRAME_MISSION).
+    pub other_frame: Option<MavFrame>,
 }
 
 impl Request {
@@ -45,6 +48,7 @@ impl Request {
             lat_lon: (lat.is_finite() && lon.is_finite()).then_some((lat, lon)),
             alt_relative: false,
             infinite_location: lat.is_infinite() || lon.is_infinite(),
+            other_frame: None,
         }
     }
 
@@ -64,7 +68,24 @@ impl Request {
                     | MavFrame::MAV_FRAME_GLOBAL_TERRAIN_ALT_INT
             ),
             infinite_location: false,
+            other_frame: (!matches!(
+                c.frame,
+                MavFrame::MAV_FRAME_GLOBAL
+                    | MavFrame::MAV_FRAME_GLOBAL_INT
+                    | MavFrame::MAV_FRAME_GLOBAL_RELATIVE_ALT
+                    | MavFrame::MAV_FRAME_GLOBAL_RELATIVE_ALT_INT
+                    | MavFrame::MAV_FRAME_GLOBAL_TERRAIN_ALT
+                    | MavFrame::MAV_FRAME_GLOBAL_TERRAIN_ALT_INT
+            ))
+            .then_some(c.frame),
         }
+    }
+
+    /// Whether the command gives a position (x, y or z) in a frame the vehicle does not
+    /// read positions in: such a command is answered COMMAND_UNSUPPORTED_MAV_FRAME rather
+    /// than its x and y being taken for a latitude and longitude.
+    fn position_in_other_frame(&self) -> bool {
+        self.other_frame.is_some() && (self.lat_lon.is_some() || self.p7.is_finite())
     }
 
     /// The target altitude AMSL, if given.
@@ -152,6 +173,25 @@ pub fn run(ctx: &mut Context<'_>, req: &Request) -> (MavResult, Vec<MavMessage>)
     let p = req.p;
     let vehicle =
         |ctx: &mut Context<'_>, cmd: Command| (result_of(ctx.ap.command(cmd)), Vec::new());
+    let takes_a_position = match req.command {
+        MAV_CMD_NAV_TAKEOFF => Some("Takeoff"),
+        MAV_CMD_NAV_LAND => Some("Land"),
+        MAV_CMD_DO_REPOSITION => Some("Reposition"),
+        MAV_CMD_DO_SET_HOME => Some("Set home"),
+        _ => None,
+    };
+    if let Some(what) = takes_a_position
+        && req.position_in_other_frame()
+    {
+        let frame = req.other_frame.map_or(0, |f| f as u8);
+        ctx.ap.refuse(format!(
+            "{what} denied: frame {frame} is not a global frame (x, y are latitude, longitude)"
+        ));
+        return (
+            MavResult::MAV_RESULT_COMMAND_UNSUPPORTED_MAV_FRAME,
+            Vec::new(),
+        );
+    }
     match req.command {
         MAV_CMD_COMPONENT_ARM_DISARM => {
             let force = p[1] == FORCE_MAGIC || p[1] == FORCE_ARM_MAGIC;

@@ -555,3 +555,46 @@ fn set_mission_current_answers_as_its_definition_says_and_no_mission_is_a_total_
     send(&mut n, set_current(0.0, 5.0));
     assert_eq!(acks(&mut n)[0].result, MavResult::MAV_RESULT_DENIED);
 }
+
+#[test]
+fn a_command_int_position_in_a_local_frame_is_unsupported_not_read_as_degrees() {
+    let mut n = node();
+    let home = n.autopilot().home();
+    let reposition = |frame: MavFrame, x: i32, y: i32| {
+        MavMessage::COMMAND_INT(COMMAND_INT_DATA {
+            param1: f32::NAN,
+            param2: f32::NAN,
+            param3: f32::NAN,
+            param4: f32::NAN,
+            x,
+            y,
+            z: 10.0,
+            command: MavCmd::MAV_CMD_DO_REPOSITION,
+            target_system: 1,
+            target_component: 1,
+            frame,
+            current: 0,
+            autocontinue: 0,
+        })
+    };
+    for frame in [
+        MavFrame::MAV_FRAME_LOCAL_NED,
+        MavFrame::MAV_FRAME_BODY_FRD,
+        MavFrame::MAV_FRAME_MISSION,
+    ] {
+        send(&mut n, reposition(frame, 30, 0));
+        let a = acks(&mut n);
+        assert_eq!(
+            a[0].result,
+            MavResult::MAV_RESULT_COMMAND_UNSUPPORTED_MAV_FRAME,
+            "{frame:?}"
+        );
+    }
+    // In a global frame the same command is read, and refused on the ground for what it is.
+    let (lat, lon) = ((home.lat_deg * 1e7) as i32, (home.lon_deg * 1e7) as i32);
+    send(
+        &mut n,
+        reposition(MavFrame::MAV_FRAME_GLOBAL_RELATIVE_ALT_INT, lat, lon),
+    );
+    assert_eq!(acks(&mut n)[0].result, MavResult::MAV_RESULT_DENIED);
+}
