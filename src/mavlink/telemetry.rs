@@ -267,7 +267,8 @@ fn sensors() -> MavSysStatusSensor {
         | MavSysStatusSensor::MAV_SYS_STATUS_PREARM_CHECK
 }
 
-/// The healthy sensors and subsystems: all but what an injected failure broke.
+/// The healthy sensors and subsystems: all but what an injected failure broke, and the
+/// pre-arm checks when they fail.
 fn health(ap: &Autopilot) -> MavSysStatusSensor {
     let f = ap.failures();
     let mut h = sensors() | MavSysStatusSensor::MAV_SYS_STATUS_GEOFENCE;
@@ -277,6 +278,11 @@ fn health(ap: &Autopilot) -> MavSysStatusSensor {
     }
     if f.motor_off.iter().any(|&off| off) {
         h -= MavSysStatusSensor::MAV_SYS_STATUS_SENSOR_MOTOR_OUTPUTS;
+    }
+    // Healthy when the vehicle would arm now (and always once armed), as QGroundControl's
+    // "Ready to fly" reads it.
+    if !ap.armed() && ap.prearm_check().is_err() {
+        h -= MavSysStatusSensor::MAV_SYS_STATUS_PREARM_CHECK;
     }
     h
 }

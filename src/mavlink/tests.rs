@@ -598,3 +598,70 @@ fn a_command_int_position_in_a_local_frame_is_unsupported_not_read_as_degrees() 
     );
     assert_eq!(acks(&mut n)[0].result, MavResult::MAV_RESULT_DENIED);
 }
+
+/// The PREARM_CHECK health bit of the SYS_STATUS `n` sends when asked.
+fn prearm_healthy(n: &mut Node) -> bool {
+    let request = command(
+        MavCmd::MAV_CMD_REQUEST_MESSAGE,
+        [1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+        (1, 1),
+    );
+    send(n, request);
+    let status = n
+        .drain()
+        .find_map(|q| match q.item {
+            Outgoing::Msg(MavMessage::SYS_STATUS(s)) => Some(s),
+            _ => None,
+        })
+        .expect("SYS_STATUS");
+    assert!(
+        status
+            .onboard_control_sensors_present
+            .contains(MavSysStatusSensor::MAV_SYS_STATUS_PREARM_CHECK)
+    );
+    status
+        .onboard_control_sensors_health
+        .contains(MavSysStatusSensor::MAV_SYS_STATUS_PREARM_CHECK)
+}
+
+#[test]
+fn the_prearm_health_bit_says_whether_the_vehicle_would_arm() {
+    let mut n = test_node(
+        ParamSet {
+            failure_en: 1,
+            ..ParamSet::default()
+        },
+        1,
+    );
+    assert!(prearm_healthy(&mut n), "ready on the ground at boot");
+    // No GPS: POSCTL cannot arm, and the bit says so before anyone tries.
+    send(
+        &mut n,
+        command(
+            MavCmd::MAV_CMD_INJECT_FAILURE,
+            [3.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+            (1, 1),
+        ),
+    );
+    assert_eq!(acks(&mut n)[0].result, MavResult::MAV_RESULT_ACCEPTED);
+    n.step();
+    n.drain().for_each(drop);
+    assert!(!prearm_healthy(&mut n));
+    send(&mut n, arm_command());
+    assert_eq!(acks(&mut n)[0].result, MavResult::MAV_RESULT_DENIED);
+    // GPS back: ready again, and armed it stays healthy.
+    send(
+        &mut n,
+        command(
+            MavCmd::MAV_CMD_INJECT_FAILURE,
+            [3.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+            (1, 1),
+        ),
+    );
+    n.step();
+    n.drain().for_each(drop);
+    assert!(prearm_healthy(&mut n));
+    send(&mut n, arm_command());
+    assert!(n.autopilot().armed());
+    assert!(prearm_healthy(&mut n));
+}

@@ -695,6 +695,37 @@ impl Autopilot {
         Outcome::Denied(text)
     }
 
+    /// Why the vehicle would refuse to arm now without force, if it would: the pre-arm
+    /// checks, also what SYS_STATUS reports as MAV_SYS_STATUS_PREARM_CHECK.
+    pub fn prearm_check(&self) -> Result<(), String> {
+        if self.halted {
+            return Err("the simulation diverged; reboot the vehicle".into());
+        }
+        if !self.landed {
+            return Err("vehicle is not landed".into());
+        }
+        if self.mode.needs_sticks() && !self.sticks_fresh() {
+            return Err(format!("{} needs manual control input", self.mode.name()));
+        }
+        if self.mode == FlightMode::Offboard && !self.offboard_fresh() {
+            return Err("no offboard setpoints".into());
+        }
+        if self.mode == FlightMode::Auto(AutoMode::Mission) && !self.mission.can_start_on_ground() {
+            return Err(if self.mission.mission().is_empty() {
+                "no mission to fly".into()
+            } else {
+                "the mission has nothing left to fly".into()
+            });
+        }
+        if self.battery.remaining() <= 0.05 {
+            return Err("battery empty".into());
+        }
+        if self.mode.needs_position() && !self.has_position() {
+            return Err(format!("{} needs a position fix", self.mode.name()));
+        }
+        Ok(())
+    }
+
     fn arm(&mut self, force: bool) -> Outcome {
         if self.armed {
             return Outcome::Accepted;
@@ -703,37 +734,8 @@ impl Autopilot {
             // Not even forced: there is no vehicle left to fly.
             return self.deny("Arming denied: the simulation diverged; reboot the vehicle".into());
         }
-        if !force {
-            if !self.landed {
-                return self.deny("Arming denied: vehicle is not landed".into());
-            }
-            if self.mode.needs_sticks() && !self.sticks_fresh() {
-                return self.deny(format!(
-                    "Arming denied: {} needs manual control input",
-                    self.mode.name()
-                ));
-            }
-            if self.mode == FlightMode::Offboard && !self.offboard_fresh() {
-                return self.deny("Arming denied: no offboard setpoints".into());
-            }
-            if self.mode == FlightMode::Auto(AutoMode::Mission)
-                && !self.mission.can_start_on_ground()
-            {
-                return self.deny(if self.mission.mission().is_empty() {
-                    "Arming denied: no mission to fly".into()
-                } else {
-                    "Arming denied: the mission has nothing left to fly".into()
-                });
-            }
-            if self.battery.remaining() <= 0.05 {
-                return self.deny("Arming denied: battery empty".into());
-            }
-            if self.mode.needs_position() && !self.has_position() {
-                return self.deny(format!(
-                    "Arming denied: {} needs a position fix",
-                    self.mode.name()
-                ));
-            }
+        if !force && let Err(why) = self.prearm_check() {
+            return self.deny(format!("Arming denied: {why}"));
         }
         self.armed = true;
         self.armed_at = self.moment();
