@@ -381,6 +381,10 @@ pub fn run(ctx: &mut Context<'_>, req: &Request) -> (MavResult, Vec<MavMessage>)
         // param1: 0 asks nothing of the autopilot (PX4 accepts it), 1 reboots it; shutting
         // down and the bootloader have nothing to simulate.
         MAV_CMD_PREFLIGHT_REBOOT_SHUTDOWN => match p[0] {
+            // param2 asks the same of an onboard computer, which this vehicle does not have.
+            0.0 if [1.0, 2.0, 3.0].contains(&p[1]) => {
+                (MavResult::MAV_RESULT_UNSUPPORTED, Vec::new())
+            }
             0.0 => (MavResult::MAV_RESULT_ACCEPTED, Vec::new()),
             1.0 => vehicle(ctx, Command::Reboot),
             _ => (MavResult::MAV_RESULT_UNSUPPORTED, Vec::new()),
@@ -473,6 +477,7 @@ pub fn autopilot_version() -> MavMessage {
         | MavProtocolCapability::MAV_PROTOCOL_CAPABILITY_SET_ATTITUDE_TARGET
         | MavProtocolCapability::MAV_PROTOCOL_CAPABILITY_MISSION_FENCE
         | MavProtocolCapability::MAV_PROTOCOL_CAPABILITY_MISSION_RALLY
+        | MavProtocolCapability::MAV_PROTOCOL_CAPABILITY_FLIGHT_TERMINATION
         | MavProtocolCapability::MAV_PROTOCOL_CAPABILITY_MAVLINK2;
     // Version 1.15.0, type OFFICIAL (255): QGroundControl's PX4 plugin wants at least 1.4.1.
     let sw = (1u32 << 24) | (15 << 16) | 255;

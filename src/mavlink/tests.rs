@@ -665,3 +665,30 @@ fn the_prearm_health_bit_says_whether_the_vehicle_would_arm() {
     assert!(n.autopilot().armed());
     assert!(prearm_healthy(&mut n));
 }
+
+#[test]
+fn flight_termination_is_advertised_and_no_onboard_computer_can_be_rebooted() {
+    let MavMessage::AUTOPILOT_VERSION(v) = command::autopilot_version() else {
+        panic!("not AUTOPILOT_VERSION")
+    };
+    assert!(
+        v.capabilities
+            .contains(MavProtocolCapability::MAV_PROTOCOL_CAPABILITY_FLIGHT_TERMINATION)
+    );
+    let mut n = node();
+    for (p2, result) in [
+        (1.0, MavResult::MAV_RESULT_UNSUPPORTED),
+        (3.0, MavResult::MAV_RESULT_UNSUPPORTED),
+        (0.0, MavResult::MAV_RESULT_ACCEPTED),
+    ] {
+        send(
+            &mut n,
+            command(
+                MavCmd::MAV_CMD_PREFLIGHT_REBOOT_SHUTDOWN,
+                [0.0, p2, 0.0, 0.0, 0.0, 0.0, 0.0],
+                (1, 1),
+            ),
+        );
+        assert_eq!(acks(&mut n)[0].result, result, "param2 = {p2}");
+    }
+}
