@@ -98,6 +98,8 @@ pub struct Autopilot {
     frame: LocalFrame,
     home: GeoPoint,
     home_ned: Vector3<f64>,
+    /// Home was set by a command (DO_SET_HOME), so arming leaves it where it is.
+    home_by_command: bool,
     home_yaw_rad: f64,
     armed: bool,
     mode: FlightMode,
@@ -173,6 +175,7 @@ impl Autopilot {
             frame: LocalFrame { origin: home },
             home,
             home_ned: Vector3::zeros(),
+            home_by_command: false,
             home_yaw_rad,
             armed: false,
             mode: FlightMode::PosCtl,
@@ -739,6 +742,12 @@ impl Autopilot {
         }
         self.armed = true;
         self.armed_at = self.moment();
+        // Home is where the vehicle arms on the ground (as PX4 sets it), unless a command
+        // put it somewhere.
+        if self.landed && !self.home_by_command && self.has_position() {
+            self.home_ned = self.state().pos_ned;
+            self.home = self.frame.to_geo(&self.home_ned);
+        }
         self.flown_since_arming = false;
         self.flight.controller.reset();
         if self.landed {
@@ -961,6 +970,7 @@ impl Autopilot {
         }
         self.home = new_home;
         self.home_ned = ned;
+        self.home_by_command = true;
         self.say(Severity::Info, "Home position set");
         Outcome::Accepted
     }

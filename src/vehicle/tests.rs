@@ -400,6 +400,67 @@ fn set_home_moves_the_return_point() {
     assert!((ap.state().pos_ned.xy() - Vector2::new(20.0, 20.0)).norm() < 1.0);
 }
 
+/// Flies from where `ap` is to `north_m` north of the origin, lands there and waits for the
+/// disarm.
+fn fly_north_and_land(ap: &mut Autopilot, north_m: f64) {
+    if !ap.armed() {
+        assert_eq!(ap.command(Command::Arm { force: false }), Outcome::Accepted);
+    }
+    let alt = ap.home().alt_amsl_m + 5.0;
+    ap.command(Command::Takeoff {
+        alt_amsl_m: Some(alt),
+        yaw_rad: None,
+    });
+    assert!(run_until(ap, 30.0, |a| a.mode() == FlightMode::Auto(AutoMode::Loiter)));
+    let to = ap.local_frame().to_geo(&Vector3::new(north_m, 0.0, -5.0));
+    ap.command(Command::Reposition {
+        target: TargetPoint {
+            lat_deg: Some(to.lat_deg),
+            lon_deg: Some(to.lon_deg),
+            alt_amsl_m: None,
+        },
+        speed_mps: None,
+        yaw_rad: None,
+    });
+    run(ap, 20.0);
+    ap.command(Command::Land { yaw_rad: None });
+    assert!(
+        run_until(ap, 60.0, |a| !a.armed()),
+        "no disarm after the landing"
+    );
+}
+
+#[test]
+fn home_is_where_the_vehicle_arms_unless_a_command_set_it() {
+    let mut ap = autopilot();
+    fly_north_and_land(&mut ap, 30.0);
+    // Landed 30 m north; home is still the first launch point until the next arming.
+    assert!(ap.home_ned().norm() < 1e-9);
+    assert_eq!(ap.command(Command::Arm { force: false }), Outcome::Accepted);
+    let here = ap.state().pos_ned;
+    assert!((here.x - 30.0).abs() < 0.5, "{here:?}");
+    assert!(
+        (ap.home_ned() - here).norm() < 1e-9,
+        "home {:?}",
+        ap.home_ned()
+    );
+    assert!(ap.alt_above_home_m().abs() < 1e-9);
+    // A return now comes back here, not to the first launch point.
+    fly_north_and_land(&mut ap, 60.0);
+    assert_eq!(ap.command(Command::Arm { force: false }), Outcome::Accepted);
+    assert!((ap.home_ned().x - 60.0).abs() < 0.5);
+
+    // A home a command set stays where it was put.
+    let mut ap = autopilot();
+    let elsewhere = ap.local_frame().to_geo(&Vector3::new(-10.0, 5.0, 0.0));
+    ap.command(Command::SetHome {
+        use_current: false,
+        point: elsewhere,
+    });
+    assert_eq!(ap.command(Command::Arm { force: false }), Outcome::Accepted);
+    assert!((ap.home_ned() - Vector3::new(-10.0, 5.0, 0.0)).norm() < 1e-6);
+}
+
 // ----- Missions and the geofence (issue 4) -----
 
 fn local_item(n: f64, e: f64, up: f64) -> mission::ItemPosition {
