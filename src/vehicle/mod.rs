@@ -672,6 +672,18 @@ impl Autopilot {
         fresh.wall_s = self.wall_s;
         *self = fresh;
         self.say(Severity::Notice, "Rebooted: disarmed at the boot position");
+        // The simulation's step is the process's, shared by every vehicle it runs and by the
+        // clock that paces them: a new SIM_RATE_HZ waits for svquad itself to start again.
+        let running_hz = (1.0 / self.flight.dt_s()).round();
+        if f64::from(self.params.rate_hz) != running_hz {
+            self.say(
+                Severity::Warning,
+                format!(
+                    "SIM_RATE_HZ {} applies when svquad restarts; the simulation runs on at {running_hz} Hz",
+                    self.params.rate_hz
+                ),
+            );
+        }
         Outcome::Accepted
     }
 

@@ -1055,6 +1055,32 @@ fn with_fd_act_en_0_an_attitude_failure_is_only_reported() {
 }
 
 #[test]
+fn a_reboot_says_that_a_new_sim_rate_waits_for_svquad_to_start_again() {
+    let mut ap = autopilot();
+    let mut p = ap.params().clone();
+    p.rate_hz = 250;
+    ap.set_params(p);
+    ap.take_events();
+    assert_eq!(ap.command(Command::Reboot), Outcome::Accepted);
+    let texts: Vec<String> = ap.take_events().into_iter().map(|e| e.text).collect();
+    assert!(
+        texts.iter().any(|t| t
+            == "SIM_RATE_HZ 250 applies when svquad restarts; the simulation runs on at 1000 Hz"),
+        "{texts:?}"
+    );
+    assert_eq!(ap.flight().dt_s(), 1e-3);
+    // Nothing to say when the rate is the one running.
+    let mut ap = autopilot();
+    ap.take_events();
+    ap.command(Command::Reboot);
+    assert!(
+        !ap.take_events()
+            .iter()
+            .any(|e| e.text.contains("SIM_RATE_HZ"))
+    );
+}
+
+#[test]
 fn a_reboot_brings_a_diverged_vehicle_back_where_it_booted_and_keeps_what_is_stored() {
     let mut ap = with_mission(vec![takeoff_item(5.0), waypoint_item(10.0, 0.0, 5.0)]);
     ap.set_rally(vec![mission::RallyPoint {
