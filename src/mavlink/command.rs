@@ -377,6 +377,10 @@ pub fn run(ctx: &mut Context<'_>, req: &Request) -> (MavResult, Vec<MavMessage>)
         MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES => {
             (MavResult::MAV_RESULT_ACCEPTED, vec![autopilot_version()])
         }
+        MAV_CMD_REQUEST_PROTOCOL_VERSION => (
+            MavResult::MAV_RESULT_ACCEPTED,
+            vec![telemetry::protocol_version()],
+        ),
         MAV_CMD_PREFLIGHT_STORAGE => param::storage_command(ctx, p[0]),
         // param1: 0 asks nothing of the autopilot (PX4 accepts it), 1 reboots it; shutting
         // down and the bootloader have nothing to simulate.
@@ -406,6 +410,14 @@ fn request_message(ctx: &mut Context<'_>, id: f32, p2: f32) -> (MavResult, Vec<M
     };
     match id {
         148 => (MavResult::MAV_RESULT_ACCEPTED, vec![autopilot_version()]),
+        49 => (
+            MavResult::MAV_RESULT_ACCEPTED,
+            vec![telemetry::gps_global_origin(ctx.ap)],
+        ),
+        300 => (
+            MavResult::MAV_RESULT_ACCEPTED,
+            vec![telemetry::protocol_version()],
+        ),
         435 => available_modes(p2),
         _ => match telemetry::message(id, ctx.ap, ctx.summary) {
             Some(m) => (MavResult::MAV_RESULT_ACCEPTED, vec![m]),

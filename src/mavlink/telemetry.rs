@@ -554,6 +554,28 @@ pub fn message(id: u32, ap: &Autopilot, mission: &MissionSummary) -> Option<MavM
     build(id, ap, mission)
 }
 
+/// PROTOCOL_VERSION: MAVLink 2, and 1 understood.
+pub fn protocol_version() -> MavMessage {
+    MavMessage::PROTOCOL_VERSION(PROTOCOL_VERSION_DATA {
+        version: 200,
+        min_version: 100,
+        max_version: 200,
+        spec_version_hash: [0; 8],
+        library_version_hash: [0; 8],
+    })
+}
+
+/// GPS_GLOBAL_ORIGIN: where LOCAL_POSITION_NED's origin is, the boot point.
+pub fn gps_global_origin(ap: &Autopilot) -> MavMessage {
+    let o = ap.local_frame().origin;
+    MavMessage::GPS_GLOBAL_ORIGIN(GPS_GLOBAL_ORIGIN_DATA {
+        latitude: deg_e7(o.lat_deg),
+        longitude: deg_e7(o.lon_deg),
+        altitude: mm(o.alt_amsl_m),
+        time_usec: time_usec(ap),
+    })
+}
+
 /// HOME_POSITION.
 pub fn home_position(ap: &Autopilot) -> MavMessage {
     let h = ap.home();

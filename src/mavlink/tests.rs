@@ -692,3 +692,46 @@ fn flight_termination_is_advertised_and_no_onboard_computer_can_be_rebooted() {
         assert_eq!(acks(&mut n)[0].result, result, "param2 = {p2}");
     }
 }
+
+#[test]
+fn protocol_version_and_the_global_origin_are_answered() {
+    let mut n = node();
+    let mut got = Vec::new();
+    for (cmd, p1) in [
+        (MavCmd::MAV_CMD_REQUEST_PROTOCOL_VERSION, 1.0),
+        (MavCmd::MAV_CMD_REQUEST_MESSAGE, 300.0),
+        (MavCmd::MAV_CMD_REQUEST_MESSAGE, 49.0),
+    ] {
+        send(
+            &mut n,
+            command(cmd, [p1, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0], (1, 1)),
+        );
+        for q in n.drain() {
+            match q.item {
+                Outgoing::Msg(MavMessage::COMMAND_ACK(a)) => {
+                    assert_eq!(a.result, MavResult::MAV_RESULT_ACCEPTED, "{cmd:?} {p1}")
+                }
+                Outgoing::Msg(m) => got.push(m),
+                _ => {}
+            }
+        }
+    }
+    let versions: Vec<_> = got
+        .iter()
+        .filter_map(|m| match m {
+            MavMessage::PROTOCOL_VERSION(v) => Some((v.version, v.min_version, v.max_version)),
+            _ => None,
+        })
+        .collect();
+    assert_eq!(versions, [(200, 100, 200); 2]);
+    let home = n.autopilot().home();
+    let origin = got
+        .iter()
+        .find_map(|m| match m {
+            MavMessage::GPS_GLOBAL_ORIGIN(o) => Some(o.clone()),
+            _ => None,
+        })
+        .expect("GPS_GLOBAL_ORIGIN");
+    assert_eq!(origin.latitude, (home.lat_deg * 1e7).round() as i32);
+    assert_eq!(origin.altitude, (home.alt_amsl_m * 1e3).round() as i32);
+}
