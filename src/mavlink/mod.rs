@@ -461,8 +461,9 @@ impl Node {
                 );
             }
             MavMessage::FILE_TRANSFER_PROTOCOL(f) => {
-                let reply = ftp::nak(&f, from);
-                self.send(Dest::Link(link), reply);
+                if let Some(reply) = ftp::reply(&f, from) {
+                    self.send(Dest::Link(link), reply);
+                }
             }
             MavMessage::PARAM_REQUEST_LIST(_) => {
                 self.links[link].params.start();
