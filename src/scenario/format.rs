@@ -867,7 +867,7 @@ fn event(src: &Source, ev: &Spanned<RawEvent>, t_s: f64) -> Result<Event, Scenar
         if alt < 0.0 {
             return Err(src.error(
                 v.span(),
-                format!("altitude_m is above home and must not be below the ground, got {alt}"),
+                format!("altitude_m (above home) must not be below the ground, got {alt}"),
             ));
         }
         Action::Altitude(alt)
