@@ -14,8 +14,9 @@
 //! stored plan stays as it was: items are staged and swapped in only on success. Plans are
 //! stored exactly as uploaded, so a download returns the upload bit for bit. Downloads need no
 //! state and are served to anyone. PX4 conventions: the first item is seq 0 (no home item),
-//! a non-INT MISSION_REQUEST is answered MAV_MISSION_UNSUPPORTED, an item received twice is
-//! ignored, an item from the future ends the upload with MAV_MISSION_INVALID_SEQUENCE.
+//! an item received twice is ignored, an item from the future ends the upload with
+//! MAV_MISSION_INVALID_SEQUENCE. Unlike PX4, the deprecated float protocol (a non-INT
+//! MISSION_REQUEST or MISSION_ITEM) is answered MAV_MISSION_UNSUPPORTED.
 
 use super::command::{Context, Request};
 use super::dialect::*;
