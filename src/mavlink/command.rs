@@ -16,6 +16,17 @@ const FORCE_MAGIC: f32 = 21196.0;
 /// QGroundControl's force-arm value.
 const FORCE_ARM_MAGIC: f32 = 2989.0;
 
+/// What a command's altitude is measured from, by its frame.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum AltRef {
+    /// Above mean sea level (the GLOBAL frames, and COMMAND_LONG).
+    MeanSeaLevel,
+    /// Above home (GLOBAL_RELATIVE_ALT).
+    Home,
+    /// Above the ground under the vehicle (GLOBAL_TERRAIN_ALT).
+    Ground,
+}
+
 /// A command from either message, with its location fields decoded.
 #[derive(Clone, Debug)]
 pub struct Request {
@@ -27,8 +38,8 @@ pub struct Request {
     pub p7: f32,
     /// Latitude and longitude, degrees, when the command carries a location (None = unset).
     pub lat_lon: Option<(f64, f64)>,
-    /// The altitude's reference: true when relative to home.
-    pub alt_relative: bool,
+    /// What the altitude is measured from.
+    pub alt_ref: AltRef,
     /// True when COMMAND_LONG's latitude or longitude is ±Inf (not a value, and not NaN's
     /// "unset" either).
     pub infinite_location: bool,
@@ -46,7 +57,7 @@ impl Request {
             p: [c.param1, c.param2, c.param3, c.param4],
             p7: c.param7,
             lat_lon: (lat.is_finite() && lon.is_finite()).then_some((lat, lon)),
-            alt_relative: false,
+            alt_ref: AltRef::MeanSeaLevel,
             infinite_location: lat.is_infinite() || lon.is_infinite(),
             other_frame: None,
         }
@@ -60,13 +71,13 @@ impl Request {
             p: [c.param1, c.param2, c.param3, c.param4],
             p7: c.z,
             lat_lon: (!unset).then(|| (f64::from(c.x) * 1e-7, f64::from(c.y) * 1e-7)),
-            alt_relative: matches!(
-                c.frame,
+            alt_ref: match c.frame {
                 MavFrame::MAV_FRAME_GLOBAL_RELATIVE_ALT
-                    | MavFrame::MAV_FRAME_GLOBAL_RELATIVE_ALT_INT
-                    | MavFrame::MAV_FRAME_GLOBAL_TERRAIN_ALT
-                    | MavFrame::MAV_FRAME_GLOBAL_TERRAIN_ALT_INT
-            ),
+                | MavFrame::MAV_FRAME_GLOBAL_RELATIVE_ALT_INT => AltRef::Home,
+                MavFrame::MAV_FRAME_GLOBAL_TERRAIN_ALT
+                | MavFrame::MAV_FRAME_GLOBAL_TERRAIN_ALT_INT => AltRef::Ground,
+                _ => AltRef::MeanSeaLevel,
+            },
             infinite_location: false,
             other_frame: (!matches!(
                 c.frame,
@@ -91,12 +102,11 @@ impl Request {
     /// The target altitude AMSL, if given.
     fn alt_amsl(&self, ap: &Autopilot) -> Option<f64> {
         let z = f64::from(self.p7);
-        z.is_finite().then(|| {
-            if self.alt_relative {
-                ap.home().alt_amsl_m + z
-            } else {
-                z
-            }
+        z.is_finite().then(|| match self.alt_ref {
+            AltRef::MeanSeaLevel => z,
+            AltRef::Home => ap.home().alt_amsl_m + z,
+            // The ground is flat, at the height of the point the vehicle booted on.
+            AltRef::Ground => ap.local_frame().origin.alt_amsl_m + z,
         })
     }
 }

@@ -99,14 +99,19 @@ fn error(index: i16, name: &str, err: MavParamError, to: (u8, u8)) -> MavMessage
     })
 }
 
-/// A REAL32 value as the parameter's f64: a limit comes back as the float nearest to it
-/// (0.3 as 0.30000001192…), which is the limit itself, not a value beyond it, so that a
-/// value read from the vehicle can always be written back.
+/// A REAL32 value as the parameter's f64: the number the float was written from, which is
+/// the shortest decimal that rounds to it (0.3 for 0.30000001192…, 4.2 for 4.19999980…), so
+/// that a value a ground station sets equals the same value in a parameter file: it stays
+/// within a limit it was sent as, keeps its place in the rules between parameters, and is
+/// saved as it was typed. A limit sent as its float is the limit, whatever its decimals.
 fn wire_real(def: &ParamDef, value: f32) -> f64 {
-    [def.min, def.max]
+    if let Some(limit) = [def.min, def.max]
         .into_iter()
         .find(|limit| *limit as f32 == value)
-        .unwrap_or(f64::from(value))
+    {
+        return limit;
+    }
+    value.to_string().parse::<f64>().unwrap_or(f64::from(value))
 }
 
 /// The parameter name in a 16-byte field that may lack its NUL.
@@ -392,6 +397,21 @@ mod tests {
         let got = send(&mut n, set("SIM_ROTOR_J", 0.001));
         assert_eq!(values(&got, "SIM_ROTOR_J"), vec![0.001f32]);
         assert_eq!(n.autopilot().params().rotor_j, 0.001);
+    }
+
+    #[test]
+    fn a_float_set_is_the_decimal_it_was_written_from_so_the_rules_hold_for_it() {
+        let store = MemoryStore::default();
+        let mut n = node_with(Some(store.clone()), ParamSet::default());
+        send(&mut n, set("SV_ALT_P", 8.3));
+        assert_eq!(n.autopilot().params().alt_p, 8.3);
+        assert_eq!(store.saved(), vec![("SV_ALT_P", ParamValue::Real(8.3))]);
+        // 4.2 as a float is 4.19999980…, which would slip under BAT1_V_CHARGED's 4.2.
+        let got = send(&mut n, set("BAT1_V_EMPTY", 4.2));
+        assert!(got.iter().any(|m| matches!(m, MavMessage::PARAM_ERROR(_))));
+        assert_eq!(n.autopilot().params().bat_v_empty, 3.5);
+        let got = send(&mut n, set("BAT_LOW_THR", 0.07));
+        assert!(got.iter().any(|m| matches!(m, MavMessage::PARAM_ERROR(_))));
     }
 
     #[test]

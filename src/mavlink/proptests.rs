@@ -208,8 +208,9 @@ fn model_typed(index: usize, value: f32, ty: MavParamType) -> Result<ParamValue,
         (ParamType::Real, MavParamType::MAV_PARAM_TYPE_REAL32) if value == d.max as f32 => {
             ParamValue::Real(d.max)
         }
+        // Otherwise the decimal the float was written from.
         (ParamType::Real, MavParamType::MAV_PARAM_TYPE_REAL32) => {
-            ParamValue::Real(f64::from(value))
+            ParamValue::Real(format!("{value}").parse().unwrap())
         }
         (ParamType::Int, MavParamType::MAV_PARAM_TYPE_INT32) => {
             ParamValue::Int(value.to_bits() as i32)

@@ -735,3 +735,43 @@ fn protocol_version_and_the_global_origin_are_answered() {
     assert_eq!(origin.latitude, (home.lat_deg * 1e7).round() as i32);
     assert_eq!(origin.altitude, (home.alt_amsl_m * 1e3).round() as i32);
 }
+
+#[test]
+fn a_terrain_altitude_is_measured_from_the_ground_not_from_home() {
+    let mut n = node();
+    let boot = n.autopilot().home();
+    let set_home = |frame: MavFrame, z: f32| {
+        MavMessage::COMMAND_INT(COMMAND_INT_DATA {
+            param1: 0.0,
+            param2: 0.0,
+            param3: 0.0,
+            param4: 0.0,
+            x: (boot.lat_deg * 1e7) as i32,
+            y: (boot.lon_deg * 1e7) as i32,
+            z,
+            command: MavCmd::MAV_CMD_DO_SET_HOME,
+            target_system: 1,
+            target_component: 1,
+            frame,
+            current: 0,
+            autocontinue: 0,
+        })
+    };
+    for _ in 0..2 {
+        send(
+            &mut n,
+            set_home(MavFrame::MAV_FRAME_GLOBAL_TERRAIN_ALT_INT, 2.0),
+        );
+        assert_eq!(acks(&mut n)[0].result, MavResult::MAV_RESULT_ACCEPTED);
+        let h = n.autopilot().home().alt_amsl_m;
+        assert!((h - (boot.alt_amsl_m + 2.0)).abs() < 1e-3, "{h}");
+    }
+    // Relative to home, the same z stacks up.
+    send(
+        &mut n,
+        set_home(MavFrame::MAV_FRAME_GLOBAL_RELATIVE_ALT_INT, 2.0),
+    );
+    acks(&mut n);
+    let h = n.autopilot().home().alt_amsl_m;
+    assert!((h - (boot.alt_amsl_m + 4.0)).abs() < 1e-3, "{h}");
+}

@@ -108,7 +108,10 @@ pub enum ScenarioError {
     #[error(transparent)]
     Diverged(#[from] Divergence),
     /// The run was asked to stop ([`RunOptions::stop`]) before it ended (nothing is written).
-    #[error("interrupted after {sim_time_s:.3} s simulated; the earlier outputs are kept")]
+    #[error(
+        "interrupted after {sim_time_s:.3} s simulated; nothing was written, and the output \
+         folder is as it was"
+    )]
     Interrupted {
         /// Simulated time when the run stopped, s.
         sim_time_s: f64,
