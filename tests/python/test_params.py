@@ -294,7 +294,8 @@ def test_sigkill_during_a_burst_of_sets_never_leaves_a_state_file_that_fails_to_
         saved = saved_lines(state)
         assert set(saved) <= {"SV_ALT_P", "NAV_DLL_ACT"}, saved
         if "SV_ALT_P" in saved:
-            assert float(saved["SV_ALT_P"]) in {f32(v) for v in sent_real}, saved
+            # Saved as the decimal it was sent as (not the float's 5.010000228…).
+            assert float(saved["SV_ALT_P"]) in sent_real, saved
         if "NAV_DLL_ACT" in saved:
             assert int(saved["NAV_DLL_ACT"]) in sent_int, saved
         if iteration == KILL_ITERATIONS:
