@@ -151,9 +151,10 @@ impl fmt::Display for RunSummary {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         write!(
             f,
-            "{:.3} s simulated in {} steps, {:.3} s wall ({:.0}x real time); wrote {} ({} rows) and {}",
+            "{:.3} s simulated in {} step{}, {:.3} s wall ({:.0}x real time); wrote {} ({} rows) and {}",
             self.sim_duration_s,
             self.steps,
+            if self.steps == 1 { "" } else { "s" },
             self.wall_s,
             self.real_time_factor,
             self.trace_csv.display(),
