@@ -338,6 +338,28 @@ fn a_bad_value_is_reported_at_its_line() {
 }
 
 #[test]
+fn errors_found_once_the_parameters_are_known_show_their_line_too() {
+    for (text, line) in [
+        (
+            "duration_s = 2\n[params]\nSV_THR_MIN = 10\nSV_THR_MAX = 5\n",
+            "4 | SV_THR_MAX = 5",
+        ),
+        (
+            "duration_s = 1\noutput_rate_hz = 300\n",
+            "2 | output_rate_hz = 300",
+        ),
+        (
+            "duration_s = 2\n[params]\nSV_PLATE_TRAVEL = 7\n",
+            "3 | SV_PLATE_TRAVEL = 7",
+        ),
+    ] {
+        let (err, _) = failing_run(text, None);
+        let msg = err.to_string();
+        assert!(msg.contains(line) && msg.contains('^'), "{msg}");
+    }
+}
+
+#[test]
 fn events_out_of_order_or_past_the_end_are_reported_at_their_line() {
     let text =
         format!("{HEAD}\n[[event]]\nt_s = 5\nyaw_rad = 1\n\n[[event]]\nt_s = 2\nyaw_rad = 0\n");

@@ -40,6 +40,8 @@ pub struct Scenario {
     pub start: Start,
     /// Events in time order.
     pub events: Vec<Event>,
+    /// The file's text, for the snippets of errors found once the parameters are known.
+    text: String,
 }
 
 /// One `NAME = value` line of the `[params]` table.
@@ -279,19 +281,7 @@ impl<'a> Source<'a> {
 
     /// The source line holding `offset`, with a caret under its column, rustc style.
     fn snippet(&self, offset: usize) -> String {
-        let at = self.at(offset);
-        let Some((line, column)) = at.line_col else {
-            return String::new();
-        };
-        let text = self.text.lines().nth(line - 1).unwrap_or("");
-        let gutter = line.to_string();
-        let pad = " ".repeat(gutter.len());
-        let lead: String = text
-            .chars()
-            .take(column - 1)
-            .map(|c| if c == '\t' { '\t' } else { ' ' })
-            .collect();
-        format!("\n{pad} |\n{gutter} | {text}\n{pad} | {lead}^")
+        snippet_at(self.text, &self.at(offset))
     }
 
     fn error(&self, span: Range<usize>, message: impl Into<String>) -> ScenarioError {
@@ -302,6 +292,23 @@ impl<'a> Source<'a> {
             message,
         }
     }
+}
+
+/// The line of `text` that `at` names, with a caret under its column, rustc style (nothing
+/// for a location without a line).
+fn snippet_at(text: &str, at: &Location) -> String {
+    let Some((line, column)) = at.line_col else {
+        return String::new();
+    };
+    let text = text.lines().nth(line - 1).unwrap_or("");
+    let gutter = line.to_string();
+    let pad = " ".repeat(gutter.len());
+    let lead: String = text
+        .chars()
+        .take(column - 1)
+        .map(|c| if c == '\t' { '\t' } else { ' ' })
+        .collect();
+    format!("\n{pad} |\n{gutter} | {text}\n{pad} | {lead}^")
 }
 
 /// serde's wording for the types a scenario uses, in the file's terms.
@@ -441,9 +448,10 @@ impl Scenario {
             return Err(ScenarioError::Invalid {
                 at: p.at.clone(),
                 message: format!(
-                    "SIM_MODEL = {} contradicts model = \"{}\"; give only one of them",
+                    "SIM_MODEL = {} contradicts model = \"{}\"; give only one of them{}",
                     p.value,
-                    model_name(model)
+                    model_name(model),
+                    snippet_at(text, &p.at)
                 ),
             });
         }
@@ -499,6 +507,7 @@ impl Scenario {
             params,
             start,
             events,
+            text: text.to_string(),
         })
     }
 
@@ -506,6 +515,17 @@ impl Scenario {
     /// against the parameter declaration and every commanded thrust and plate position
     /// against the resulting limits.
     pub fn resolve_params(&self, base: &ParamSet) -> Result<ParamSet, ScenarioError> {
+        self.resolve(base).map_err(|e| match e {
+            ScenarioError::Invalid { at, mut message } => {
+                message.push_str(&snippet_at(&self.text, &at));
+                ScenarioError::Invalid { at, message }
+            }
+            other => other,
+        })
+    }
+
+    /// [`Scenario::resolve_params`], its errors without their snippets.
+    fn resolve(&self, base: &ParamSet) -> Result<ParamSet, ScenarioError> {
         let mut p = base.clone();
         for o in &self.params {
             p.set_by_name(&o.name, o.value)
