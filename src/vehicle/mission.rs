@@ -405,6 +405,9 @@ impl Executor {
     /// Makes item `seq` the current one; it starts afresh. A complete mission resumes there.
     pub fn set_current(&mut self, seq: u16) -> Result<(), String> {
         let seq = usize::from(seq);
+        if self.mission.is_empty() {
+            return Err("there is no mission".into());
+        }
         if seq >= self.mission.len() {
             return Err(format!(
                 "item {seq} does not exist (the mission has {})",
@@ -1146,7 +1149,14 @@ mod tests {
             wp(0.0, 5.0, 0.0),
             wp(0.0, 0.0, 0.0),
         ]);
-        assert!(ex.set_current(3).is_err());
+        assert_eq!(
+            ex.set_current(3),
+            Err("item 3 does not exist (the mission has 3)".into())
+        );
+        assert_eq!(
+            executor(Vec::new()).set_current(0),
+            Err("there is no mission".into())
+        );
         ex.set_current(2).unwrap();
         let mut toy = Toy::new();
         toy.landed = false;
