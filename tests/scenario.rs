@@ -87,6 +87,11 @@ fn output_decimals_sets_the_places_of_every_real_and_the_plate_velocities_are_tr
     let real = |f: &str| f.parse::<f64>().unwrap();
     for (a, b) in six.iter().zip(&nine) {
         for (i, (x, y)) in a.iter().zip(b).enumerate().take(header.len() - 1) {
+            // A setpoint the run does not fly is NaN in both.
+            if x == "NaN" || y == "NaN" {
+                assert_eq!(x, y, "column {}", header[i]);
+                continue;
+            }
             let places = |f: &str| f.split_once('.').map_or(0, |(_, d)| d.len());
             assert_eq!((places(x), places(y)), (6, 9), "column {}", header[i]);
             // The same run, written with more places: the six-place text is the nine-place
@@ -556,6 +561,71 @@ fn a_stop_between_rows_far_apart_ends_the_run_within_a_progress_tick() {
 }
 
 #[test]
+fn the_trace_shows_the_position_velocity_altitude_and_climb_targets_flown() {
+    let (header, rows) = trace_text(
+        "duration_s = 4\noutput_rate_hz = 10\n[start]\naltitude_m = 10\nnorth_m = 3\n\
+         [[event]]\nt_s = 1\nvelocity = { north_mps = 2 }\n\
+         [[event]]\nt_s = 2\nclimb_rate_mps = 0.5\n\
+         [[event]]\nt_s = 3\nthrusts_n = [4, 4, 4, 4]\n",
+    );
+    let col = |name: &str| header.iter().position(|h| h == name).unwrap();
+    let at = |t: &str, name: &str| {
+        let row = rows.iter().find(|r| r[0] == t).unwrap();
+        row[col(name)].clone()
+    };
+    let targets = |t: &str| {
+        [
+            "n_sp_m",
+            "e_sp_m",
+            "vn_sp_mps",
+            "ve_sp_mps",
+            "alt_sp_m",
+            "climb_sp_mps",
+        ]
+        .map(|n| at(t, n))
+    };
+    let nan = || "NaN".to_string();
+    let num = |v: &str| v.to_string();
+    assert_eq!(
+        targets("0.500000"),
+        [
+            num("3.000000"),
+            num("0.000000"),
+            nan(),
+            nan(),
+            num("10.000000"),
+            nan()
+        ]
+    );
+    // The row at an event's time shows what the step before it flew.
+    assert_eq!(targets("1.000000")[0], "3.000000");
+    assert_eq!(
+        targets("1.500000"),
+        [
+            nan(),
+            nan(),
+            num("2.000000"),
+            num("0.000000"),
+            num("10.000000"),
+            nan()
+        ]
+    );
+    assert_eq!(
+        targets("2.500000"),
+        [
+            nan(),
+            nan(),
+            num("2.000000"),
+            num("0.000000"),
+            nan(),
+            num("0.500000")
+        ]
+    );
+    // Open loop, nothing is flown to a target.
+    assert_eq!(targets("3.500000"), [(); 6].map(|_| nan()));
+}
+
+#[test]
 fn the_time_keeps_its_places_when_the_other_columns_have_none() {
     let (_, rows) = trace_text("duration_s = 1\noutput_rate_hz = 4\noutput_decimals = 0\n");
     let times: Vec<&str> = rows.iter().map(|r| r[0].as_str()).collect();
@@ -944,7 +1014,9 @@ fn moving_ep1_toward_a_turn_rolls_further_and_covers_more_ground() {
     let away = paper("roll_06_ep1_minus14");
     // Before the plates move both runs are the same, at the setpoint.
     assert!((at(&toward, 3.9).roll_rad - 0.6).abs() < 0.01);
-    assert_eq!(at(&toward, 3.9), at(&away, 3.9));
+    // Bit for bit (a setpoint the run does not fly is NaN in both).
+    let bits = |r: Row| r.values().map(f64::to_bits);
+    assert_eq!(bits(at(&toward, 3.9)), bits(at(&away, 3.9)));
     let grown = min_by(&toward, 6.0, |r| r.roll_rad);
     let shrunk = max_by(&away, 6.0, |r| r.roll_rad);
     assert!(grown > 0.7, "roll toward the turn {grown}");

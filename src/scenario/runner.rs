@@ -48,13 +48,25 @@ pub struct Row {
     pub plates_vel_mps: [f64; 2],
     /// The air's velocity over that step (constant wind plus gust), NED, m/s.
     pub wind_ned_mps: [f64; 3],
+    /// The horizontal position target flown over that step (north, east), m; NaN unless
+    /// the horizontal channel held a position.
+    pub pos_sp_ne_m: [f64; 2],
+    /// The horizontal velocity target flown over that step (north, east), m/s; NaN unless
+    /// the horizontal channel flew a velocity.
+    pub vel_sp_ne_mps: [f64; 2],
+    /// The altitude target flown over that step, m above home; NaN unless the vertical
+    /// channel held an altitude.
+    pub alt_sp_m: f64,
+    /// The climb-rate target flown over that step, m/s (positive up); NaN unless the
+    /// vertical channel flew a climb rate.
+    pub climb_sp_mps: f64,
     /// The motors were commanded open loop over that step.
     pub open_loop: bool,
 }
 
 /// The CSV header: the fixed leading columns, then the extra ones, in [`Row::values`] order
 /// followed by `open_loop`.
-pub const COLUMNS: [&str; 35] = [
+pub const COLUMNS: [&str; 41] = [
     "t_s",
     "n_m",
     "e_m",
@@ -89,12 +101,18 @@ pub const COLUMNS: [&str; 35] = [
     "wind_n_mps",
     "wind_e_mps",
     "wind_d_mps",
+    "n_sp_m",
+    "e_sp_m",
+    "vn_sp_mps",
+    "ve_sp_mps",
+    "alt_sp_m",
+    "climb_sp_mps",
     "open_loop",
 ];
 
 impl Row {
     /// The real-valued columns in [`COLUMNS`] order (everything but `open_loop`).
-    pub fn values(&self) -> [f64; 34] {
+    pub fn values(&self) -> [f64; 40] {
         let [n, e, d] = self.pos_ned_m;
         let [vn, ve, vd] = self.vel_ned_mps;
         let [p, q, r] = self.omega_frd_radps;
@@ -135,6 +153,12 @@ impl Row {
             self.wind_ned_mps[0],
             self.wind_ned_mps[1],
             self.wind_ned_mps[2],
+            self.pos_sp_ne_m[0],
+            self.pos_sp_ne_m[1],
+            self.vel_sp_ne_mps[0],
+            self.vel_sp_ne_mps[1],
+            self.alt_sp_m,
+            self.climb_sp_mps,
         ]
     }
 }
@@ -317,6 +341,8 @@ pub fn simulate<E: From<Divergence>>(
     let mut next_event = 0;
     let mut clock = RowClock::new(rate, scenario.output_rate_hz);
     let mut last_open = false;
+    // The setpoint the last step flew, for its row.
+    let mut last_sp = sp;
 
     for k in 0..steps {
         while next_event < scenario.events.len() && event_steps[next_event] <= k {
@@ -342,7 +368,8 @@ pub fn simulate<E: From<Divergence>>(
                 *fl.last_output()
             };
             let open = if k == 0 { is_open(&drive) } else { last_open };
-            sink(&row(&fl, &out, open))?;
+            let flown = if k == 0 { &sp } else { &last_sp };
+            sink(&row(&fl, &out, flown, open))?;
         }
         match drive {
             Drive::Closed => {
@@ -370,6 +397,7 @@ pub fn simulate<E: From<Divergence>>(
             return Err(E::from(*d));
         }
         last_open = is_open(&drive);
+        last_sp = sp;
         if (k + 1) % PROGRESS_EVERY_STEPS == 0 {
             progress(k + 1)?;
         }
@@ -381,7 +409,8 @@ pub fn simulate<E: From<Divergence>>(
     } else {
         last_open
     };
-    sink(&row(&fl, fl.last_output(), open))?;
+    let flown = if steps == 0 { &sp } else { &last_sp };
+    sink(&row(&fl, fl.last_output(), flown, open))?;
     progress(steps)?;
     Ok(steps)
 }
@@ -474,9 +503,27 @@ fn is_open(drive: &Drive) -> bool {
     !matches!(drive, Drive::Closed)
 }
 
-fn row(fl: &FlightLoop, out: &crate::control::ControlOutput, open_loop: bool) -> Row {
+fn row(
+    fl: &FlightLoop,
+    out: &crate::control::ControlOutput,
+    sp: &Setpoint,
+    open_loop: bool,
+) -> Row {
     let s = fl.state();
     let [roll, pitch, yaw]: [f64; 3] = s.angles.rad.into();
+    let nan2 = [f64::NAN; 2];
+    let (pos_sp, vel_sp) = match sp.horizontal {
+        _ if open_loop => (nan2, nan2),
+        Horizontal::Position { ne_m, .. } => (ne_m.into(), nan2),
+        Horizontal::Velocity { ne_mps, .. } => (nan2, ne_mps.into()),
+        _ => (nan2, nan2),
+    };
+    let (alt_sp, climb_sp) = match sp.vertical {
+        _ if open_loop => (f64::NAN, f64::NAN),
+        Vertical::Altitude { alt_m, .. } => (alt_m, f64::NAN),
+        Vertical::ClimbRate(rate) => (f64::NAN, rate),
+        _ => (f64::NAN, f64::NAN),
+    };
     Row {
         t_s: s.time_s,
         pos_ned_m: s.pos_ned.into(),
@@ -498,6 +545,10 @@ fn row(fl: &FlightLoop, out: &crate::control::ControlOutput, open_loop: bool) ->
         plate_force_n: out.plate_force_n,
         plates_vel_mps: s.plate_vel_mps.into(),
         wind_ned_mps: s.wind_ned.into(),
+        pos_sp_ne_m: pos_sp,
+        vel_sp_ne_mps: vel_sp,
+        alt_sp_m: alt_sp,
+        climb_sp_mps: climb_sp,
         open_loop,
     }
 }
