@@ -152,6 +152,7 @@ fn the_trace_has_the_documented_columns_and_the_plot_has_labelled_panels() {
         "Motor thrusts",
         "time (s)",
         "EP1",
+        "altitude target",
     ] {
         assert!(svg.contains(label), "plot.svg lacks '{label}'");
     }

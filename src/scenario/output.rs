@@ -211,6 +211,24 @@ static PANELS: [Panel; 4] = [
                 get: |r| r.alt_m,
                 dashed: false,
             },
+            Series {
+                label: "north target",
+                color: RED,
+                get: |r| r.pos_sp_ne_m[0],
+                dashed: true,
+            },
+            Series {
+                label: "east target",
+                color: BLUE,
+                get: |r| r.pos_sp_ne_m[1],
+                dashed: true,
+            },
+            Series {
+                label: "altitude target",
+                color: GREEN,
+                get: |r| r.alt_sp_m,
+                dashed: true,
+            },
         ],
     },
     Panel {
