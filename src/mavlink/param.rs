@@ -6,7 +6,7 @@
 
 use super::command::Context;
 use super::dialect::*;
-use crate::params::{DEFS, ParamDef, ParamSet, ParamStore, ParamType, ParamValue, index_of};
+use crate::params::{DEFS, ParamSet, ParamStore, ParamType, ParamValue, index_of};
 use crate::vehicle::{Autopilot, Severity};
 
 /// Parameters sent per step while a list download runs on a link.
@@ -101,16 +101,10 @@ fn error(index: i16, name: &str, err: MavParamError, to: (u8, u8)) -> MavMessage
 
 /// A REAL32 value as the parameter's f64: the number the float was written from, which is
 /// the shortest decimal that rounds to it (0.3 for 0.30000001192…, 4.2 for 4.19999980…), so
-/// that a value a ground station sets equals the same value in a parameter file: it stays
-/// within a limit it was sent as, keeps its place in the rules between parameters, and is
-/// saved as it was typed. A limit sent as its float is the limit, whatever its decimals.
-fn wire_real(def: &ParamDef, value: f32) -> f64 {
-    if let Some(limit) = [def.min, def.max]
-        .into_iter()
-        .find(|limit| *limit as f32 == value)
-    {
-        return limit;
-    }
+/// that a value a ground station sets equals the same value in a parameter file: a limit
+/// sent as its float is the limit, a value keeps its place in the rules between parameters,
+/// and it is saved as it was typed.
+fn wire_real(value: f32) -> f64 {
     value.to_string().parse::<f64>().unwrap_or(f64::from(value))
 }
 
@@ -196,7 +190,7 @@ impl Service {
         let def = &DEFS[index];
         let value = match (def.kind, p.param_type) {
             (ParamType::Real, MavParamType::MAV_PARAM_TYPE_REAL32) => {
-                Some(ParamValue::Real(wire_real(def, p.param_value)))
+                Some(ParamValue::Real(wire_real(p.param_value)))
             }
             (ParamType::Int, MavParamType::MAV_PARAM_TYPE_INT32) => {
                 Some(ParamValue::Int(p.param_value.to_bits() as i32))
@@ -386,8 +380,8 @@ mod tests {
             for limit in [d.min, d.max] {
                 let wire = limit as f32;
                 beyond += usize::from(d.validate(ParamValue::Real(f64::from(wire))).is_err());
-                assert_eq!(wire_real(d, wire), limit, "{}", d.name);
-                assert!(d.validate(ParamValue::Real(wire_real(d, wire))).is_ok());
+                assert_eq!(wire_real(wire), limit, "{}", d.name);
+                assert!(d.validate(ParamValue::Real(wire_real(wire))).is_ok());
             }
         }
         // The float nearest to many a limit lies beyond it: what this is about.

@@ -201,14 +201,7 @@ fn model_set(
 fn model_typed(index: usize, value: f32, ty: MavParamType) -> Result<ParamValue, ()> {
     let d = &DEFS[index];
     let typed = match (d.kind, ty) {
-        // The float nearest to a limit stands for the limit.
-        (ParamType::Real, MavParamType::MAV_PARAM_TYPE_REAL32) if value == d.min as f32 => {
-            ParamValue::Real(d.min)
-        }
-        (ParamType::Real, MavParamType::MAV_PARAM_TYPE_REAL32) if value == d.max as f32 => {
-            ParamValue::Real(d.max)
-        }
-        // Otherwise the decimal the float was written from.
+        // The decimal the float was written from (a limit's float stands for the limit).
         (ParamType::Real, MavParamType::MAV_PARAM_TYPE_REAL32) => {
             ParamValue::Real(format!("{value}").parse().unwrap())
         }
