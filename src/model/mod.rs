@@ -303,7 +303,9 @@ impl Plant {
         }
         let (mass, options) = (&self.mass, &self.options);
         let v0 = self.state.vel_ned;
-        // One RK4 per variant, so that each integrates its own derivative inline.
+        // One RK4 per variant, so that each integrates its own derivative inline: the paper's
+        // small derivative with the stages written out, the multibody's in a loop (see
+        // `state::rk4_looped`).
         let x = &mut self.x;
         match self.variant {
             Variant::Paper => state::rk4(
@@ -312,7 +314,7 @@ impl Plant {
                 #[inline(always)]
                 |x| paper::derivative(af, mass, options, x, &ctx),
             ),
-            Variant::Multibody => state::rk4(
+            Variant::Multibody => state::rk4_looped(
                 x,
                 dt,
                 #[inline(always)]

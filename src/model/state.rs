@@ -302,6 +302,31 @@ pub(crate) fn rk4<const N: usize, S: Reals<N>>(x: &mut S, dt: f64, f: impl Fn(&S
     }
 }
 
+/// The same step as [`rk4`], to the last bit, with the four stages as a loop: `f` is then
+/// compiled once rather than four times. For a large `f` (the multibody model) that halves
+/// the code a step runs through, which then stays in the processor's instruction caches when
+/// another thread shares the core; for a small one the written-out stages are faster.
+#[inline(always)]
+pub(crate) fn rk4_looped<const N: usize, S: Reals<N>>(x: &mut S, dt: f64, f: impl Fn(&S) -> S) {
+    let x0 = *x.reals();
+    let mut k = [[0.0; N]; 4];
+    let mut input = S::of_reals(x0);
+    // Each stage's successor starts from x + k·h.
+    let next_h = [dt / 2.0, dt / 2.0, dt];
+    for s in 0..4 {
+        k[s] = *f(&input).reals();
+        if s < 3 {
+            let h = next_h[s];
+            input = S::of_reals(std::array::from_fn(|i| x0[i] + k[s][i] * h));
+        }
+    }
+    let [k1, k2, k3, k4] = &k;
+    let h = dt / 6.0;
+    for (i, xi) in x.reals_mut().iter_mut().enumerate() {
+        *xi += (k1[i] + (k2[i] + k3[i]) * 2.0 + k4[i]) * h;
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -330,5 +355,34 @@ mod tests {
         x.0.fixed_rows_mut::<4>(6).fill(0.0);
         x.normalize_attitude();
         assert_eq!(x.quat_raw().norm(), 0.0);
+    }
+
+    #[test]
+    fn the_looped_stages_give_the_written_out_step_to_the_last_bit() {
+        // A nonlinear, coupled right-hand side, so that every stage's input matters.
+        let f = |x: &[f64; 3]| {
+            [
+                x[1] * x[2].cos(),
+                -x[0] * x[0] + 0.3 * x[2],
+                (x[0] * x[1]).sin(),
+            ]
+        };
+        let (mut a, mut b) = ([0.7, -1.3, 2.1], [0.7, -1.3, 2.1]);
+        for _ in 0..1000 {
+            rk4(&mut a, 1e-2, f);
+            rk4_looped(&mut b, 1e-2, f);
+        }
+        assert_eq!(a.map(f64::to_bits), b.map(f64::to_bits));
+        // And the step is RK4's: against a step a quarter as long, the error falls 16 times.
+        let one = |dt: f64, n: usize| {
+            let mut x = [0.7, -1.3, 2.1];
+            for _ in 0..n {
+                rk4_looped(&mut x, dt, f);
+            }
+            x
+        };
+        let (coarse, fine, finest) = (one(0.1, 10), one(0.025, 40), one(0.00625, 160));
+        let ratio = (coarse[0] - fine[0]).abs() / (fine[0] - finest[0]).abs();
+        assert!((200.0..300.0).contains(&ratio), "ratio {ratio}");
     }
 }
