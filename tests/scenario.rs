@@ -736,6 +736,14 @@ fn every_paper_scenario_parses_and_runs() {
 }
 
 #[test]
+fn the_hour_of_the_performance_benchmark_is_an_hour_of_the_paper_model_traced_at_50_hz() {
+    let s = load(&Path::new(env!("CARGO_MANIFEST_DIR")).join("benches/hour_hover.toml"));
+    assert_eq!(s.duration_s, 3600.0);
+    assert_eq!(s.output_rate_hz, 50.0);
+    assert_eq!(s.model, Some(svquad::model::Variant::Paper));
+}
+
+#[test]
 fn the_binary_runs_a_scenario_and_reports_an_error_with_its_line() {
     let out = tempfile::tempdir().unwrap();
     let bin = env!("CARGO_BIN_EXE_svquad");
