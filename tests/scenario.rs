@@ -237,6 +237,11 @@ fn an_unknown_key_is_reported_at_its_line_with_the_expected_keys() {
 fn a_bad_value_is_reported_at_its_line() {
     assert_line("duration_s = -5\n", 1, &["positive"]);
     assert_line("\nduration_s = nan\n", 2, &["finite"]);
+    assert_line(
+        "\n\nduration_s = 1e12\n",
+        3,
+        &["at most 1e9 s", "1000000000000"],
+    );
     // Checked against SIM_RATE_HZ once the parameters are known, and still at its line.
     assert_line(
         "duration_s = 1\noutput_rate_hz = 800\n[params]\nSIM_RATE_HZ = 500\n",
@@ -1128,4 +1133,47 @@ fn a_sine_on_motors_one_and_two_rolls_pitches_and_drifts() {
     let end = at(&t, 10.0);
     assert!(end.pos_ned_m[0].hypot(end.pos_ned_m[1]) > 20.0, "{end:?}");
     assert!(at(&t, 1.0).pos_ned_m[0].abs() < 1e-6);
+}
+
+/// Runs a scenario given as text.
+fn run_text(text: &str) -> Trace {
+    let s = Scenario::from_toml_str(text, "inline.toml").unwrap_or_else(|e| panic!("{e}"));
+    scenario::run(&s, &ParamSet::default()).unwrap_or_else(|e| panic!("{e}"))
+}
+
+#[test]
+fn a_vehicle_resting_on_the_ground_idles_and_the_ground_holds_it_until_it_is_asked_to_climb() {
+    for model in ["paper", "multibody"] {
+        // A plate run out to its stop and a 10 m/s crosswind on its drag, then a climb.
+        let t = run_text(&format!(
+            "duration_s = 6\nmodel = \"{model}\"\n\
+             [params]\nSIM_DRAG_LIN = 0.5\nSIM_WIND_E = 10\n\
+             [start]\non_ground = true\n\
+             [[event]]\nt_s = 1\nplates = {{ ep1_m = 0.15 }}\n\
+             [[event]]\nt_s = 4\naltitude_m = 2\n"
+        ));
+        let resting = t.rows.iter().filter(|r| r.t_s <= 4.0);
+        for r in resting {
+            let moved = r
+                .pos_ned_m
+                .iter()
+                .chain(&r.vel_ned_mps)
+                .chain(&r.omega_frd_radps);
+            assert!(
+                moved.chain(&[r.roll_rad, r.pitch_rad]).all(|v| *v == 0.0),
+                "{model}: the shell moved on the ground at {}: {r:?}",
+                r.t_s
+            );
+            assert_eq!(r.thrust_n, [0.0; 4], "{model}: idle is SV_THR_MIN");
+            assert!(
+                r.open_loop && r.alt_sp_m.is_nan(),
+                "{model}: nothing flies it"
+            );
+        }
+        assert!((at(&t, 3.0).plates_m[0] - 0.15).abs() < 1e-9, "{model}");
+        // Asked to climb, it is flown again and leaves the ground.
+        let end = t.last().unwrap();
+        assert!(!end.open_loop && end.alt_sp_m == 2.0, "{model}: {end:?}");
+        assert!(end.alt_m > 1.0, "{model}: {end:?}");
+    }
 }

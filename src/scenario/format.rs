@@ -17,6 +17,10 @@ use toml::Spanned;
 /// Rows per second written when the file does not say.
 pub const DEFAULT_OUTPUT_RATE_HZ: f64 = 50.0;
 
+/// The longest run a scenario may ask for, s (about 32 years): far beyond any flight, and
+/// short enough that every step's time, a whole number of steps times the step, is exact.
+pub const MAX_DURATION_S: f64 = 1e9;
+
 /// A validated scenario: where the vehicle starts, what it is told and when.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Scenario {
@@ -391,6 +395,15 @@ impl Scenario {
             return Err(src.error(
                 raw.duration_s.span(),
                 format!("duration_s must be positive, got {duration_s}"),
+            ));
+        }
+        if duration_s > MAX_DURATION_S {
+            return Err(src.error(
+                raw.duration_s.span(),
+                format!(
+                    "duration_s must be at most {MAX_DURATION_S:e} s (about 32 years), got \
+                     {duration_s}"
+                ),
             ));
         }
         let output_rate_at = raw

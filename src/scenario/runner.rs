@@ -8,7 +8,7 @@ use super::format::{Action, Scenario};
 use crate::control::{Heading, Horizontal, PlateMode, PlateSetpoint, Setpoint, Vertical};
 use crate::model::Divergence;
 use crate::params::ParamSet;
-use crate::sim::FlightLoop;
+use crate::sim::{FlightLoop, asks_to_leave_ground};
 use nalgebra::{Vector2, Vector3};
 use std::f64::consts::TAU;
 
@@ -252,6 +252,16 @@ impl RowClock {
 pub fn plan(scenario: &Scenario, params: &ParamSet) -> Plan {
     let rate = f64::from(params.rate_hz);
     let steps = step_at_or_after(scenario.duration_s, rate);
+    let every = rate / scenario.output_rate_hz;
+    if every >= 1.0 && every.fract() == 0.0 {
+        // A row every `every` steps from step 0 on, and the final state: counted without a
+        // pass over the run, which may be long.
+        return Plan {
+            steps,
+            rows: steps.div_ceil(every as u64) + 1,
+        };
+    }
+    // A rate that does not divide the steps' (which a resolved scenario cannot have).
     let mut clock = RowClock::new(rate, scenario.output_rate_hz);
     let mut rows = 1; // the final state
     let mut k = 0;
@@ -343,6 +353,7 @@ pub fn simulate<E: From<Divergence>>(
     let mut last_open = false;
     // The setpoint the last step flew, for its row.
     let mut last_sp = sp;
+    let hover_n = fl.plant.airframe().hover_thrust_n();
 
     for k in 0..steps {
         while next_event < scenario.events.len() && event_steps[next_event] <= k {
@@ -358,6 +369,12 @@ pub fn simulate<E: From<Divergence>>(
             );
             next_event += 1;
         }
+        // Resting on the ground with nothing asking it to climb, the vehicle idles there as an
+        // armed autopilot's does, and the ground carries it.
+        let idle = matches!(drive, Drive::Closed)
+            && fl.state().on_ground
+            && !asks_to_leave_ground(&sp, hover_n);
+        let open_now = idle || is_open(&drive);
         if clock.due(k) {
             let out = if k == 0 {
                 // Nothing has been flown yet: show what the first step will fly.
@@ -367,11 +384,14 @@ pub fn simulate<E: From<Divergence>>(
             } else {
                 *fl.last_output()
             };
-            let open = if k == 0 { is_open(&drive) } else { last_open };
+            let open = if k == 0 { open_now } else { last_open };
             let flown = if k == 0 { &sp } else { &last_sp };
             sink(&row(&fl, &out, flown, open))?;
         }
         match drive {
+            Drive::Closed if idle => {
+                fl.step_idle(&plates);
+            }
             Drive::Closed => {
                 fl.step(&sp, &plates);
             }
@@ -396,7 +416,7 @@ pub fn simulate<E: From<Divergence>>(
         if let Some(d) = fl.plant.diverged() {
             return Err(E::from(*d));
         }
-        last_open = is_open(&drive);
+        last_open = open_now;
         last_sp = sp;
         if (k + 1) % PROGRESS_EVERY_STEPS == 0 {
             progress(k + 1)?;
@@ -570,6 +590,14 @@ mod tests {
         assert_eq!(plan(&s, &t.params).rows, 11);
         assert!((t.rows[3].t_s - 0.3).abs() < 1e-9);
         assert!((t.rows[10].t_s - 1.0).abs() < 1e-9);
+    }
+
+    #[test]
+    fn the_longest_run_is_planned_without_a_pass_over_it() {
+        // 10¹² steps: a pass over them would not end within any test's time.
+        let s = scenario("duration_s = 1e9\noutput_rate_hz = 50\n");
+        let p = plan(&s, &ParamSet::default());
+        assert_eq!((p.steps, p.rows), (1_000_000_000_000, 50_000_000_001));
     }
 
     #[test]

@@ -7,10 +7,27 @@ pub mod runner;
 pub mod tlog;
 
 use crate::control::{
-    ControlOutput, Controller, ControllerConfig, Measured, PlateSetpoint, Setpoint,
+    ControlOutput, Controller, ControllerConfig, Measured, PlateSetpoint, Setpoint, Vertical,
 };
 use crate::model::{Airframe, ModelOptions, Plant, PlantInput, PlantState, Variant};
 use crate::params::ParamSet;
+
+/// Altitude above which a vehicle that has left the ground counts as flying, m; an
+/// altitude target above it asks a vehicle resting on the ground to take off.
+pub const AIRBORNE_ALT_M: f64 = 0.3;
+
+/// Whether `sp` asks a vehicle resting on the ground to leave it: an altitude target above
+/// [`AIRBORNE_ALT_M`], a climb faster than 0.2 m/s, an upward acceleration above 0.5 m/s²
+/// or a collective thrust above `hover_thrust_n`. Anything else leaves it idling there, as
+/// an armed autopilot's vehicle does before its takeoff.
+pub fn asks_to_leave_ground(sp: &Setpoint, hover_thrust_n: f64) -> bool {
+    match sp.vertical {
+        Vertical::Altitude { alt_m, .. } => alt_m > AIRBORNE_ALT_M,
+        Vertical::ClimbRate(r) => r > 0.2,
+        Vertical::Acceleration(a) => a > 0.5,
+        Vertical::Collective(n) => n > hover_thrust_n,
+    }
+}
 
 /// A plant flown by the cascaded controller, one fixed step at a time.
 #[derive(Clone, Debug)]
@@ -96,6 +113,18 @@ impl FlightLoop {
             plate_force_n: self.last.plate_force_n,
         });
         &self.last
+    }
+
+    /// One step of an armed vehicle idling where it rests: the motors at their minimum
+    /// (`SV_THR_MIN`), the flight integrators held at zero, the plates still driven. Without
+    /// it, a vehicle on the ground holding an altitude of zero would be held up by the
+    /// altitude loop's hover thrust, its full weight, and the ground would carry none of it.
+    pub fn step_idle(&mut self, plates: &PlateSetpoint) -> &ControlOutput {
+        self.controller.reset();
+        let idle = [self.controller.config().thrust_min_n; 4];
+        let s = self.plant.state();
+        let hold = Setpoint::hold(s.pos_ned, s.euler().2);
+        self.step_open_loop(idle, &hold, plates)
     }
 
     /// One step with the motors commanded directly (controller bypassed); the plate PIDs

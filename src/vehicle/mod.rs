@@ -19,14 +19,12 @@ pub use types::*;
 use crate::control::{Heading, Horizontal, PlateMode, PlateSetpoint, Setpoint, Vertical, wrap_pi};
 use crate::model::PlantState;
 use crate::params::ParamSet;
-use crate::sim::FlightLoop;
+use crate::sim::{AIRBORNE_ALT_M, FlightLoop, asks_to_leave_ground};
 use fence::{Fence, FenceZone};
 use geo::{GeoPoint, LocalFrame};
 use mission::{Effect, Executor, Guidance, Mission, Progress, RallyPoint, Situation};
 use nalgebra::{Vector2, Vector3};
 
-/// Altitude above which a vehicle that has left the ground counts as flying, m.
-const AIRBORNE_ALT_M: f64 = 0.3;
 /// Time on the ground before a touchdown counts as a landing, s.
 const TOUCHDOWN_CONFIRM_S: f64 = 0.3;
 /// Stick deflection below which a stick counts as centred.
@@ -1042,17 +1040,14 @@ impl Autopilot {
         self.geofence();
         self.mission_step(dt);
         let sp = self.setpoint();
-        let controlling = self.armed && (!self.landed || self.wants_to_climb(&sp));
+        let hover_n = self.flight.plant.airframe().hover_thrust_n();
+        let controlling = self.armed && (!self.landed || asks_to_leave_ground(&sp, hover_n));
         let plates = self.followed_plates();
         if controlling {
             self.flight.step(&sp, &plates);
         } else {
-            // Disarmed, or armed and idling on the ground: motors at their minimum, the
-            // flight integrators held at zero, the plates still driven.
-            self.flight.controller.reset();
-            let idle = [self.params.thrust_min; 4];
-            let hold = Setpoint::hold(self.state().pos_ned, self.state().euler().2);
-            self.flight.step_open_loop(idle, &hold, &plates);
+            // Disarmed, or armed and idling on the ground.
+            self.flight.step_idle(&plates);
         }
         if !self.halted
             && let Some(d) = self.flight.plant.diverged()
@@ -1077,16 +1072,6 @@ impl Autopilot {
         );
         if self.armed {
             self.do_disarm("Disarmed: simulation halted");
-        }
-    }
-
-    /// True when the setpoint asks an armed vehicle on the ground to leave it.
-    fn wants_to_climb(&self, sp: &Setpoint) -> bool {
-        match sp.vertical {
-            Vertical::Altitude { alt_m, .. } => alt_m > AIRBORNE_ALT_M,
-            Vertical::ClimbRate(r) => r > 0.2,
-            Vertical::Acceleration(a) => a > 0.5,
-            Vertical::Collective(n) => n > self.flight.plant.airframe().hover_thrust_n(),
         }
     }
 
@@ -1138,7 +1123,8 @@ impl Autopilot {
                 let delay = self.params.disarm_prflt;
                 delay >= 0.0 && self.time_since(self.armed_at) >= delay
             };
-            let idle = !self.wants_to_climb(&self.current_setpoint());
+            let hover_n = self.flight.plant.airframe().hover_thrust_n();
+            let idle = !asks_to_leave_ground(&self.current_setpoint(), hover_n);
             if due && idle {
                 self.do_disarm(if self.flown_since_arming {
                     "Disarmed after landing"
