@@ -186,7 +186,7 @@ pub fn load_params(path: Option<&PathBuf>) -> Result<ParamSet, ConfigError> {
     let Some(path) = path else {
         return Ok(base);
     };
-    let text = std::fs::read_to_string(path).map_err(|source| ConfigError::ParamsRead {
+    let text = crate::textfile::read(path).map_err(|source| ConfigError::ParamsRead {
         path: path.clone(),
         source,
     })?;

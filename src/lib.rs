@@ -13,5 +13,6 @@ pub mod model;
 pub mod params;
 pub mod scenario;
 pub mod sim;
+pub mod textfile;
 pub mod transport;
 pub mod vehicle;

@@ -340,7 +340,8 @@ impl Controller {
 
         // Heading.
         let yaw_sp = match sp.heading {
-            Heading::Angle(a) => a,
+            // In (−π, π], as the measured yaw is, whatever turn the target was given in.
+            Heading::Angle(a) => wrap_pi(a),
             Heading::Rate(r) => {
                 rate_sp.z = r;
                 let target = self
@@ -573,6 +574,27 @@ mod tests {
         let (r, p, y) = q.euler_angles();
         assert_eq!(measure(&q).euler_rad, Vector3::new(r, p, y));
     }
+    #[test]
+    fn a_heading_target_is_flown_and_reported_within_a_turn() {
+        let mut c = Controller::new(ControllerConfig::default());
+        let z = Vector3::zeros();
+        let m = Measured::new(
+            z,
+            z,
+            &UnitQuaternion::from_euler_angles(0.0, 0.0, -2.5),
+            z,
+            Vector2::zeros(),
+            Vector2::zeros(),
+        );
+        let plates = PlateSetpoint::default();
+        // 10 rad is 10 − 4π = −2.566 rad: the same heading, reported as the yaw is.
+        let out = c.update(&Setpoint::hold(z, 10.0), &plates, &m, 0.001);
+        assert!((out.attitude_sp_rad[2] - (10.0 - 4.0 * PI)).abs() < 1e-12);
+        let mut same = Controller::new(ControllerConfig::default());
+        let wrapped = same.update(&Setpoint::hold(z, 10.0 - 4.0 * PI), &plates, &m, 0.001);
+        assert!((out.thrust_cmd_n[0] - wrapped.thrust_cmd_n[0]).abs() < 1e-9);
+    }
+
     #[test]
     fn tilt_inverse_points_thrust_toward_the_desired_acceleration() {
         let c = Controller::new(ControllerConfig::default());

@@ -136,7 +136,7 @@ pub enum LoadError {
 
 /// Reads a mission file, telling the format by its contents.
 pub fn load(path: &Path) -> Result<PlanSet, LoadError> {
-    let text = std::fs::read_to_string(path).map_err(|error| LoadError::Read {
+    let text = crate::textfile::read(path).map_err(|error| LoadError::Read {
         path: path.to_path_buf(),
         error,
     })?;

@@ -149,9 +149,12 @@ pub struct RunSummary {
 
 impl fmt::Display for RunSummary {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        // A run too short to outlast its start-up can be slower than real time: keep its
+        // figure's first digits rather than print 0.
+        let places = if self.real_time_factor >= 10.0 { 0 } else { 2 };
         write!(
             f,
-            "{:.3} s simulated in {} step{}, {:.3} s wall ({:.0}x real time); wrote {} ({} rows) and {}",
+            "{:.3} s simulated in {} step{}, {:.3} s wall ({:.places$}x real time); wrote {} ({} rows) and {}",
             self.sim_duration_s,
             self.steps,
             if self.steps == 1 { "" } else { "s" },
@@ -193,7 +196,7 @@ pub fn run_file(
 ) -> Result<RunSummary, ScenarioError> {
     let wall = Instant::now();
     let read = |p: &Path| {
-        fs::read_to_string(p).map_err(|source| ScenarioError::Read {
+        crate::textfile::read(p).map_err(|source| ScenarioError::Read {
             path: p.to_path_buf(),
             source,
         })
@@ -519,5 +522,29 @@ impl Progress {
         if let Some(bar) = self.bar.take() {
             bar.finish_and_clear();
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_summary_keeps_the_digits_of_a_run_slower_than_real_time() {
+        let summary = |rtf: f64| RunSummary {
+            sim_duration_s: 0.001,
+            steps: 1,
+            rows: 2,
+            wall_s: 0.004,
+            real_time_factor: rtf,
+            trace_csv: PathBuf::from("out/trace.csv"),
+            plot_svg: PathBuf::from("out/plot.svg"),
+        };
+        assert!(
+            summary(0.25)
+                .to_string()
+                .contains("in 1 step, 0.004 s wall (0.25x real time)")
+        );
+        assert!(summary(1234.6).to_string().contains("(1235x real time)"));
     }
 }
