@@ -55,6 +55,9 @@ fn run(
             };
             let summary = svquad::scenario::run_file(&file, &out, params.as_deref(), &opts)?;
             println!("{summary}");
+            if let Some(warning) = summary.warning() {
+                eprintln!("warning: {warning}");
+            }
             Ok(())
         }
         Some(Command::Bench {

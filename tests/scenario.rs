@@ -1177,3 +1177,45 @@ fn a_vehicle_resting_on_the_ground_idles_and_the_ground_holds_it_until_it_is_ask
         assert!(end.alt_m > 1.0, "{model}: {end:?}");
     }
 }
+
+#[test]
+fn a_crash_is_told_from_a_landing() {
+    // Motors cut at 10 m: a free fall onto the ground at √(2·g·10) ≈ 14 m/s.
+    let crash = "duration_s = 4\n[start]\naltitude_m = 10\n[[event]]\nt_s = 0.5\nthrusts_n = [0, 0, 0, 0]\n";
+    let t = run_text(crash);
+    assert_eq!(t.hard_touchdowns.len(), 1, "{:?}", t.hard_touchdowns);
+    let hit = t.hard_touchdowns[0];
+    assert!(
+        (hit.speed_mps - (2.0_f64 * 9.81 * 10.0).sqrt()).abs() < 0.05,
+        "{hit:?}"
+    );
+    assert!(hit.tilt_rad < 1e-9 && (hit.time_s - (0.5 + (20.0_f64 / 9.81).sqrt())).abs() < 0.01);
+    // Landed by the controller, it is no crash.
+    let landing =
+        run_text("duration_s = 20\n[start]\naltitude_m = 3\n[[event]]\nt_s = 1\naltitude_m = 0\n");
+    assert!(landing.last().unwrap().alt_m == 0.0, "it landed");
+    assert!(
+        landing.hard_touchdowns.is_empty(),
+        "{:?}",
+        landing.hard_touchdowns
+    );
+
+    // The binary says so on its standard error, and still writes both outputs.
+    let out = tempfile::tempdir().unwrap();
+    let file = out.path().join("crash.toml");
+    fs::write(&file, crash).unwrap();
+    let run = std::process::Command::new(env!("CARGO_BIN_EXE_svquad"))
+        .arg("scenario")
+        .arg(&file)
+        .arg("--out")
+        .arg(out.path())
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&run.stderr);
+    assert!(run.status.success(), "{stderr}");
+    assert!(
+        stderr.contains("warning: the vehicle hit the ground at t = 1.928 s at 14.0 m/s"),
+        "{stderr}"
+    );
+    assert!(out.path().join("trace.csv").is_file() && out.path().join("plot.svg").is_file());
+}

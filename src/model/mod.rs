@@ -16,6 +16,7 @@ mod trig;
 
 use airframe::MassConstants;
 pub use airframe::{Airframe, ModelOptions};
+
 pub use attitude::EulerAngles;
 pub use env::Environment;
 pub use state::X;
@@ -101,6 +102,17 @@ impl PlantState {
     }
 }
 
+/// How the vehicle met the ground when it last came down on it.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Touchdown {
+    /// Simulation time of the step that reached the ground, s.
+    pub time_s: f64,
+    /// The shell centre's speed as it reached the ground, m/s.
+    pub speed_mps: f64,
+    /// The angle between the body's z axis and the vertical as it reached the ground, rad.
+    pub tilt_rad: f64,
+}
+
 /// Body rates beyond this, rad/s (about 95,000 rpm), mean the integration has gone unstable:
 /// no airframe turns that fast, and the next steps would overflow.
 pub const MAX_BODY_RATE_RADPS: f64 = 1.0e4;
@@ -162,6 +174,9 @@ pub struct Plant {
     steps: u64,
     /// Set once the integration has diverged; the state is then frozen.
     diverged: Option<Divergence>,
+    /// The last touchdown since the plant was built or placed, and how many there were.
+    last_touchdown: Option<Touchdown>,
+    touchdowns: u64,
     /// What [`Plant::state`] hands out: taken once per step (and on every change made from
     /// outside), since the autopilot, telemetry and the controller all read it. It also
     /// holds what is not integrated: the motors' thrusts, the plate forces, the acceleration,
@@ -185,6 +200,8 @@ impl Plant {
             dt_s,
             steps: 0,
             diverged: None,
+            last_touchdown: None,
+            touchdowns: 0,
             state: PlantState {
                 time_s: 0.0,
                 pos_ned: x.pos(),
@@ -226,6 +243,7 @@ impl Plant {
         s.thrust_n = [hover; 4];
         s.accel_ned = Vector3::zeros();
         self.diverged = None;
+        (self.last_touchdown, self.touchdowns) = (None, 0);
         self.refresh();
     }
 
@@ -413,6 +431,7 @@ impl Plant {
         let (mut pos, attitude) = if self.state.on_ground {
             (self.state.pos_ned, self.state.attitude)
         } else {
+            self.record_touchdown();
             let yaw = EulerAngles::of(&self.x.quat_raw()).rad.z;
             let level = UnitQuaternion::from_euler_angles(0.0, 0.0, yaw);
             (self.x.pos(), level)
@@ -429,6 +448,26 @@ impl Plant {
         );
         self.state.accel_ned = Vector3::zeros();
         self.state.on_ground = true;
+    }
+
+    /// Keeps how the state just integrated meets the ground.
+    #[cold]
+    fn record_touchdown(&mut self) {
+        let q = self.x.quat_raw();
+        // R₂₂ = 1 − 2(i² + j²)/|q|² is the cosine of the tilt.
+        let cos_tilt = 1.0 - 2.0 * (q.i * q.i + q.j * q.j) / q.norm_squared();
+        self.last_touchdown = Some(Touchdown {
+            time_s: (self.steps + 1) as f64 * self.dt_s,
+            speed_mps: self.x.vel().norm(),
+            tilt_rad: cos_tilt.clamp(-1.0, 1.0).acos(),
+        });
+        self.touchdowns += 1;
+    }
+
+    /// How many times the vehicle has come down on the ground since the plant was built or
+    /// last placed, and how it met the ground the last time.
+    pub fn touchdowns(&self) -> (u64, Option<&Touchdown>) {
+        (self.touchdowns, self.last_touchdown.as_ref())
     }
 
     /// Moves the plates directly (for scenarios that start with the plates extended).

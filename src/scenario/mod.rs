@@ -12,9 +12,12 @@ mod runner;
 
 pub use format::{Action, DEFAULT_OUTPUT_RATE_HZ, Event, ParamOverride, Scenario, Start};
 pub use output::{CsvSink, DECIMALS, PlotData, csv_header, push_fixed, push_row, render_svg};
-pub use runner::{COLUMNS, PROGRESS_EVERY_STEPS, Plan, Row, Trace, plan, run, simulate};
+pub use runner::{
+    COLUMNS, Flown, HARD_TOUCHDOWN_MPS, HARD_TOUCHDOWN_TILT_RAD, PROGRESS_EVERY_STEPS, Plan, Row,
+    Trace, is_hard, plan, run, simulate,
+};
 
-use crate::model::Divergence;
+use crate::model::{Divergence, Touchdown};
 use crate::params::{ParamFileError, ParamSet, parse_overlay};
 use std::fmt;
 use std::fs;
@@ -145,6 +148,28 @@ pub struct RunSummary {
     pub trace_csv: PathBuf,
     /// The plot written.
     pub plot_svg: PathBuf,
+    /// The touchdowns no real vehicle would survive ([`is_hard`]), in time order.
+    pub hard_touchdowns: Vec<Touchdown>,
+}
+
+impl RunSummary {
+    /// What the user should know about the run beyond the summary: a touchdown no real
+    /// vehicle would survive, which the ground model still stopped level and still.
+    pub fn warning(&self) -> Option<String> {
+        let first = self.hard_touchdowns.first()?;
+        let more = match self.hard_touchdowns.len() {
+            1 => String::new(),
+            2 => " (and once more later)".to_string(),
+            n => format!(" (and {} more times later)", n - 1),
+        };
+        Some(format!(
+            "the vehicle hit the ground at t = {:.3} s at {:.1} m/s, tilted {:.2} rad from \
+             level{more}: a crash, not a landing (beyond {HARD_TOUCHDOWN_MPS} m/s or \
+             {HARD_TOUCHDOWN_TILT_RAD} rad). The ground model stops the vehicle level and still \
+             whatever the impact, so the trace after it is not a flight a real vehicle would fly",
+            first.time_s, first.speed_mps, first.tilt_rad
+        ))
+    }
 }
 
 impl fmt::Display for RunSummary {
@@ -246,7 +271,7 @@ pub fn run_file(
     // The open files hold their locks until both are renamed.
     let result = create_locked(&tmp_trace).and_then(|trace| {
         let plot = create_locked(&tmp_plot)?;
-        write_outputs(
+        let hard_touchdowns = write_outputs(
             &scenario,
             &params,
             plan,
@@ -255,17 +280,21 @@ pub fn run_file(
             opts,
         )?;
         rename(&tmp_trace, &trace_path)?;
-        rename(&tmp_plot, &plot_path)
+        rename(&tmp_plot, &plot_path)?;
+        Ok(hard_touchdowns)
     });
-    if let Err(e) = result {
-        let _ = fs::remove_file(&tmp_trace);
-        let _ = fs::remove_file(&tmp_plot);
-        for folder in created {
-            // Only if empty: anything else put there meanwhile stays.
-            let _ = fs::remove_dir(folder);
+    let hard_touchdowns = match result {
+        Ok(t) => t,
+        Err(e) => {
+            let _ = fs::remove_file(&tmp_trace);
+            let _ = fs::remove_file(&tmp_plot);
+            for folder in created {
+                // Only if empty: anything else put there meanwhile stays.
+                let _ = fs::remove_dir(folder);
+            }
+            return Err(e);
         }
-        return Err(e);
-    }
+    };
     let wall_s = wall.elapsed().as_secs_f64();
     Ok(RunSummary {
         sim_duration_s: plan.steps as f64 / f64::from(params.rate_hz),
@@ -275,6 +304,7 @@ pub fn run_file(
         real_time_factor: plan.steps as f64 / f64::from(params.rate_hz) / wall_s.max(1e-9),
         trace_csv: trace_path,
         plot_svg: plot_path,
+        hard_touchdowns,
     })
 }
 
@@ -387,7 +417,7 @@ fn write_outputs(
     (trace_file, tmp_trace): (&fs::File, &Path),
     (plot_file, tmp_plot): (&fs::File, &Path),
     opts: &RunOptions,
-) -> Result<(), ScenarioError> {
+) -> Result<Vec<Touchdown>, ScenarioError> {
     let file = trace_file.try_clone().map_err(write_error(tmp_trace))?;
     let mut csv = CsvSink::new(
         BufWriter::with_capacity(1 << 16, file),
@@ -440,7 +470,10 @@ fn write_outputs(
                 stop_at(done as f64 / rate_hz)
             },
         )
-        .and_then(|_| to_writer.send(batch).map_err(|_| Halt::Writer));
+        .and_then(|flown| {
+            to_writer.send(batch).map_err(|_| Halt::Writer)?;
+            Ok(flown)
+        });
         // Closing the channel ends the writer's loop, after the last rows when all went well.
         drop(to_writer);
         let written = writer
@@ -449,13 +482,13 @@ fn write_outputs(
         (simulated, written)
     });
     bar.finish();
-    let plot = match (simulated, written) {
+    let (flown, plot) = match (simulated, written) {
         (Err(Halt::Diverged(d)), _) => return Err(d.into()),
         (_, Err(e)) => return Err(e),
         (Err(Halt::Stopped { sim_time_s }), Ok(_)) => {
             return Err(ScenarioError::Interrupted { sim_time_s });
         }
-        (Ok(()), Ok(plot)) => plot,
+        (Ok(flown), Ok(plot)) => (flown, plot),
         (Err(Halt::Writer), Ok(_)) => unreachable!("the writer stops early only on an error"),
     };
 
@@ -466,7 +499,8 @@ fn write_outputs(
     let svg = render_svg(plot, &title).map_err(ScenarioError::Plot)?;
     (&*plot_file)
         .write_all(svg.as_bytes())
-        .map_err(write_error(tmp_plot))
+        .map_err(write_error(tmp_plot))?;
+    Ok(flown.hard_touchdowns)
 }
 
 /// A progress bar that appears only on a terminal, and only once the run has shown that
@@ -539,6 +573,7 @@ mod tests {
             real_time_factor: rtf,
             trace_csv: PathBuf::from("out/trace.csv"),
             plot_svg: PathBuf::from("out/plot.svg"),
+            hard_touchdowns: Vec::new(),
         };
         assert!(
             summary(0.25)

@@ -6,7 +6,7 @@
 use super::ScenarioError;
 use super::format::{Action, Scenario};
 use crate::control::{Heading, Horizontal, PlateMode, PlateSetpoint, Setpoint, Vertical};
-use crate::model::Divergence;
+use crate::model::{Divergence, Touchdown};
 use crate::params::ParamSet;
 use crate::sim::{FlightLoop, asks_to_leave_ground};
 use nalgebra::{Vector2, Vector3};
@@ -174,6 +174,29 @@ pub struct Trace {
     pub dt_s: f64,
     /// The parameters the run used (the base with the scenario's overrides).
     pub params: ParamSet,
+    /// The touchdowns no real vehicle would survive ([`is_hard`]), in time order.
+    pub hard_touchdowns: Vec<Touchdown>,
+}
+
+/// A touchdown faster than this, m/s, is a crash rather than a landing (a multicopter's legs
+/// take about a metre a second; PX4 lands at 0.7 m/s).
+pub const HARD_TOUCHDOWN_MPS: f64 = 2.0;
+/// A touchdown tilted further than this from level, rad (about 29°), tips the vehicle over.
+pub const HARD_TOUCHDOWN_TILT_RAD: f64 = 0.5;
+
+/// Whether `t` is a touchdown no real vehicle would survive. The ground model stops the
+/// vehicle level and still whatever the impact, so the flight after it is not a real one.
+pub fn is_hard(t: &Touchdown) -> bool {
+    t.speed_mps > HARD_TOUCHDOWN_MPS || t.tilt_rad > HARD_TOUCHDOWN_TILT_RAD
+}
+
+/// What [`simulate`] did.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Flown {
+    /// Simulation steps taken.
+    pub steps: u64,
+    /// The touchdowns no real vehicle would survive, in time order.
+    pub hard_touchdowns: Vec<Touchdown>,
 }
 
 impl Trace {
@@ -294,7 +317,7 @@ pub fn run(scenario: &Scenario, params: &ParamSet) -> Result<Trace, ScenarioErro
     let resolved = scenario.resolve_params(params)?;
     let plan = plan(scenario, &resolved);
     let mut rows = Vec::with_capacity(usize::try_from(plan.rows).unwrap_or(0));
-    let steps = simulate(
+    let flown = simulate(
         scenario,
         &resolved,
         |r: &Row| {
@@ -305,9 +328,10 @@ pub fn run(scenario: &Scenario, params: &ParamSet) -> Result<Trace, ScenarioErro
     )?;
     Ok(Trace {
         rows,
-        steps,
+        steps: flown.steps,
         dt_s: 1.0 / f64::from(resolved.rate_hz),
         params: resolved,
+        hard_touchdowns: flown.hard_touchdowns,
     })
 }
 
@@ -317,13 +341,13 @@ pub const PROGRESS_EVERY_STEPS: u64 = 1 << 14;
 /// Flies `scenario` with `params` already resolved (see [`Scenario::resolve_params`]),
 /// handing each row to `sink` and calling `progress(steps_done)` every
 /// [`PROGRESS_EVERY_STEPS`] steps. Stops at the first error of either, or when the physics
-/// diverges ([`Divergence`]). Returns the steps taken.
+/// diverges ([`Divergence`]).
 pub fn simulate<E: From<Divergence>>(
     scenario: &Scenario,
     params: &ParamSet,
     mut sink: impl FnMut(&Row) -> Result<(), E>,
     mut progress: impl FnMut(u64) -> Result<(), E>,
-) -> Result<u64, E> {
+) -> Result<Flown, E> {
     let rate = f64::from(params.rate_hz);
     let steps = step_at_or_after(scenario.duration_s, rate);
     let st = &scenario.start;
@@ -354,6 +378,7 @@ pub fn simulate<E: From<Divergence>>(
     // The setpoint the last step flew, for its row.
     let mut last_sp = sp;
     let hover_n = fl.plant.airframe().hover_thrust_n();
+    let (mut touchdowns_seen, mut hard_touchdowns) = (0, Vec::new());
 
     for k in 0..steps {
         while next_event < scenario.events.len() && event_steps[next_event] <= k {
@@ -416,6 +441,14 @@ pub fn simulate<E: From<Divergence>>(
         if let Some(d) = fl.plant.diverged() {
             return Err(E::from(*d));
         }
+        if let (n, Some(t)) = fl.plant.touchdowns()
+            && n != touchdowns_seen
+        {
+            touchdowns_seen = n;
+            if is_hard(t) {
+                hard_touchdowns.push(*t);
+            }
+        }
         last_open = open_now;
         last_sp = sp;
         if (k + 1) % PROGRESS_EVERY_STEPS == 0 {
@@ -432,7 +465,10 @@ pub fn simulate<E: From<Divergence>>(
     let flown = if steps == 0 { &sp } else { &last_sp };
     sink(&row(&fl, fl.last_output(), flown, open))?;
     progress(steps)?;
-    Ok(steps)
+    Ok(Flown {
+        steps,
+        hard_touchdowns,
+    })
 }
 
 fn apply(
