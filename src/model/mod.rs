@@ -150,9 +150,9 @@ impl std::fmt::Display for Divergence {
         };
         write!(
             f,
-            "the physics diverged at t = {:.3} s ({what}): the parameters ask more than \
-             fixed-step RK4 at {:.0} Hz can integrate; lower the gains, SV_DRAG_FACTOR or \
-             SIM_ROTOR_J, or raise SIM_RATE_HZ",
+            "the physics diverged at t = {:.3} s ({what}): the parameters or the commanded \
+             thrusts ask more than fixed-step RK4 at {:.0} Hz can integrate; lower the gains, \
+             SV_DRAG_FACTOR, SIM_ROTOR_J or the open-loop thrusts, or raise SIM_RATE_HZ",
             self.time_s, self.rate_hz
         )
     }
