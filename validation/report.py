@@ -121,7 +121,7 @@ def _paper_figure(
     out: Path, fname: str, title: str, members: list[tuple[str, str]], panels: list[tuple[str, str]]
 ):
     """Each member (case, legend) drawn from MuJoCo (solid) and svquad paper (dashed)."""
-    fig, axes = plt.subplots(1, len(panels), figsize=(5.2 * len(panels), 4.2))
+    fig, axes = plt.subplots(1, len(panels), figsize=(5.2 * len(panels), 4.8))
     axes = np.atleast_1d(axes)
     colors = plt.cm.viridis(np.linspace(0.0, 0.85, len(members)))
     for (name, legend), color in zip(members, colors):
@@ -140,9 +140,13 @@ def _paper_figure(
             ax.set_xlabel("t, s")
             ax.set_ylabel(label)
             ax.grid(alpha=0.3)
-    axes[0].legend(fontsize=7)
+    # Below the panels, where no curve runs under it.
+    handles, labels = axes[0].get_legend_handles_labels()
+    ncol = min(len(labels), 4)
+    rows = -(-len(labels) // ncol)
+    fig.legend(handles, labels, loc="lower center", ncol=ncol, fontsize=7, frameon=False)
     fig.suptitle(title)
-    fig.tight_layout()
+    fig.tight_layout(rect=(0.0, 0.02 + 0.045 * rows, 1.0, 1.0))
     fig.savefig(out / fname, dpi=80)
     plt.close(fig)
     return fname
