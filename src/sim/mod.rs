@@ -115,8 +115,9 @@ impl FlightLoop {
         &self.last
     }
 
-    /// One step of an armed vehicle idling where it rests: the motors at their minimum
-    /// (`SV_THR_MIN`), the flight integrators held at zero, the plates still driven. Without
+    /// One step of a vehicle idling where it rests (disarmed, or armed and not asked to take
+    /// off): the motors at their minimum (`SV_THR_MIN`), the flight integrators held at zero,
+    /// the plates still driven. Without
     /// it, a vehicle on the ground holding an altitude of zero would be held up by the
     /// altitude loop's hover thrust, its full weight, and the ground would carry none of it.
     pub fn step_idle(&mut self, plates: &PlateSetpoint) -> &ControlOutput {
