@@ -1219,3 +1219,30 @@ fn a_crash_is_told_from_a_landing() {
     );
     assert!(out.path().join("trace.csv").is_file() && out.path().join("plot.svg").is_file());
 }
+
+#[test]
+fn a_vehicle_sent_back_to_the_ground_sets_down_and_idles_there() {
+    for model in ["paper", "multibody"] {
+        // Up to 5 m from the ground, then down to it: the climb leaves an integral that would
+        // hold the vehicle a millimetre up for minutes, were the motors not cut just above it.
+        let t = run_text(&format!(
+            "duration_s = 40\nmodel = \"{model}\"\n[start]\non_ground = true\n\
+             [[event]]\nt_s = 1\naltitude_m = 5\n[[event]]\nt_s = 20\naltitude_m = 0\n"
+        ));
+        assert!(
+            (at(&t, 19.0).alt_m - 5.0).abs() < 0.01,
+            "{model}: it climbed"
+        );
+        let end = t.last().unwrap();
+        assert!(
+            end.open_loop && end.thrust_n == [0.0; 4],
+            "{model}: {end:?}"
+        );
+        assert_eq!((end.alt_m, end.vel_ned_mps), (0.0, [0.0; 3]), "{model}");
+        assert!(
+            t.hard_touchdowns.is_empty(),
+            "{model}: {:?}",
+            t.hard_touchdowns
+        );
+    }
+}

@@ -8,7 +8,7 @@ use super::format::{Action, Scenario};
 use crate::control::{Heading, Horizontal, PlateMode, PlateSetpoint, Setpoint, Vertical};
 use crate::model::{Divergence, Touchdown};
 use crate::params::ParamSet;
-use crate::sim::{FlightLoop, asks_to_leave_ground};
+use crate::sim::{FlightLoop, asks_to_leave_ground, down};
 use nalgebra::{Vector2, Vector3};
 use std::f64::consts::TAU;
 
@@ -394,10 +394,10 @@ pub fn simulate<E: From<Divergence>>(
             );
             next_event += 1;
         }
-        // Resting on the ground with nothing asking it to climb, the vehicle idles there as an
+        // Down on the ground with nothing asking it to climb, the vehicle idles there as an
         // armed autopilot's does, and the ground carries it.
         let idle = matches!(drive, Drive::Closed)
-            && fl.state().on_ground
+            && down(fl.state())
             && !asks_to_leave_ground(&sp, hover_n);
         let open_now = idle || is_open(&drive);
         if clock.due(k) {

@@ -29,6 +29,23 @@ pub fn asks_to_leave_ground(sp: &Setpoint, hover_thrust_n: f64) -> bool {
     }
 }
 
+/// Height above the ground, m, below which a vehicle slower than [`SETTLED_SPEED_MPS`] and
+/// not asked to climb counts as down. The altitude loop closes on a target at ground level
+/// only from above, ever more slowly (an integral left from the climb holds it a millimetre
+/// up for minutes), so, as an autopilot's land detector does, the motors are cut there and
+/// the vehicle sets down from at most this high, at under 0.7 m/s.
+pub const SETTLED_ALT_M: f64 = 0.02;
+/// Speed, m/s, below which a vehicle within [`SETTLED_ALT_M`] of the ground counts as down.
+pub const SETTLED_SPEED_MPS: f64 = 0.25;
+
+/// Whether a vehicle in `state` rests on the ground or has settled just above it (within
+/// [`SETTLED_ALT_M`], slower than [`SETTLED_SPEED_MPS`]).
+pub fn down(state: &PlantState) -> bool {
+    state.on_ground
+        || (-state.pos_ned.z < SETTLED_ALT_M
+            && state.vel_ned.norm_squared() < SETTLED_SPEED_MPS * SETTLED_SPEED_MPS)
+}
+
 /// A plant flown by the cascaded controller, one fixed step at a time.
 #[derive(Clone, Debug)]
 pub struct FlightLoop {

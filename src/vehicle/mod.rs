@@ -19,7 +19,7 @@ pub use types::*;
 use crate::control::{Heading, Horizontal, PlateMode, PlateSetpoint, Setpoint, Vertical, wrap_pi};
 use crate::model::PlantState;
 use crate::params::ParamSet;
-use crate::sim::{AIRBORNE_ALT_M, FlightLoop, asks_to_leave_ground};
+use crate::sim::{AIRBORNE_ALT_M, FlightLoop, asks_to_leave_ground, down};
 use fence::{Fence, FenceZone};
 use geo::{GeoPoint, LocalFrame};
 use mission::{Effect, Executor, Guidance, Mission, Progress, RallyPoint, Situation};
@@ -1041,7 +1041,9 @@ impl Autopilot {
         self.mission_step(dt);
         let sp = self.setpoint();
         let hover_n = self.flight.plant.airframe().hover_thrust_n();
-        let controlling = self.armed && (!self.landed || asks_to_leave_ground(&sp, hover_n));
+        // Landed, or settled just above the ground on a target there, it idles until asked up.
+        let settled = self.landed || down(self.state());
+        let controlling = self.armed && (!settled || asks_to_leave_ground(&sp, hover_n));
         let plates = self.followed_plates();
         if controlling {
             self.flight.step(&sp, &plates);
