@@ -1,5 +1,6 @@
 //! Reading the text files users write (scenarios, parameter files, missions), with an error
-//! that says where a file stops being UTF-8 rather than only that it does.
+//! that says where a file stops being UTF-8 rather than only that it does. Depends on
+//! nothing of svquad's, so that any module that reads a user's file may use it.
 
 use std::io;
 use std::path::Path;
