@@ -16,7 +16,6 @@ mod trig;
 
 use airframe::MassConstants;
 pub use airframe::{Airframe, ModelOptions};
-
 pub use attitude::EulerAngles;
 pub use env::Environment;
 pub use state::X;
