@@ -672,6 +672,8 @@ impl Scenario {
             ));
         }
         let per_row = rate / self.output_rate_hz;
+        // Whole, to the rounding of a decimal rate: the rows then come every
+        // `runner::steps_per_row` steps.
         if (per_row - per_row.round()).abs() > 1e-9 * per_row {
             // SIM_RATE_HZ is an integer parameter.
             let whole = rate as u32;

@@ -240,60 +240,20 @@ pub(crate) fn step_at_or_after(t_s: f64, rate_hz: f64) -> u64 {
     k.max(0.0) as u64
 }
 
-/// Produces the row schedule: row i at the first step at or after i / output_rate, plus the
-/// final step if the schedule does not land on it.
-struct RowClock {
-    rate_hz: f64,
-    output_hz: f64,
-    index: u64,
-    next_step: u64,
-}
-
-impl RowClock {
-    fn new(rate_hz: f64, output_hz: f64) -> RowClock {
-        RowClock {
-            rate_hz,
-            output_hz,
-            index: 0,
-            next_step: 0,
-        }
-    }
-
-    fn due(&mut self, step: u64) -> bool {
-        if step < self.next_step {
-            return false;
-        }
-        while self.next_step <= step {
-            self.index += 1;
-            self.next_step = step_at_or_after(self.index as f64 / self.output_hz, self.rate_hz);
-        }
-        true
-    }
+/// Steps from one row to the next: SIM_RATE_HZ / output_rate_hz, which a resolved scenario
+/// has whole (to 1e-9 of itself, see [`Scenario::resolve_params`]), so that the rows are
+/// evenly spaced.
+pub(crate) fn steps_per_row(rate_hz: f64, output_hz: f64) -> u64 {
+    (rate_hz / output_hz).round().max(1.0) as u64
 }
 
 /// How many steps and rows `scenario` gives with `params` (after its overrides).
 pub fn plan(scenario: &Scenario, params: &ParamSet) -> Plan {
     let rate = f64::from(params.rate_hz);
     let steps = step_at_or_after(scenario.duration_s, rate);
-    let every = rate / scenario.output_rate_hz;
-    if every >= 1.0 && every.fract() == 0.0 {
-        // A row every `every` steps from step 0 on, and the final state: counted without a
-        // pass over the run, which may be long.
-        return Plan {
-            steps,
-            rows: steps.div_ceil(every as u64) + 1,
-        };
-    }
-    // A rate that does not divide the steps' (which a resolved scenario cannot have).
-    let mut clock = RowClock::new(rate, scenario.output_rate_hz);
-    let mut rows = 1; // the final state
-    let mut k = 0;
-    while k < steps {
-        if clock.due(k) {
-            rows += 1;
-        }
-        k = clock.next_step;
-    }
+    // A row every few steps from step 0 on, and the final state: counted without a pass
+    // over the run, which may be long.
+    let rows = steps.div_ceil(steps_per_row(rate, scenario.output_rate_hz)) + 1;
     Plan { steps, rows }
 }
 
@@ -373,7 +333,8 @@ pub fn simulate<E: From<Divergence>>(
         .map(|e| step_at_or_after(e.t_s, rate))
         .collect();
     let mut next_event = 0;
-    let mut clock = RowClock::new(rate, scenario.output_rate_hz);
+    let every = steps_per_row(rate, scenario.output_rate_hz);
+    let mut steps_to_row = 0;
     let mut last_open = false;
     // The setpoint the last step flew, for its row.
     let mut last_sp = sp;
@@ -400,7 +361,8 @@ pub fn simulate<E: From<Divergence>>(
             && down(fl.state())
             && !asks_to_leave_ground(&sp, hover_n);
         let open_now = idle || is_open(&drive);
-        if clock.due(k) {
+        if steps_to_row == 0 {
+            steps_to_row = every;
             let out = if k == 0 {
                 // Nothing has been flown yet: show what the first step will fly.
                 let mut c = fl.controller.clone();
@@ -413,6 +375,7 @@ pub fn simulate<E: From<Divergence>>(
             let flown = if k == 0 { &sp } else { &last_sp };
             sink(&row(&fl, &out, flown, open))?;
         }
+        steps_to_row -= 1;
         match drive {
             Drive::Closed if idle => {
                 fl.step_idle(&plates);
