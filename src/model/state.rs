@@ -320,6 +320,8 @@ pub(crate) fn rk4_looped<const N: usize, S: Reals<N>>(x: &mut S, dt: f64, f: imp
             input = S::of_reals(std::array::from_fn(|i| x0[i] + k[s][i] * h));
         }
     }
+    // rk4's final combination, written out again: through a helper shared with rk4 the
+    // compiler laid the loop out worse (3,417 instructions a multibody step against 3,345).
     let [k1, k2, k3, k4] = &k;
     let h = dt / 6.0;
     for (i, xi) in x.reals_mut().iter_mut().enumerate() {
