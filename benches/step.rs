@@ -6,9 +6,9 @@ use criterion::{Criterion, criterion_group, criterion_main};
 use nalgebra::Vector3;
 use std::hint::black_box;
 use svquad::control::{PlateMode, PlateSetpoint, Setpoint};
+use svquad::flight::FlightLoop;
 use svquad::model::{PlantInput, Variant};
 use svquad::params::ParamSet;
-use svquad::sim::FlightLoop;
 
 fn hovering(variant: Variant) -> FlightLoop {
     let params = ParamSet {

@@ -6,8 +6,8 @@
 use crate::mavlink::signing::SecretKey;
 use crate::mavlink::{Node, NodeConfig};
 use crate::params::{ParamSet, parse_overlay};
-use crate::sim::runner::{Pace, Runner, Vehicle};
-use crate::transport::{self, InboundSink, LinkSender, Stats, UdpRole};
+use crate::server::links::{self, InboundSink, LinkSender, Stats, UdpRole};
+use crate::server::pacing::{Pace, Runner, Vehicle};
 use crate::vehicle::geo::GeoPoint;
 use anyhow::Context as _;
 use std::net::SocketAddr;
@@ -58,7 +58,7 @@ pub struct RunConfig {
     /// Delete the saved parameters before starting.
     pub wipe: bool,
     /// Plans loaded with `--mission`, and the file they came from.
-    pub mission: Option<(PathBuf, crate::missions::PlanSet)>,
+    pub mission: Option<(PathBuf, crate::mission_files::PlanSet)>,
     /// The signing key of `--signing-key`.
     pub signing_key: Option<SecretKey>,
 }
@@ -106,7 +106,7 @@ pub enum ConfigError {
     },
     /// The mission file could not be read or parsed.
     #[error("--mission {0}")]
-    Mission(crate::missions::LoadError),
+    Mission(crate::mission_files::LoadError),
     /// A bad signing key file.
     #[error("--signing-key: {0}")]
     SigningKey(#[from] crate::mavlink::signing::KeyError),
@@ -265,7 +265,7 @@ impl RunConfig {
             mission: match &a.mission {
                 Some(path) => Some((
                     path.clone(),
-                    crate::missions::load(path).map_err(ConfigError::Mission)?,
+                    crate::mission_files::load(path).map_err(ConfigError::Mission)?,
                 )),
                 None => None,
             },
@@ -395,19 +395,19 @@ async fn open_link(
     };
     Ok(match *spec {
         LinkSpec::UdpClient(peer) => {
-            let (l, s) = transport::spawn_udp(bind, UdpRole::Client(peer), index, sink.clone())
+            let (l, s) = links::spawn_udp(bind, UdpRole::Client(peer), index, sink.clone())
                 .await
                 .map_err(context)?;
             (s, format!("svquad: sending udp {peer} from {l}"))
         }
         LinkSpec::UdpServer(at) => {
-            let (l, s) = transport::spawn_udp(at, UdpRole::Server, index, sink.clone())
+            let (l, s) = links::spawn_udp(at, UdpRole::Server, index, sink.clone())
                 .await
                 .map_err(context)?;
             (s, format!("svquad: listening udp {l}"))
         }
         LinkSpec::TcpServer(at) => {
-            let (l, s) = transport::spawn_tcp(at, index, sink.clone())
+            let (l, s) = links::spawn_tcp(at, index, sink.clone())
                 .await
                 .map_err(context)?;
             (s, format!("svquad: listening tcp {l}"))
@@ -462,7 +462,7 @@ pub fn run(cfg: RunConfig) -> anyhow::Result<()> {
     // The log too is opened before the vehicle says it is ready.
     let tlog = match &cfg.tlog {
         Some(path) => Some(
-            crate::sim::tlog::Tlog::create(path)
+            crate::server::tlog::Tlog::create(path)
                 .with_context(|| format!("--tlog {}", path.display()))?,
         ),
         None => None,

@@ -7,11 +7,11 @@
 //! would go on the wire). The wall clock is read here to time the runs.
 
 use crate::control::{PlateMode, PlateSetpoint, Setpoint};
+use crate::flight::FlightLoop;
 use crate::mavlink::codec::encode;
 use crate::mavlink::{Node, NodeConfig, Outgoing, ground};
 use crate::params::ParamSet;
 use crate::scenario;
-use crate::sim::FlightLoop;
 use crate::vehicle::{AutoMode, FlightMode};
 use nalgebra::Vector3;
 use std::fmt::Write as _;

@@ -3,13 +3,15 @@
 //! Vehicle commands become [`vehicle::Command`]s; requests for messages and rates are answered
 //! here. NaN parameters mean "use the default" (PX4 convention).
 
+use super::dialect::mavlink_core::MessageData;
 use super::dialect::*;
-use super::mission;
 use super::mode;
 use super::param;
 use super::telemetry::{self, MissionSummary, STREAMS, Schedule, stream_index};
 use crate::control::PlateMode as DomainPlateMode;
-use crate::vehicle::{Autopilot, Command, Outcome, TargetPoint, geo::GeoPoint};
+use crate::vehicle::{
+    AutoMode, Autopilot, Command, FlightMode, Outcome, TargetPoint, geo::GeoPoint,
+};
 
 /// PX4's magic number that forces arming or disarming.
 const FORCE_MAGIC: f32 = 21196.0;
@@ -391,7 +393,7 @@ pub fn run(ctx: &mut Context<'_>, req: &Request) -> (MavResult, Vec<MavMessage>)
             MavResult::MAV_RESULT_ACCEPTED,
             vec![telemetry::protocol_version()],
         ),
-        MAV_CMD_PREFLIGHT_STORAGE => param::storage_command(ctx, p[0]),
+        MAV_CMD_PREFLIGHT_STORAGE => param::storage_command(ctx.ap, ctx.params, p[0]),
         // param1: 0 asks nothing of the autopilot (PX4 accepts it), 1 reboots it; shutting
         // down and the bootloader have nothing to simulate.
         MAV_CMD_PREFLIGHT_REBOOT_SHUTDOWN => match p[0] {
@@ -404,7 +406,87 @@ pub fn run(ctx: &mut Context<'_>, req: &Request) -> (MavResult, Vec<MavMessage>)
             _ => (MavResult::MAV_RESULT_UNSUPPORTED, Vec::new()),
         },
         MAV_CMD_MISSION_START | MAV_CMD_DO_SET_MISSION_CURRENT | MAV_CMD_DO_PAUSE_CONTINUE => {
-            mission::command(ctx, req)
+            mission_command(ctx, req)
+        }
+        _ => (MavResult::MAV_RESULT_UNSUPPORTED, Vec::new()),
+    }
+}
+
+/// A whole, non-negative item number in a float parameter.
+fn seq_param(v: f32) -> Option<u16> {
+    (v.is_finite() && v >= 0.0 && v.fract() == 0.0 && v <= 65535.0).then_some(v as u16)
+}
+
+/// MISSION_START (300), DO_SET_MISSION_CURRENT (224) and DO_PAUSE_CONTINUE (193).
+fn mission_command(ctx: &mut Context<'_>, req: &Request) -> (MavResult, Vec<MavMessage>) {
+    let p = req.p;
+    match req.command {
+        MavCmd::MAV_CMD_MISSION_START => {
+            // param1: first item (negative or NaN = the current one); PX4 also arms.
+            let first = if p[0].is_nan() || p[0] < 0.0 {
+                None
+            } else {
+                match seq_param(p[0]) {
+                    Some(s) => Some(s),
+                    None => {
+                        let text = format!("Mission start denied: {} is not an item", p[0]);
+                        return (result_of(ctx.ap.refuse(text)), Vec::new());
+                    }
+                }
+            };
+            let o = ctx.ap.command(Command::StartMission { first });
+            (result_of(o), Vec::new())
+        }
+        MavCmd::MAV_CMD_DO_SET_MISSION_CURRENT => {
+            // param1: item (-1 = keep the current one), param2: 1 = also reset the jumps.
+            let seq = if p[0] == -1.0 {
+                ctx.ap.mission().current()
+            } else {
+                match seq_param(p[0]) {
+                    Some(s) => s,
+                    None => {
+                        let text = format!("Set mission item denied: {} is not an item", p[0]);
+                        return (result_of(ctx.ap.refuse(text)), Vec::new());
+                    }
+                }
+            };
+            // param2: 1 resets the jumps, 0 (or unset) does not, anything else is invalid.
+            let reset_jumps = match p[1] {
+                1.0 => true,
+                v if v == 0.0 || v.is_nan() => false,
+                v => {
+                    let text = format!("Set mission item denied: reset {v} is not 0 or 1");
+                    return (result_of(ctx.ap.refuse(text)), Vec::new());
+                }
+            };
+            let o = ctx
+                .ap
+                .command(Command::SetMissionCurrent { seq, reset_jumps });
+            let mut extra = Vec::new();
+            if o == Outcome::Accepted {
+                let summary = MissionSummary {
+                    current: ctx.ap.mission().current(),
+                    state: telemetry::mission_state(ctx.ap.mission_state()),
+                    ..*ctx.summary
+                };
+                extra.extend(telemetry::message(
+                    MISSION_CURRENT_DATA::ID,
+                    ctx.ap,
+                    &summary,
+                ));
+            }
+            (result_of(o), extra)
+        }
+        MavCmd::MAV_CMD_DO_PAUSE_CONTINUE => {
+            let mode = if p[0] == 0.0 {
+                FlightMode::Auto(AutoMode::Loiter)
+            } else if p[0] == 1.0 {
+                FlightMode::Auto(AutoMode::Mission)
+            } else {
+                return (MavResult::MAV_RESULT_DENIED, Vec::new());
+            };
+            let o = ctx.ap.command(Command::SetMode(mode));
+            (result_of(o), Vec::new())
         }
         _ => (MavResult::MAV_RESULT_UNSUPPORTED, Vec::new()),
     }

@@ -14,7 +14,7 @@ mod command;
 pub mod dialect;
 mod ftp;
 pub mod ground;
-mod mission;
+mod mission_protocol;
 pub mod mode;
 mod offboard;
 mod param;
@@ -22,7 +22,7 @@ mod plates;
 pub mod signing;
 pub mod telemetry;
 
-use crate::missions::PlanSet;
+use crate::mission_files::PlanSet;
 use crate::params::{ParamSet, ParamStore};
 use crate::vehicle::{Autopilot, LandedState, geo::GeoPoint};
 use codec::Frame;
@@ -31,7 +31,7 @@ use dialect::*;
 use signing::{SecretKey, Signature, Signing, SigningCounters, Verdict};
 use telemetry::{MissionSummary, Schedule};
 
-pub use mission::{ItemError, PlanError};
+pub use mission_protocol::{ItemError, PlanError};
 
 /// Index of a link of this node (one per socket or server).
 pub type LinkId = usize;
@@ -132,7 +132,7 @@ pub struct Node {
     links: Vec<Link>,
     out: Vec<Queued>,
     params: param::Service,
-    mission: mission::Service,
+    mission: mission_protocol::Service,
     last_landed: LandedState,
     unix_start_us: u64,
     counters: Counters,
@@ -167,7 +167,7 @@ impl Node {
             ap,
             links: Vec::new(),
             out: Vec::new(),
-            mission: mission::Service::default(),
+            mission: mission_protocol::Service::default(),
             unix_start_us: cfg.unix_start_us,
             counters: Counters::default(),
             signing: Signing::new(None, cfg.unix_start_us),
@@ -352,7 +352,7 @@ impl Node {
             }
             Frame::UndecodableMissionRequest { header, .. } => {
                 let to = (header.system_id as u8, header.component_id);
-                self.send(Dest::Link(link), mission::unsupported_type_ack(to));
+                self.send(Dest::Link(link), mission_protocol::unsupported_type_ack(to));
             }
             Frame::Malformed { .. } => unreachable!("counted above"),
         }
@@ -597,7 +597,7 @@ impl Node {
     }
 
     /// Stores mission, fence and rally plans (e.g. from `--mission`), checked as an upload.
-    pub fn load_plans(&mut self, plans: &PlanSet) -> Result<(), mission::PlanError> {
+    pub fn load_plans(&mut self, plans: &PlanSet) -> Result<(), mission_protocol::PlanError> {
         let r = self.mission.load_plans(&mut self.ap, plans);
         self.flush_mission();
         r

@@ -4,7 +4,6 @@
 //! effect and is echoed; one that cannot be saved is refused like an invalid one.
 //! MAV_CMD_PREFLIGHT_STORAGE reads, writes or resets the store.
 
-use super::command::Context;
 use super::dialect::*;
 use crate::params::{DEFS, ParamSet, ParamStore, ParamType, ParamValue, index_of};
 use crate::vehicle::{Autopilot, Severity};
@@ -251,42 +250,45 @@ fn apply(ap: &mut Autopilot, next: ParamSet) -> Vec<MavMessage> {
 /// and `--params` and forget what was saved. The parameters that change are sent again.
 /// Refused while armed, as PX4 refuses it: a reset or a reload in flight would change gains
 /// and limits under the vehicle.
-pub fn storage_command(ctx: &mut Context<'_>, action: f32) -> (MavResult, Vec<MavMessage>) {
-    if ctx.ap.armed() {
-        ctx.ap.notify(
+pub fn storage_command(
+    ap: &mut Autopilot,
+    svc: &mut Service,
+    action: f32,
+) -> (MavResult, Vec<MavMessage>) {
+    if ap.armed() {
+        ap.notify(
             Severity::Warning,
             "Parameter storage refused: disarm first".to_string(),
         );
         return (MavResult::MAV_RESULT_TEMPORARILY_REJECTED, Vec::new());
     }
-    let svc = &mut *ctx.params;
     let failed = |ap: &mut Autopilot, what: &str, e: &dyn std::fmt::Display| {
         ap.notify(Severity::Error, format!("Parameter {what} failed: {e}"));
         (MavResult::MAV_RESULT_FAILED, Vec::new())
     };
     match action {
         0.0 => match svc.store.as_mut().map(|s| s.load(&svc.base)) {
-            None => failed(ctx.ap, "load", &"no storage"),
-            Some(Err(e)) => failed(ctx.ap, "load", &e),
+            None => failed(ap, "load", &"no storage"),
+            Some(Err(e)) => failed(ap, "load", &e),
             Some(Ok(p)) => match p.conflict() {
-                Some(c) => failed(ctx.ap, "load", &c),
-                None => (MavResult::MAV_RESULT_ACCEPTED, apply(ctx.ap, p)),
+                Some(c) => failed(ap, "load", &c),
+                None => (MavResult::MAV_RESULT_ACCEPTED, apply(ap, p)),
             },
         },
         1.0 => match svc
             .store
             .as_mut()
-            .map(|s| s.save_all(ctx.ap.params(), &svc.base))
+            .map(|s| s.save_all(ap.params(), &svc.base))
         {
-            None => failed(ctx.ap, "save", &"no storage"),
-            Some(Err(e)) => failed(ctx.ap, "save", &e),
+            None => failed(ap, "save", &"no storage"),
+            Some(Err(e)) => failed(ap, "save", &e),
             Some(Ok(())) => (MavResult::MAV_RESULT_ACCEPTED, Vec::new()),
         },
         2.0 | 4.0 => match svc.store.as_mut().map(|s| s.reset()) {
-            Some(Err(e)) => failed(ctx.ap, "reset", &e),
+            Some(Err(e)) => failed(ap, "reset", &e),
             _ => {
                 let base = svc.base.clone();
-                (MavResult::MAV_RESULT_ACCEPTED, apply(ctx.ap, base))
+                (MavResult::MAV_RESULT_ACCEPTED, apply(ap, base))
             }
         },
         3.0 => (MavResult::MAV_RESULT_UNSUPPORTED, Vec::new()),

@@ -549,6 +549,17 @@ pub struct MissionSummary {
     pub unix_start_us: u64,
 }
 
+/// MISSION_STATE of the vehicle's mission state.
+pub fn mission_state(s: crate::vehicle::MissionState) -> MissionState {
+    match s {
+        crate::vehicle::MissionState::NoMission => MissionState::MISSION_STATE_NO_MISSION,
+        crate::vehicle::MissionState::NotStarted => MissionState::MISSION_STATE_NOT_STARTED,
+        crate::vehicle::MissionState::Active => MissionState::MISSION_STATE_ACTIVE,
+        crate::vehicle::MissionState::Paused => MissionState::MISSION_STATE_PAUSED,
+        crate::vehicle::MissionState::Complete => MissionState::MISSION_STATE_COMPLETE,
+    }
+}
+
 /// Builds message `id` from the vehicle's state, if it is one the vehicle can produce.
 pub fn message(id: u32, ap: &Autopilot, mission: &MissionSummary) -> Option<MavMessage> {
     build(id, ap, mission)

@@ -4,7 +4,7 @@
 //! error names its `file:line:column`. Depends on the parameter declaration and the control
 //! setpoint types only; knows nothing of the runner or of output files.
 
-use super::runner::step_at_or_after;
+use super::trace::{DECIMALS, MAX_DECIMALS, step_at_or_after};
 use super::{Location, ScenarioError};
 use crate::control::{PlateMode, YAW_RATE_LIMIT_RADPS};
 use crate::model::Variant;
@@ -34,7 +34,7 @@ pub struct Scenario {
     pub output_rate_hz: f64,
     /// Where `output_rate_hz` is written (the file, when it is left at its default).
     pub output_rate_at: Location,
-    /// Decimal places of the trace's reals (0 to [`super::output::MAX_DECIMALS`]).
+    /// Decimal places of the trace's reals (0 to [`MAX_DECIMALS`]).
     pub output_decimals: u32,
     /// Plant variant, overriding `SIM_MODEL` when given.
     pub model: Option<Variant>,
@@ -424,9 +424,9 @@ impl Scenario {
             }
         };
 
-        let max = super::output::MAX_DECIMALS;
+        let max = MAX_DECIMALS;
         let output_decimals = match &raw.output_decimals {
-            None => super::output::DECIMALS,
+            None => DECIMALS,
             Some(v) => match u32::try_from(*v.get_ref()) {
                 Ok(d) if d <= max => d,
                 _ => {
@@ -673,7 +673,7 @@ impl Scenario {
         }
         let per_row = rate / self.output_rate_hz;
         // Whole, to the rounding of a decimal rate: the rows then come every
-        // `runner::steps_per_row` steps.
+        // `trace::steps_per_row` steps.
         if (per_row - per_row.round()).abs() > 1e-9 * per_row {
             // SIM_RATE_HZ is an integer parameter.
             let whole = rate as u32;

@@ -1,21 +1,23 @@
 //! The headless scenario runner: a TOML file of timed events flown as fast as the machine
 //! allows, written out as `trace.csv` and `plot.svg`.
 //!
-//! Built on [`crate::sim::FlightLoop`] and the parameter declaration; knows nothing of
+//! Built on [`crate::flight::FlightLoop`] and the parameter declaration; knows nothing of
 //! MAVLink, sockets or the autopilot's modes. The simulation itself ([`run`], [`simulate`])
 //! is deterministic and file-free; only [`run_file`] touches the disk and the wall clock.
 //! The file format is documented in the README ("Headless scenarios").
 
 mod format;
+mod headless;
 mod output;
-mod runner;
+mod trace;
 
 pub use format::{Action, DEFAULT_OUTPUT_RATE_HZ, Event, ParamOverride, Scenario, Start};
-pub use output::{CsvSink, DECIMALS, PlotData, csv_header, push_fixed, push_row, render_svg};
-pub use runner::{
-    COLUMNS, Flown, HARD_TOUCHDOWN_MPS, HARD_TOUCHDOWN_TILT_RAD, PROGRESS_EVERY_STEPS, Plan, Row,
-    Trace, is_hard, plan, run, simulate,
+pub use headless::{
+    Flown, HARD_TOUCHDOWN_MPS, HARD_TOUCHDOWN_TILT_RAD, PROGRESS_EVERY_STEPS, Plan, Trace, is_hard,
+    plan, run, simulate,
 };
+pub use output::{CsvSink, PlotData, csv_header, push_fixed, push_row, render_svg};
+pub use trace::{COLUMNS, DECIMALS, Row};
 
 use crate::model::{Divergence, Touchdown};
 use crate::params::{ParamFileError, ParamSet, parse_overlay};

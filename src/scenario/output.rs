@@ -4,19 +4,12 @@
 //! time bucket, so oscillations keep their envelope), whatever the length of the run.
 //! Knows nothing of the simulation beyond [`Row`].
 
-use super::runner::{COLUMNS, Row};
+use super::trace::{COLUMNS, MAX_DECIMALS, Row};
 use plotters::coord::ranged1d::ValueFormatter;
 use plotters::coord::types::RangedCoordf64;
 use plotters::prelude::*;
 use std::fmt::Write as _;
 use std::io::{self, Write};
-
-/// Decimal places of every real column unless the scenario says otherwise
-/// (`output_decimals`).
-pub const DECIMALS: u32 = 6;
-/// The most decimal places a trace can be written with: f64 carries about 16 significant
-/// digits, and 10¹² · |v| must stay within an i64 for the values a trace holds.
-pub const MAX_DECIMALS: u32 = 12;
 
 /// The CSV header line, newline included.
 pub fn csv_header() -> String {
@@ -524,6 +517,7 @@ pub fn render_svg(mut data: PlotData, title: &str) -> Result<String, String> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::scenario::trace::DECIMALS;
 
     fn fixed_with(v: f64, decimals: u32) -> String {
         let mut b = Vec::new();

@@ -9,7 +9,8 @@ mod battery;
 mod failure;
 pub mod fence;
 pub mod geo;
-pub mod mission;
+pub mod navigator;
+pub use navigator::mission;
 mod types;
 
 pub use battery::Battery;
@@ -17,9 +18,9 @@ pub use failure::{FailureKind, FailureUnit, Failures};
 pub use types::*;
 
 use crate::control::{Heading, Horizontal, PlateMode, PlateSetpoint, Setpoint, Vertical, wrap_pi};
+use crate::flight::{AIRBORNE_ALT_M, FlightLoop, asks_to_leave_ground, down};
 use crate::model::PlantState;
 use crate::params::ParamSet;
-use crate::sim::{AIRBORNE_ALT_M, FlightLoop, asks_to_leave_ground, down};
 use fence::{Fence, FenceZone};
 use geo::{GeoPoint, LocalFrame};
 use mission::{Effect, Executor, Guidance, Mission, Progress, RallyPoint, Situation};

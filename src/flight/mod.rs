@@ -3,9 +3,6 @@
 //! Synchronous and deterministic: no sockets, no OS clock. Both the headless scenario
 //! runner and the MAVLink autopilot drive a [`FlightLoop`].
 
-pub mod runner;
-pub mod tlog;
-
 use crate::control::{
     ControlOutput, Controller, ControllerConfig, Measured, PlateSetpoint, Setpoint, Vertical,
 };

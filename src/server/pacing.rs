@@ -7,10 +7,10 @@
 //! A transport link may serve one vehicle or several (a shared link carries every vehicle's
 //! traffic, and inbound frames go to the vehicles they are addressed to).
 
+use super::links::{Inbound, LinkSender};
 use super::tlog::Tlog;
 use crate::mavlink::codec::{encode, encode_raw_command_ack};
 use crate::mavlink::{Dest, Node, Outgoing};
-use crate::transport::{Inbound, LinkSender};
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc::{Receiver, RecvTimeoutError};
