@@ -86,6 +86,7 @@ pub fn local_ned(ap: &mut Autopilot, m: &SET_POSITION_TARGET_LOCAL_NED_DATA) -> 
         yaw_rad: p.yaw,
         yaw_rate_radps: p.yaw_rate,
     })
+    .map_err(|e| e.to_string())
 }
 
 /// SET_POSITION_TARGET_GLOBAL_INT: the position is turned into the local frame.
@@ -159,6 +160,7 @@ pub fn global_int(
         yaw_rad: p.yaw,
         yaw_rate_radps: p.yaw_rate,
     })
+    .map_err(|e| e.to_string())
 }
 
 /// SET_ATTITUDE_TARGET: an attitude (quaternion) or body rates, with a collective thrust.
@@ -216,7 +218,7 @@ pub fn attitude(ap: &mut Autopilot, m: &SET_ATTITUDE_TARGET_DATA) -> Result<(), 
                 thrust,
             }
         };
-    ap.offboard_setpoint(setpoint)
+    ap.offboard_setpoint(setpoint).map_err(|e| e.to_string())
 }
 
 /// Normalised collective thrust that hovers.

@@ -21,7 +21,7 @@ pub fn setpoint(ap: &mut Autopilot, m: &PLATE_SETPOINT_DATA) -> Result<(), Strin
     let keep_or = |v: f32| (!v.is_nan()).then_some(f64::from(v));
     let (ep1_m, ep2_m) = (keep_or(m.ep1), keep_or(m.ep2));
     if let Some(why) = ap.plate_setpoint_error(ep1_m, ep2_m) {
-        return Err(why);
+        return Err(why.to_string());
     }
     // Checked above, so accepted; anything else the autopilot refuses, it tells itself.
     ap.command(Command::SetPlates { ep1_m, ep2_m, mode });

@@ -1,6 +1,7 @@
 //! Autopilot behaviour, flown on the simulated vehicle without any link.
 
 use super::*;
+use nalgebra::Vector2;
 
 fn zurich() -> GeoPoint {
     geo::DEFAULT_HOME
@@ -51,12 +52,11 @@ fn a_takeoff_to_a_height_given_as_amsl_is_refused_saying_what_it_meant() {
         alt_amsl_m: Some(alt),
         yaw_rad: None,
     };
-    assert_eq!(
+    assert!(matches!(
         ap.command(takeoff(10.0)),
-        Outcome::Denied(
-            "Takeoff denied: 10.0 m AMSL is -478.0 m above home (0.5 to 1000 m allowed)".into()
-        )
-    );
+        Outcome::Denied(why)
+            if why.to_string() == "Takeoff denied: 10.0 m AMSL is -478.0 m above home (0.5 to 1000 m allowed)"
+    ));
     assert_eq!(ap.command(takeoff(498.0)), Outcome::Accepted);
 }
 
@@ -109,7 +109,9 @@ fn disarming_in_the_air_is_denied_with_a_reason() {
     assert!(ap.armed());
     let events = ap.take_events();
     assert!(
-        events.iter().any(|e| e.text.contains("not landed")),
+        events
+            .iter()
+            .any(|e| e.text.to_string().contains("not landed")),
         "{events:?}"
     );
 }
@@ -548,7 +550,7 @@ fn mission_mode_needs_a_mission_with_something_to_fly() {
     );
     assert!(matches!(
         ap.command(Command::Arm { force: false }),
-        Outcome::Denied(why) if why.contains("nothing")
+        Outcome::Denied(why) if why.to_string().contains("nothing")
     ));
     assert!(matches!(
         ap.command(Command::StartMission { first: Some(3) }),
@@ -694,7 +696,7 @@ fn leaving_the_geofence_returns_home_by_default() {
     assert!(
         ap.take_events()
             .iter()
-            .any(|e| e.text.contains("Geofence breached"))
+            .any(|e| e.text.to_string().contains("Geofence breached"))
     );
     assert!(run_until(&mut ap, 120.0, |a| !a.armed()));
     assert!(ap.state().pos_ned.xy().norm() < 1.5);
@@ -778,7 +780,9 @@ fn a_draining_battery_warns_then_returns_then_lands() {
         "{texts:?}"
     );
     assert!(
-        texts.iter().any(|t| t.contains("battery critical")),
+        texts
+            .iter()
+            .any(|t| t.to_string().contains("battery critical")),
         "{texts:?}"
     );
     assert!(
@@ -812,7 +816,7 @@ fn failure_injection_is_denied_unless_sys_failure_en_allows_it() {
     let mut ap = airborne_at(5.0);
     let o = inject(&mut ap, FailureUnit::Gps, FailureKind::Off);
     assert!(
-        matches!(o, Outcome::Denied(ref t) if t.contains("SYS_FAILURE_EN")),
+        matches!(o, Outcome::Denied(ref t) if t.to_string().contains("SYS_FAILURE_EN")),
         "{o:?}"
     );
     assert!(ap.failures().none());
@@ -859,7 +863,7 @@ fn without_gps_the_vehicle_descends_level_lands_and_refuses_position_modes() {
     assert!(run_until(&mut ap, 5.0, |a| !a.armed()));
     assert!(matches!(
         ap.command(Command::SetMode(FlightMode::PosCtl)),
-        Outcome::Denied(ref t) if t.contains("position fix")
+        Outcome::Denied(ref t) if t.to_string().contains("position fix")
     ));
     assert_eq!(
         inject(&mut ap, FailureUnit::Gps, FailureKind::Ok),
@@ -898,13 +902,15 @@ fn without_gps_a_failsafe_that_asks_for_a_position_mode_lands_instead() {
         "{texts:?}"
     );
     assert!(
-        texts.iter().any(|t| t.contains("motor failure, AUTO.LAND")),
+        texts
+            .iter()
+            .any(|t| t.to_string().contains("motor failure, AUTO.LAND")),
         "{texts:?}"
     );
     assert!(
         !texts
             .iter()
-            .any(|t| t.contains("RTL") || t.contains("LOITER")),
+            .any(|t| t.to_string().contains("RTL") || t.to_string().contains("LOITER")),
         "{texts:?}"
     );
 }
@@ -1076,7 +1082,7 @@ fn a_reboot_says_that_a_new_sim_rate_waits_for_svquad_to_start_again() {
     assert!(
         !ap.take_events()
             .iter()
-            .any(|e| e.text.contains("SIM_RATE_HZ"))
+            .any(|e| e.text.to_string().contains("SIM_RATE_HZ"))
     );
 }
 
@@ -1100,7 +1106,7 @@ fn a_reboot_brings_a_diverged_vehicle_back_where_it_booted_and_keeps_what_is_sto
     assert!(run_until(&mut ap, 30.0, |a| a.state().pos_ned.x > 3.0));
     assert!(matches!(
         ap.command(Command::Reboot),
-        Outcome::Denied(why) if why == "Reboot denied: disarm first"
+        Outcome::Denied(why) if why.to_string() == "Reboot denied: disarm first"
     ));
     // Spun up until the integration blows up: halted, disarmed, frozen 3 m out and 5 m up.
     let mut x = *ap.flight.plant.raw();
@@ -1174,7 +1180,7 @@ fn a_diverging_physics_halts_the_vehicle_disarmed_and_says_why() {
         halted[0]
             .text
             .starts_with("Simulation halted: the physics diverged at t = ")
-            && halted[0].text.contains("SIM_RATE_HZ"),
+            && halted[0].text.to_string().contains("SIM_RATE_HZ"),
         "{}",
         halted[0].text
     );
@@ -1202,7 +1208,7 @@ fn a_diverging_physics_halts_the_vehicle_disarmed_and_says_why() {
     for force in [false, true] {
         assert!(matches!(
             ap.command(Command::Arm { force }),
-            Outcome::Denied(why) if why.contains("diverged")
+            Outcome::Denied(why) if why.to_string().contains("diverged")
         ));
     }
 }

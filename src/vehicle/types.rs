@@ -2,6 +2,7 @@
 //!
 //! Domain types only; the MAVLink layer translates wire enums to and from these.
 
+use super::Refusal;
 use super::geo::GeoPoint;
 use crate::control::PlateMode;
 use nalgebra::Vector3;
@@ -82,16 +83,16 @@ impl FlightMode {
 }
 
 /// How a command ended (one answer per command).
-#[derive(Clone, Debug, PartialEq, Eq)]
+#[derive(Clone, Debug, PartialEq)]
 pub enum Outcome {
     /// Done, or started.
     Accepted,
     /// Refused in this state; the reason is told to the user.
-    Denied(String),
+    Denied(Refusal),
     /// Refused for now; may work a moment later.
-    TemporarilyRejected(String),
+    TemporarilyRejected(Refusal),
     /// Tried and failed.
-    Failed(String),
+    Failed(Refusal),
     /// Not something this vehicle does.
     Unsupported,
 }

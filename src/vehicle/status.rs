@@ -1,0 +1,126 @@
+//! What the outside reads of the autopilot: its state, mode, home, plates, battery, failures
+//! and the status messages it raised.
+
+use super::geo::{GeoPoint, LocalFrame};
+use super::{Autopilot, Battery, Failures, FlightMode, LandedState, Severity, StatusEvent};
+use crate::control::PlateSetpoint;
+use crate::flight::FlightLoop;
+use crate::model::PlantState;
+use crate::params::ParamSet;
+use nalgebra::Vector3;
+
+impl Autopilot {
+    /// Simulation time since boot, s.
+    pub fn time_s(&self) -> f64 {
+        self.flight.plant.state().time_s
+    }
+
+    /// The true state of the vehicle.
+    #[inline]
+    pub fn state(&self) -> &PlantState {
+        self.flight.state()
+    }
+
+    /// The flight loop (plant and controller).
+    pub fn flight(&self) -> &FlightLoop {
+        &self.flight
+    }
+
+    /// The parameters in force.
+    pub fn params(&self) -> &ParamSet {
+        &self.params
+    }
+
+    /// True when the motors are armed.
+    pub fn armed(&self) -> bool {
+        self.arming.armed
+    }
+
+    /// The flight mode.
+    pub fn mode(&self) -> FlightMode {
+        self.mode
+    }
+
+    /// On the ground, flying, taking off or landing.
+    pub fn landed_state(&self) -> LandedState {
+        self.landed_state
+    }
+
+    /// Home: where RTL returns to and what relative altitudes refer to.
+    pub fn home(&self) -> GeoPoint {
+        self.home
+    }
+
+    /// Home in the local frame, NED, m.
+    pub fn home_ned(&self) -> Vector3<f64> {
+        self.home_ned
+    }
+
+    /// Altitude above home, m.
+    pub fn alt_above_home_m(&self) -> f64 {
+        self.home_ned.z - self.state().pos_ned.z
+    }
+
+    /// Heading at home, rad.
+    pub fn home_yaw_rad(&self) -> f64 {
+        self.home_yaw_rad
+    }
+
+    /// The local NED frame (origin where the vehicle booted).
+    pub fn local_frame(&self) -> &LocalFrame {
+        &self.frame
+    }
+
+    /// The current position as latitude, longitude and AMSL altitude.
+    pub fn position_geo(&self) -> GeoPoint {
+        self.frame.to_geo(&self.state().pos_ned)
+    }
+
+    /// The plate setpoint in force.
+    pub fn plate_setpoint(&self) -> &PlateSetpoint {
+        &self.plates
+    }
+
+    /// What is broken (injected failures).
+    pub fn failures(&self) -> &Failures {
+        &self.failures
+    }
+
+    /// True when the vehicle has a position fix (the GPS works).
+    pub fn has_position(&self) -> bool {
+        !self.failures.gps_off
+    }
+
+    /// The battery.
+    pub fn battery(&self) -> &Battery {
+        &self.battery
+    }
+
+    /// When and why the physics diverged, if it has: the vehicle is then frozen where it
+    /// was, disarmed, until it is rebooted ([`Command::Reboot`]) or svquad restarts.
+    pub fn diverged(&self) -> Option<&crate::model::Divergence> {
+        self.flight.plant.diverged()
+    }
+
+    /// True when a failsafe is acting.
+    pub fn in_failsafe(&self) -> bool {
+        self.failsafe.data_link_active()
+    }
+
+    /// Takes the status messages raised since the last call.
+    pub fn take_events(&mut self) -> Vec<StatusEvent> {
+        std::mem::take(&mut self.events)
+    }
+
+    pub(super) fn say(&mut self, severity: Severity, text: impl Into<String>) {
+        self.events.push(StatusEvent {
+            severity,
+            text: text.into(),
+        });
+    }
+
+    /// Tells the users something (a STATUSTEXT), from a service acting for the vehicle.
+    pub fn notify(&mut self, severity: Severity, text: impl Into<String>) {
+        self.say(severity, text);
+    }
+}
