@@ -26,7 +26,7 @@ use crate::mission_files::PlanSet;
 use crate::params::{ParamSet, ParamStore};
 use crate::vehicle::{Autopilot, LandedState, geo::GeoPoint};
 use codec::Frame;
-use dialect::mavlink_core::{MavHeader, Message};
+use dialect::mavlink_core::{MavHeader, Message, MessageData};
 use dialect::*;
 use signing::{SecretKey, Signature, Signing, SigningCounters, Verdict};
 use telemetry::{MissionSummary, Schedule};
@@ -110,6 +110,17 @@ impl Default for NodeConfig {
 struct Link {
     schedule: Schedule,
     params: param::ListStream,
+    /// The sequence number of the next frame sent on the link.
+    seq: u8,
+}
+
+/// Where [`Node::write_frames`] puts finished frames: one byte buffer per link and kind (a
+/// reliable reply or event, or droppable telemetry), told of each frame appended.
+pub trait FrameSink {
+    /// The buffer that frames for `link` of this kind are appended to.
+    fn buffer(&mut self, link: LinkId, reliable: bool) -> &mut Vec<u8>;
+    /// A frame was appended to that buffer, starting at `start`.
+    fn framed(&mut self, link: LinkId, reliable: bool, start: usize);
 }
 
 /// Counters of what was refused, for diagnostics.
@@ -258,6 +269,54 @@ impl Node {
         self.signing.counters()
     }
 
+    /// Frames everything queued: each message is encoded once per link it goes to, numbered
+    /// with that link's sequence and signed when a key is installed, into `sink`. Returns the
+    /// number of frames written. The transport then only carries bytes.
+    pub fn write_frames(&mut self, sink: &mut impl FrameSink) -> u64 {
+        let header = self.header();
+        let n = self.links.len();
+        let mut frames = 0;
+        let queued = std::mem::take(&mut self.out);
+        for q in &queued {
+            let links = match q.dest {
+                Dest::All => 0..n,
+                Dest::Link(l) if l < n => l..l + 1,
+                Dest::Link(_) => continue,
+            };
+            for l in links {
+                let mut h = header;
+                h.sequence = self.links[l].seq;
+                self.links[l].seq = self.links[l].seq.wrapping_add(1);
+                let buf = sink.buffer(l, q.reliable);
+                let start = buf.len();
+                match &q.item {
+                    Outgoing::Msg(m) => codec::encode(buf, h, m),
+                    Outgoing::RawAck {
+                        command,
+                        result,
+                        target_system,
+                        target_component,
+                    } => codec::encode_raw_command_ack(
+                        buf,
+                        h,
+                        *command,
+                        *result,
+                        *target_system,
+                        *target_component,
+                    ),
+                }
+                let sim_us = (self.ap.time_s() * 1e6) as u64;
+                self.signing.sign(buf, start, l as u8, sim_us);
+                sink.framed(l, q.reliable, start);
+                frames += 1;
+            }
+        }
+        // The queue's allocation is kept for the next step.
+        self.out = queued;
+        self.out.clear();
+        frames
+    }
+
     /// Signs the frame just encoded at `buf[start..]` for link `link`, if a key is installed.
     pub fn sign(&mut self, buf: &mut Vec<u8>, start: usize, link: LinkId) {
         let sim_us = (self.ap.time_s() * 1e6) as u64;
@@ -270,7 +329,13 @@ impl Node {
     }
 
     /// Handles one inbound frame from link `link` with its signature block, if it had one.
+    /// Whatever the services and the autopilot had to say about it is in the outbox after.
     pub fn receive(&mut self, link: LinkId, frame: Frame, signature: Option<Signature>) {
+        self.dispatch(link, frame, signature);
+        self.collect();
+    }
+
+    fn dispatch(&mut self, link: LinkId, frame: Frame, signature: Option<Signature>) {
         if link >= self.links.len() {
             return;
         }
@@ -340,7 +405,6 @@ impl Node {
                     from,
                     link,
                 );
-                self.flush_mission();
             }
             Frame::UndecodableParamSet {
                 header, param_id, ..
@@ -430,7 +494,6 @@ impl Node {
             }
             MavMessage::PLATE_SETPOINT(m) => {
                 let r = plates::setpoint(&mut self.ap, &m);
-                self.flush_events();
                 self.report(r);
             }
             MavMessage::REQUEST_DATA_STREAM(r) => {
@@ -482,13 +545,8 @@ impl Node {
                 for m in dest_all {
                     self.send(Dest::All, m);
                 }
-                self.flush_events();
             }
-            other => {
-                if self.mission.handle(&mut self.ap, &other, from, link) {
-                    self.flush_mission();
-                }
-            }
+            other => if self.mission.handle(&mut self.ap, &other, from, link) {},
         }
     }
 
@@ -535,7 +593,6 @@ impl Node {
                 &format!("Unknown mode 0x{:08x}", m.custom_mode),
             ),
         }
-        self.flush_events();
     }
 
     fn run_command(&mut self, link: LinkId, from: (u8, u8), req: command::Request) {
@@ -567,22 +624,25 @@ impl Node {
         for m in extra {
             self.send(Dest::Link(link), m);
         }
-        self.flush_events();
     }
 
-    /// Moves the autopilot's status events into the outbox as STATUSTEXT.
-    fn flush_events(&mut self) {
-        for e in self.ap.take_events() {
-            self.say(e.severity, &e.text);
-        }
+    /// Moves what the mission service queued, then the autopilot's status events (as
+    /// STATUSTEXT), into the outbox: the one place where the services' output joins it.
+    fn collect(&mut self) {
+        self.send_mission_outbox();
+        self.say_events();
     }
 
-    /// Moves what the mission service queued into the outbox (and the events it raised).
-    fn flush_mission(&mut self) {
+    fn send_mission_outbox(&mut self) {
         for (dest, m) in self.mission.take_outbox() {
             self.send(dest, m);
         }
-        self.flush_events();
+    }
+
+    fn say_events(&mut self) {
+        for e in self.ap.take_events() {
+            self.say(e.severity, &e.text);
+        }
     }
 
     /// Applies a parameter set (e.g. loaded from storage) as if set one by one.
@@ -599,7 +659,7 @@ impl Node {
     /// Stores mission, fence and rally plans (e.g. from `--mission`), checked as an upload.
     pub fn load_plans(&mut self, plans: &PlanSet) -> Result<(), mission_protocol::PlanError> {
         let r = self.mission.load_plans(&mut self.ap, plans);
-        self.flush_mission();
+        self.collect();
         r
     }
 
@@ -617,19 +677,17 @@ impl Node {
     pub fn step(&mut self) {
         self.ap.step();
         self.mission.step(&mut self.ap);
-        self.flush_events();
+        self.say_events();
         let now = self.ap.time_s();
         let summary = self.mission_summary();
         // Landed-state changes go out at once (EXTENDED_SYS_STATE "on change").
         if self.ap.landed_state() != self.last_landed {
             self.last_landed = self.ap.landed_state();
-            if let Some(m) = telemetry::message(245, &self.ap, &summary) {
+            if let Some(m) = telemetry::message(EXTENDED_SYS_STATE_DATA::ID, &self.ap, &summary) {
                 self.send(Dest::All, m);
             }
         }
-        for (dest, m) in self.mission.take_outbox() {
-            self.send(dest, m);
-        }
+        self.send_mission_outbox();
         for i in 0..self.links.len() {
             let mut due = Vec::new();
             self.links[i].schedule.due(now, |id| due.push(id));

@@ -1,6 +1,7 @@
 //! Telemetry: the streams a vehicle sends without being asked, their per-link rates, and the
 //! builders that turn the vehicle's state into MAVLink messages (wire units happen here).
 
+use super::dialect::mavlink_core::MessageData;
 use super::dialect::*;
 use super::mode::px4_custom_mode;
 use crate::control::PlateMode as DomainPlateMode;
@@ -18,83 +19,83 @@ pub struct Stream {
 /// Every streamable message. Ids outside this table cannot be streamed.
 pub const STREAMS: &[Stream] = &[
     Stream {
-        id: 0,
+        id: HEARTBEAT_DATA::ID,
         default_hz: 1.0,
     }, // HEARTBEAT
     Stream {
-        id: 1,
+        id: SYS_STATUS_DATA::ID,
         default_hz: 2.0,
     }, // SYS_STATUS
     Stream {
-        id: 2,
+        id: SYSTEM_TIME_DATA::ID,
         default_hz: 1.0,
     }, // SYSTEM_TIME
     Stream {
-        id: 24,
+        id: GPS_RAW_INT_DATA::ID,
         default_hz: 5.0,
     }, // GPS_RAW_INT
     Stream {
-        id: 30,
+        id: ATTITUDE_DATA::ID,
         default_hz: 50.0,
     }, // ATTITUDE
     Stream {
-        id: 31,
+        id: ATTITUDE_QUATERNION_DATA::ID,
         default_hz: 50.0,
     }, // ATTITUDE_QUATERNION
     Stream {
-        id: 32,
+        id: LOCAL_POSITION_NED_DATA::ID,
         default_hz: 30.0,
     }, // LOCAL_POSITION_NED
     Stream {
-        id: 33,
+        id: GLOBAL_POSITION_INT_DATA::ID,
         default_hz: 30.0,
     }, // GLOBAL_POSITION_INT
     Stream {
-        id: 36,
+        id: SERVO_OUTPUT_RAW_DATA::ID,
         default_hz: 10.0,
     }, // SERVO_OUTPUT_RAW
     Stream {
-        id: 42,
+        id: MISSION_CURRENT_DATA::ID,
         default_hz: 1.0,
     }, // MISSION_CURRENT
     Stream {
-        id: 74,
+        id: VFR_HUD_DATA::ID,
         default_hz: 4.0,
     }, // VFR_HUD
     Stream {
-        id: 141,
+        id: ALTITUDE_DATA::ID,
         default_hz: 10.0,
     }, // ALTITUDE
     Stream {
-        id: 147,
+        id: BATTERY_STATUS_DATA::ID,
         default_hz: 1.0,
     }, // BATTERY_STATUS
     Stream {
-        id: 242,
+        id: HOME_POSITION_DATA::ID,
         default_hz: 0.5,
     }, // HOME_POSITION
     Stream {
-        id: 245,
+        id: EXTENDED_SYS_STATE_DATA::ID,
         default_hz: 1.0,
     }, // EXTENDED_SYS_STATE
     Stream {
-        id: 53100,
+        id: PLATE_STATUS_DATA::ID,
         default_hz: 10.0,
     }, // PLATE_STATUS
     Stream {
-        id: 65,
+        id: RC_CHANNELS_DATA::ID,
         default_hz: 0.0,
     }, // RC_CHANNELS
     Stream {
-        id: 105,
+        id: HIGHRES_IMU_DATA::ID,
         default_hz: 0.0,
     }, // HIGHRES_IMU
     Stream {
-        id: 331,
+        id: ODOMETRY_DATA::ID,
         default_hz: 0.0,
     }, // ODOMETRY
     Stream {
-        id: 436,
+        id: CURRENT_MODE_DATA::ID,
         default_hz: 0.0,
     }, // CURRENT_MODE
 ];
@@ -293,8 +294,8 @@ fn build(id: u32, ap: &Autopilot, mission: &MissionSummary) -> Option<MavMessage
     let geo = ap.position_geo();
     let bat = ap.battery();
     Some(match id {
-        0 => heartbeat(ap),
-        1 => MavMessage::SYS_STATUS(SYS_STATUS_DATA {
+        HEARTBEAT_DATA::ID => heartbeat(ap),
+        SYS_STATUS_DATA::ID => MavMessage::SYS_STATUS(SYS_STATUS_DATA {
             onboard_control_sensors_present: sensors(),
             onboard_control_sensors_enabled: sensors(),
             // GEOFENCE healthy (not breached) although no fence is "present": MAVProxy's fence
@@ -307,13 +308,15 @@ fn build(id: u32, ap: &Autopilot, mission: &MissionSummary) -> Option<MavMessage
             battery_remaining: (bat.remaining() * 100.0).round() as i8,
             ..Default::default()
         }),
-        2 => MavMessage::SYSTEM_TIME(SYSTEM_TIME_DATA {
+        SYSTEM_TIME_DATA::ID => MavMessage::SYSTEM_TIME(SYSTEM_TIME_DATA {
             time_unix_usec: mission.unix_start_us + time_usec(ap),
             time_boot_ms: time_boot_ms(ap),
         }),
         // Without a position fix there is no position estimate to publish (as PX4).
-        32 | 33 if !ap.has_position() => return None,
-        24 if !ap.has_position() => MavMessage::GPS_RAW_INT(GPS_RAW_INT_DATA {
+        LOCAL_POSITION_NED_DATA::ID | GLOBAL_POSITION_INT_DATA::ID if !ap.has_position() => {
+            return None;
+        }
+        GPS_RAW_INT_DATA::ID if !ap.has_position() => MavMessage::GPS_RAW_INT(GPS_RAW_INT_DATA {
             time_usec: time_usec(ap),
             eph: u16::MAX,
             epv: u16::MAX,
@@ -323,7 +326,7 @@ fn build(id: u32, ap: &Autopilot, mission: &MissionSummary) -> Option<MavMessage
             satellites_visible: 0,
             ..Default::default()
         }),
-        24 => MavMessage::GPS_RAW_INT(GPS_RAW_INT_DATA {
+        GPS_RAW_INT_DATA::ID => MavMessage::GPS_RAW_INT(GPS_RAW_INT_DATA {
             time_usec: time_usec(ap),
             lat: deg_e7(geo.lat_deg),
             lon: deg_e7(geo.lon_deg),
@@ -341,7 +344,7 @@ fn build(id: u32, ap: &Autopilot, mission: &MissionSummary) -> Option<MavMessage
             hdg_acc: 0,
             yaw: 0,
         }),
-        30 => MavMessage::ATTITUDE(ATTITUDE_DATA {
+        ATTITUDE_DATA::ID => MavMessage::ATTITUDE(ATTITUDE_DATA {
             time_boot_ms: time_boot_ms(ap),
             roll: roll as f32,
             pitch: pitch as f32,
@@ -350,7 +353,7 @@ fn build(id: u32, ap: &Autopilot, mission: &MissionSummary) -> Option<MavMessage
             pitchspeed: s.omega_frd.y as f32,
             yawspeed: s.omega_frd.z as f32,
         }),
-        31 => MavMessage::ATTITUDE_QUATERNION(ATTITUDE_QUATERNION_DATA {
+        ATTITUDE_QUATERNION_DATA::ID => MavMessage::ATTITUDE_QUATERNION(ATTITUDE_QUATERNION_DATA {
             time_boot_ms: time_boot_ms(ap),
             q1: s.attitude.w as f32,
             q2: s.attitude.i as f32,
@@ -361,7 +364,7 @@ fn build(id: u32, ap: &Autopilot, mission: &MissionSummary) -> Option<MavMessage
             yawspeed: s.omega_frd.z as f32,
             repr_offset_q: [0.0; 4],
         }),
-        32 => MavMessage::LOCAL_POSITION_NED(LOCAL_POSITION_NED_DATA {
+        LOCAL_POSITION_NED_DATA::ID => MavMessage::LOCAL_POSITION_NED(LOCAL_POSITION_NED_DATA {
             time_boot_ms: time_boot_ms(ap),
             x: s.pos_ned.x as f32,
             y: s.pos_ned.y as f32,
@@ -370,7 +373,7 @@ fn build(id: u32, ap: &Autopilot, mission: &MissionSummary) -> Option<MavMessage
             vy: s.vel_ned.y as f32,
             vz: s.vel_ned.z as f32,
         }),
-        33 => MavMessage::GLOBAL_POSITION_INT(GLOBAL_POSITION_INT_DATA {
+        GLOBAL_POSITION_INT_DATA::ID => MavMessage::GLOBAL_POSITION_INT(GLOBAL_POSITION_INT_DATA {
             time_boot_ms: time_boot_ms(ap),
             lat: deg_e7(geo.lat_deg),
             lon: deg_e7(geo.lon_deg),
@@ -381,7 +384,7 @@ fn build(id: u32, ap: &Autopilot, mission: &MissionSummary) -> Option<MavMessage
             vz: cm_s(s.vel_ned.z),
             hdg: cdeg_heading(yaw),
         }),
-        36 => {
+        SERVO_OUTPUT_RAW_DATA::ID => {
             let max = ap.params().thrust_max.max(1e-6);
             let pwm = |t: f64| (1000.0 + 1000.0 * (t / max).clamp(0.0, 1.0)).round() as u16;
             let t = s.thrust_n;
@@ -394,7 +397,7 @@ fn build(id: u32, ap: &Autopilot, mission: &MissionSummary) -> Option<MavMessage
                 ..Default::default()
             })
         }
-        42 => MavMessage::MISSION_CURRENT(MISSION_CURRENT_DATA {
+        MISSION_CURRENT_DATA::ID => MavMessage::MISSION_CURRENT(MISSION_CURRENT_DATA {
             seq: mission.current,
             // "UINT16_MAX if no mission is present" (0 would mean "not supported").
             total: if mission.total == 0 {
@@ -410,7 +413,7 @@ fn build(id: u32, ap: &Autopilot, mission: &MissionSummary) -> Option<MavMessage
             fence_id: mission.fence_id,
             rally_points_id: mission.rally_id,
         }),
-        74 => MavMessage::VFR_HUD(VFR_HUD_DATA {
+        VFR_HUD_DATA::ID => MavMessage::VFR_HUD(VFR_HUD_DATA {
             airspeed: s.vel_ned.norm() as f32,
             groundspeed: s.vel_ned.xy().norm() as f32,
             alt: geo.alt_amsl_m as f32,
@@ -420,7 +423,7 @@ fn build(id: u32, ap: &Autopilot, mission: &MissionSummary) -> Option<MavMessage
                 * 100.0)
                 .round() as u16,
         }),
-        141 => MavMessage::ALTITUDE(ALTITUDE_DATA {
+        ALTITUDE_DATA::ID => MavMessage::ALTITUDE(ALTITUDE_DATA {
             time_usec: time_usec(ap),
             altitude_monotonic: geo.alt_amsl_m as f32,
             altitude_amsl: geo.alt_amsl_m as f32,
@@ -429,7 +432,7 @@ fn build(id: u32, ap: &Autopilot, mission: &MissionSummary) -> Option<MavMessage
             altitude_terrain: f32::NAN,
             bottom_clearance: -s.pos_ned.z as f32,
         }),
-        147 => {
+        BATTERY_STATUS_DATA::ID => {
             let cells = bat.cells().min(10) as usize;
             let mut voltages = [u16::MAX; 10];
             for v in voltages.iter_mut().take(cells) {
@@ -463,8 +466,8 @@ fn build(id: u32, ap: &Autopilot, mission: &MissionSummary) -> Option<MavMessage
                 fault_bitmask: MavBatteryFault::empty(),
             })
         }
-        242 => home_position(ap),
-        245 => MavMessage::EXTENDED_SYS_STATE(EXTENDED_SYS_STATE_DATA {
+        HOME_POSITION_DATA::ID => home_position(ap),
+        EXTENDED_SYS_STATE_DATA::ID => MavMessage::EXTENDED_SYS_STATE(EXTENDED_SYS_STATE_DATA {
             vtol_state: MavVtolState::MAV_VTOL_STATE_UNDEFINED,
             landed_state: match ap.landed_state() {
                 LandedState::OnGround => MavLandedState::MAV_LANDED_STATE_ON_GROUND,
@@ -473,14 +476,14 @@ fn build(id: u32, ap: &Autopilot, mission: &MissionSummary) -> Option<MavMessage
                 LandedState::Landing => MavLandedState::MAV_LANDED_STATE_LANDING,
             },
         }),
-        53100 => plate_status(ap),
-        65 => MavMessage::RC_CHANNELS(RC_CHANNELS_DATA {
+        PLATE_STATUS_DATA::ID => plate_status(ap),
+        RC_CHANNELS_DATA::ID => MavMessage::RC_CHANNELS(RC_CHANNELS_DATA {
             time_boot_ms: time_boot_ms(ap),
             chancount: 0,
             rssi: u8::MAX,
             ..Default::default()
         }),
-        105 => {
+        HIGHRES_IMU_DATA::ID => {
             let f = s.attitude.inverse()
                 * (s.accel_ned - nalgebra::Vector3::new(0.0, 0.0, ap.params().gravity));
             MavMessage::HIGHRES_IMU(HIGHRES_IMU_DATA {
@@ -498,7 +501,7 @@ fn build(id: u32, ap: &Autopilot, mission: &MissionSummary) -> Option<MavMessage
                 ..Default::default()
             })
         }
-        331 => MavMessage::ODOMETRY(ODOMETRY_DATA {
+        ODOMETRY_DATA::ID => MavMessage::ODOMETRY(ODOMETRY_DATA {
             time_usec: time_usec(ap),
             x: s.pos_ned.x as f32,
             y: s.pos_ned.y as f32,
@@ -521,7 +524,7 @@ fn build(id: u32, ap: &Autopilot, mission: &MissionSummary) -> Option<MavMessage
             child_frame_id: MavFrame::MAV_FRAME_LOCAL_NED,
             ..Default::default()
         }),
-        436 => MavMessage::CURRENT_MODE(CURRENT_MODE_DATA {
+        CURRENT_MODE_DATA::ID => MavMessage::CURRENT_MODE(CURRENT_MODE_DATA {
             custom_mode: px4_custom_mode(ap.mode()),
             intended_custom_mode: px4_custom_mode(ap.mode()),
             standard_mode: standard_mode(ap.mode()),

@@ -9,8 +9,7 @@
 
 use super::links::{Inbound, LinkSender};
 use super::tlog::Tlog;
-use crate::mavlink::codec::{encode, encode_raw_command_ack};
-use crate::mavlink::{Dest, Node, Outgoing};
+use crate::mavlink::{FrameSink, LinkId, Node};
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc::{Receiver, RecvTimeoutError};
@@ -41,14 +40,45 @@ pub struct Vehicle {
     pub node: Node,
     /// For each of the node's links (by its link id), the transport link index.
     pub links: Vec<usize>,
-    seq: Vec<u8>,
 }
 
 impl Vehicle {
     /// A vehicle whose link `i` travels on transport link `links[i]`.
     pub fn new(node: Node, links: Vec<usize>) -> Vehicle {
-        let seq = vec![0; links.len()];
-        Vehicle { node, links, seq }
+        Vehicle { node, links }
+    }
+}
+
+/// One vehicle's view of the transport buffers: its link `i` writes into transport link
+/// `links[i]`'s buffer of the frame's kind; each frame is recorded in the telemetry log too.
+struct TransportBuffers<'a> {
+    links: &'a [usize],
+    reliable: &'a mut [Vec<u8>],
+    telemetry: &'a mut [Vec<u8>],
+    tlog: Option<&'a mut Tlog>,
+    stamp_us: u64,
+}
+
+impl FrameSink for TransportBuffers<'_> {
+    fn buffer(&mut self, link: LinkId, reliable: bool) -> &mut Vec<u8> {
+        let t = self.links[link];
+        if reliable {
+            &mut self.reliable[t]
+        } else {
+            &mut self.telemetry[t]
+        }
+    }
+
+    fn framed(&mut self, link: LinkId, reliable: bool, start: usize) {
+        if let Some(log) = self.tlog.as_deref_mut() {
+            let t = self.links[link];
+            let buf = if reliable {
+                &self.reliable[t]
+            } else {
+                &self.telemetry[t]
+            };
+            log.record(self.stamp_us, &buf[start..]);
+        }
     }
 }
 
@@ -216,54 +246,19 @@ impl Runner {
         }
     }
 
-    /// Encodes what every vehicle has queued and sends it, one batch per transport link and kind.
+    /// Has every vehicle frame what it queued and sends it, one batch per transport link and
+    /// kind.
     fn flush(&mut self) {
         let stamp = self.stamp_us();
         for v in &mut self.vehicles {
-            let n = v.links.len();
-            let header = v.node.header();
-            // Collected first: signing needs the node while the queue is walked.
-            let queued: Vec<_> = v.node.drain().collect();
-            for q in queued {
-                let locals = match q.dest {
-                    Dest::All => 0..n,
-                    Dest::Link(l) if l < n => l..l + 1,
-                    Dest::Link(_) => continue,
-                };
-                for l in locals {
-                    let t = v.links[l];
-                    let mut h = header;
-                    h.sequence = v.seq[l];
-                    v.seq[l] = v.seq[l].wrapping_add(1);
-                    let buf = if q.reliable {
-                        &mut self.rel[t]
-                    } else {
-                        &mut self.tel[t]
-                    };
-                    let start = buf.len();
-                    self.frames_out += 1;
-                    match &q.item {
-                        Outgoing::Msg(m) => encode(buf, h, m),
-                        Outgoing::RawAck {
-                            command,
-                            result,
-                            target_system,
-                            target_component,
-                        } => encode_raw_command_ack(
-                            buf,
-                            h,
-                            *command,
-                            *result,
-                            *target_system,
-                            *target_component,
-                        ),
-                    }
-                    v.node.sign(buf, start, l);
-                    if let Some(log) = self.tlog.as_mut() {
-                        log.record(stamp, &buf[start..]);
-                    }
-                }
-            }
+            let mut sink = TransportBuffers {
+                links: &v.links,
+                reliable: &mut self.rel,
+                telemetry: &mut self.tel,
+                tlog: self.tlog.as_mut(),
+                stamp_us: stamp,
+            };
+            self.frames_out += v.node.write_frames(&mut sink);
         }
         let send_telemetry = self.steps.is_multiple_of(self.tel_every);
         // The buffers are copied out and kept, so that they stop growing after the first

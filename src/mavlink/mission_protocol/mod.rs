@@ -22,6 +22,7 @@ mod items;
 
 pub use items::{ItemError, PlanError};
 
+use super::dialect::mavlink_core::MessageData;
 use super::dialect::*;
 use super::telemetry::{self, MissionSummary};
 use super::{Dest, LinkId};
@@ -286,7 +287,7 @@ impl Service {
                 // STATUSTEXT.
                 if outcome == Outcome::Accepted {
                     let summary = self.summary(ap);
-                    if let Some(m) = telemetry::message(42, ap, &summary) {
+                    if let Some(m) = telemetry::message(MISSION_CURRENT_DATA::ID, ap, &summary) {
                         self.outbox.push((Dest::All, m));
                     }
                     self.announced = Some((summary.current, summary.total, summary.state));
@@ -587,7 +588,7 @@ impl Service {
         let now_state = (summary.current, summary.total, summary.state);
         if self.announced != Some(now_state) {
             self.announced = Some(now_state);
-            if let Some(m) = telemetry::message(42, ap, &summary) {
+            if let Some(m) = telemetry::message(MISSION_CURRENT_DATA::ID, ap, &summary) {
                 self.outbox.push((Dest::All, m));
             }
         }
