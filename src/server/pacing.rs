@@ -34,6 +34,57 @@ const MANY_VEHICLES_BATCH_S: f64 = 0.01;
 /// From this many vehicles on, telemetry is batched.
 const MANY_VEHICLES: usize = 10;
 
+/// Where simulation time should be at each wall-clock moment: real time × the speed-up from
+/// an origin, or as far as the machine gets. Reads no clock: the pacing thread passes the
+/// wall time in, as a duration since the run started, and tests pass any time they like.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Pacer {
+    pace: Pace,
+    /// Wall time of the origin, since the run started.
+    wall0: Duration,
+    /// Simulation time at the origin, s.
+    sim0_s: f64,
+}
+
+impl Pacer {
+    /// Pacing `pace` from simulation time `sim_s` at wall time `now`.
+    pub fn new(pace: Pace, now: Duration, sim_s: f64) -> Pacer {
+        Pacer {
+            pace,
+            wall0: now,
+            sim0_s: sim_s,
+        }
+    }
+
+    /// The simulation time due at wall time `now`, with the simulation at `sim_s`, and never
+    /// past `until_s`. More than [`MAX_LAG_S`] behind, the simulation gives up catching up:
+    /// the origin moves so that from then on it is due only that far ahead of where it is
+    /// (the target returned this once is still the old one; the caller steps toward it a
+    /// bounded batch at a time).
+    pub fn target(&mut self, now: Duration, sim_s: f64, until_s: Option<f64>) -> f64 {
+        let end = until_s.unwrap_or(f64::INFINITY);
+        let Pace::Speedup(f) = self.pace else {
+            return end;
+        };
+        let target = (self.sim0_s + now.saturating_sub(self.wall0).as_secs_f64() * f).min(end);
+        if target - sim_s > MAX_LAG_S {
+            self.sim0_s = sim_s;
+            self.wall0 = now.saturating_sub(Duration::from_secs_f64(MAX_LAG_S / f));
+        }
+        target
+    }
+
+    /// How long after wall time `now` simulation time `next_sim_s` falls due (zero when it
+    /// is already due, or when running flat out).
+    pub fn wait(&self, now: Duration, next_sim_s: f64) -> Duration {
+        let Pace::Speedup(f) = self.pace else {
+            return Duration::ZERO;
+        };
+        let ahead = (next_sim_s - self.sim0_s).max(0.0) / f;
+        (self.wall0 + Duration::from_secs_f64(ahead)).saturating_sub(now)
+    }
+}
+
 /// A vehicle and the transport links its own links are carried on.
 pub struct Vehicle {
     /// The vehicle.
@@ -285,8 +336,7 @@ impl Runner {
     pub fn run(mut self) -> RunStats {
         self.wall_origin = Instant::now();
         let started = self.wall_origin;
-        let mut wall0 = Instant::now();
-        let mut sim0 = self.sim_time_s();
+        let mut pacer = Pacer::new(self.pace, Duration::ZERO, self.sim_time_s());
         let mut last_report = Instant::now();
         let mut report_sim = self.sim_time_s();
         while !self.stop.load(Ordering::Relaxed) {
@@ -300,24 +350,12 @@ impl Runner {
             }
             self.flush();
 
-            let now = Instant::now();
-            let mut target = match self.pace {
-                Pace::Max => f64::INFINITY,
-                Pace::Speedup(f) => sim0 + now.duration_since(wall0).as_secs_f64() * f,
-            };
-            if let Some(end) = self.until_s {
-                if self.sim_time_s() + 0.5 * self.dt_s >= end {
-                    break;
-                }
-                target = target.min(end);
-            }
-            if let Pace::Speedup(f) = self.pace
-                && target - self.sim_time_s() > MAX_LAG_S
+            if let Some(end) = self.until_s
+                && self.sim_time_s() + 0.5 * self.dt_s >= end
             {
-                // Too far behind to catch up smoothly: run on from here.
-                sim0 = self.sim_time_s();
-                wall0 = now - Duration::from_secs_f64(MAX_LAG_S / f);
+                break;
             }
+            let target = pacer.target(started.elapsed(), self.sim_time_s(), self.until_s);
             let mut batch = 0;
             while self.sim_time_s() + 0.5 * self.dt_s < target && batch < MAX_BATCH {
                 self.step_all();
@@ -344,14 +382,7 @@ impl Runner {
             }
 
             // Wait for the next step's wall time, or for a frame, whichever comes first.
-            let wait = match self.pace {
-                Pace::Max => Duration::ZERO,
-                Pace::Speedup(f) => {
-                    let ahead = (self.sim_time_s() + self.dt_s - sim0).max(0.0) / f;
-                    (wall0 + Duration::from_secs_f64(ahead))
-                        .saturating_duration_since(Instant::now())
-                }
-            };
+            let wait = pacer.wait(started.elapsed(), self.sim_time_s() + self.dt_s);
             // A closed queue (a run with no links at all) only means nothing will arrive:
             // the run goes on to its duration or its stop.
             let wait = wait.min(Duration::from_millis(50));
@@ -396,5 +427,53 @@ impl Runner {
         self.tel_every = every;
         // Dropping the log flushes and closes it.
         self.tlog = None;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn secs(s: f64) -> Duration {
+        Duration::from_secs_f64(s)
+    }
+
+    #[test]
+    fn simulation_time_is_due_at_real_time_times_the_speedup() {
+        let mut p = Pacer::new(Pace::Speedup(2.0), secs(1.0), 10.0);
+        assert!((p.target(secs(1.25), 10.0, None) - 10.5).abs() < 1e-12);
+        // Ahead of time, it waits for the step's wall time: 10.6 s is due 0.3 s after 1.0 s.
+        assert!((p.wait(secs(1.25), 10.6).as_secs_f64() - 0.05).abs() < 1e-9);
+        assert_eq!(p.wait(secs(1.4), 10.6), Duration::ZERO);
+    }
+
+    #[test]
+    fn a_simulation_far_behind_gives_up_catching_up_and_runs_on_from_where_it_is() {
+        let mut p = Pacer::new(Pace::Speedup(1.0), Duration::ZERO, 0.0);
+        // 3 s of wall time passed and the simulation is still at 1 s: 2 s behind.
+        assert!((p.target(secs(3.0), 1.0, None) - 3.0).abs() < 1e-12);
+        // From now on it is due only MAX_LAG_S ahead of where it was.
+        assert!((p.target(secs(3.0), 1.0, None) - (1.0 + MAX_LAG_S)).abs() < 1e-9);
+        assert!((p.target(secs(4.0), 1.0 + MAX_LAG_S, None) - (2.0 + MAX_LAG_S)).abs() < 1e-9);
+        // Within the lag it catches up, the origin left where it is.
+        let before = p;
+        p.target(secs(4.1), 2.0 + MAX_LAG_S, None);
+        assert_eq!(p, before);
+    }
+
+    #[test]
+    fn flat_out_everything_is_due_at_once() {
+        let mut p = Pacer::new(Pace::Max, secs(5.0), 0.0);
+        assert_eq!(p.target(secs(5.0), 1e6, None), f64::INFINITY);
+        assert_eq!(p.target(secs(5.0), 1e6, Some(7.0)), 7.0);
+        assert_eq!(p.wait(secs(5.0), 1e6), Duration::ZERO);
+    }
+
+    #[test]
+    fn a_slow_speedup_spreads_the_steps_over_wall_time() {
+        let mut p = Pacer::new(Pace::Speedup(0.1), Duration::ZERO, 0.0);
+        // One 1 ms step at 0.1× takes 10 ms of wall time.
+        assert!((p.wait(Duration::ZERO, 0.001).as_secs_f64() - 0.01).abs() < 1e-9);
+        assert!((p.target(secs(0.02), 0.0, None) - 0.002).abs() < 1e-12);
     }
 }
