@@ -1,7 +1,8 @@
 //! The flight controller: the paper's cascaded PID (section 5, table 5) as pure control laws.
 //!
 //! Position → attitude → motor thrusts through the FRD mixer, plus the plate PIDs and plate
-//! assist. Knows no clock (dt is an argument), no parameter store and no MAVLink: the autopilot
+//! assist. May depend on [`crate::model`]'s types only. Knows no clock (dt is an argument),
+//! no parameter store and no MAVLink: the autopilot
 //! hands it a [`Setpoint`] and the measured state each step.
 
 mod config;

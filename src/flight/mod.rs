@@ -1,7 +1,8 @@
-//! The simulation core: the plant and the controller stepped together at the fixed rate.
+//! The flight loop: the plant and the controller stepped together at the fixed rate.
 //!
-//! Synchronous and deterministic: no sockets, no OS clock. Both the headless scenario
-//! runner and the MAVLink autopilot drive a [`FlightLoop`].
+//! Synchronous and deterministic: no sockets, no OS clock. May depend on [`crate::control`],
+//! [`crate::model`] and [`crate::params`] only. Both the headless scenario runner and the
+//! autopilot drive a [`FlightLoop`].
 
 use crate::control::{
     ControlOutput, Controller, ControllerConfig, Measured, PlateSetpoint, Setpoint, Vertical,

@@ -2,8 +2,11 @@
 //! autopilot's domain types.
 //!
 //! A [`Node`] is sans-IO: frames come in through [`Node::handle`] with the link they arrived
-//! on, and everything to send collects in an outbox that the transport drains. Time is the
-//! simulation's. One file per microservice; wire units are converted here and nowhere else.
+//! on, everything the services send collects in one outbox, and [`Node::write_frames`] hands
+//! it out as finished (numbered, signed) frames, so the transport carries bytes only. Time
+//! is the simulation's. One file per microservice; wire units are converted here and nowhere
+//! else. May depend on [`crate::vehicle`] and below, and on [`crate::mission_files`]; never
+//! on sockets or clocks.
 
 // Clients still send the legacy messages (SET_MODE, REQUEST_DATA_STREAM, PING, …) that
 // MAVLink marks deprecated; answering them is the point.

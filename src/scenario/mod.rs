@@ -9,6 +9,7 @@
 mod format;
 mod headless;
 mod output;
+mod raw;
 mod trace;
 
 pub use format::{Action, DEFAULT_OUTPUT_RATE_HZ, Event, ParamOverride, Scenario, Start};

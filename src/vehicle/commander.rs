@@ -1,10 +1,11 @@
 //! The commander: arming and disarming with their pre-arm checks, mode transitions and their
-//! refusals, home, and reboots: the typed reasons ([`Refusal`], [`PrearmFailure`]) the
+//! refusals, carrying out the failsafes' decisions, home, and reboots: the typed reasons ([`Refusal`], [`PrearmFailure`]) the
 //! vehicle gives when it says no.
 //!
 //! Part of the autopilot (it carries out its commands on [`Autopilot`]); it speaks domain
 //! types only, never MAVLink.
 
+use super::failsafe::{self, Action, Decision, Reason};
 use super::geo::GeoPoint;
 use super::navigator::Navigator;
 use super::{AutoMode, Autopilot, FlightMode, Moment, Outcome, Severity};
@@ -428,6 +429,76 @@ impl Autopilot {
         );
         if self.arming.armed {
             self.do_disarm("Disarmed: simulation halted");
+        }
+    }
+
+    /// The failsafes of this step, each carried out before the next is looked at.
+    pub(super) fn failsafes(&mut self, dt_s: f64) {
+        if self.arming.armed && !self.landed() {
+            let (roll, pitch, _) = self.state().euler();
+            self.failsafe.watch_attitude(self.mode, roll, pitch, dt_s);
+        }
+        loop {
+            let situation = failsafe::Situation {
+                mode: self.mode,
+                armed: self.arming.armed,
+                landed: self.landed(),
+                landing: self.nav.landing(self.mode),
+                has_position: self.has_position(),
+                sticks_fresh: self.sticks_fresh(),
+                offboard_fresh: self.offboard_fresh(),
+                data_link_lost: self
+                    .inputs
+                    .gcs_heartbeat
+                    .is_some_and(|heard| self.time_since(heard) > self.params.dl_loss_t),
+                battery_remaining: self.battery.remaining(),
+                inside_fence: (!self.fence.is_empty())
+                    .then(|| self.fence.allows(self.state().pos_ned.xy())),
+            };
+            match self.failsafe.evaluate(&situation) {
+                Some(decision) => self.apply_failsafe(decision),
+                None => break,
+            }
+        }
+    }
+
+    /// Carries out a failsafe's decision. A mode that needs a position the vehicle does not
+    /// have becomes AUTO.LAND (it would only be left again at the next step); a battery
+    /// failsafe that would not change the mode, or comes while landing, only warns.
+    pub(super) fn apply_failsafe(&mut self, d: Decision) {
+        let mode = d.action.mode().map(|m| {
+            let keep = matches!(d.reason, Reason::Geofence);
+            if !keep && m.needs_position() && !self.has_position() {
+                FlightMode::Auto(AutoMode::Land)
+            } else {
+                m
+            }
+        });
+        let battery = matches!(d.reason, Reason::Battery { .. });
+        let landing = self.mode == FlightMode::Auto(AutoMode::Land);
+        match (d.action, mode) {
+            (_, Some(m)) if battery && (landing || m == self.mode) => {
+                self.say(Severity::Warning, d.warn_text());
+            }
+            (_, Some(m)) => {
+                self.say(Severity::Critical, d.switch_text(m));
+                // Entered even when already in that mode: a hold holds here, not at an old
+                // target.
+                self.enter_mode(m);
+            }
+            (Action::Terminate, None) => {
+                let (text, why) = d.terminate_texts();
+                self.say(Severity::Critical, text);
+                self.do_disarm(why);
+            }
+            (Action::Warn, None) => {
+                let severity = match d.reason {
+                    Reason::Attitude => Severity::Critical,
+                    _ => Severity::Warning,
+                };
+                self.say(severity, d.warn_text());
+            }
+            _ => {}
         }
     }
 

@@ -1,0 +1,204 @@
+//! The shape of `src/`, checked: no import cycle between its files, and no file grown past
+//! the size one reads in a sitting (the autopilot's table of contents smallest of all).
+//!
+//! A file's dependencies are the `crate::…` and `super::…` paths in its code (comments and
+//! its `#[cfg(test)]` part left out), each resolved to the file of the module it names.
+
+use std::collections::{BTreeMap, BTreeSet};
+use std::fs;
+use std::path::{Path, PathBuf};
+
+/// Most lines of code a file of `src/` may hold (its tests apart).
+const MAX_LINES: usize = 900;
+/// Most lines the autopilot's `mod.rs` may hold: it keeps the mode, the dispatch and the
+/// step order, and the rooms hold the rest.
+const MAX_AUTOPILOT_LINES: usize = 600;
+
+fn src() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("src")
+}
+
+fn rust_files(dir: &Path, out: &mut Vec<PathBuf>) {
+    for entry in fs::read_dir(dir).expect("src/ is readable") {
+        let path = entry.expect("a directory entry").path();
+        if path.is_dir() {
+            rust_files(&path, out);
+        } else if path.extension().is_some_and(|e| e == "rs") {
+            out.push(path);
+        }
+    }
+}
+
+fn is_test_file(rel: &str) -> bool {
+    rel.ends_with("tests.rs")
+}
+
+/// The code of a file without its comments and its `#[cfg(test)]` tail.
+fn code(text: &str) -> Vec<&str> {
+    text.lines()
+        .take_while(|l| !l.starts_with("#[cfg(test)]"))
+        .filter(|l| !l.trim_start().starts_with("//"))
+        .collect()
+}
+
+/// The module path of a file relative to `src/` (`vehicle/mod.rs` → `["vehicle"]`).
+fn module_of(rel: &str) -> Vec<String> {
+    let mut parts: Vec<String> = rel
+        .trim_end_matches(".rs")
+        .split('/')
+        .map(String::from)
+        .collect();
+    if matches!(
+        parts.last().map(String::as_str),
+        Some("mod" | "lib" | "main")
+    ) {
+        parts.pop();
+    }
+    parts
+}
+
+/// Every `crate::`/`super::` path in `line`, as the module path it starts from plus its
+/// segments.
+fn paths(line: &str, module: &[String]) -> Vec<Vec<String>> {
+    let mut found = Vec::new();
+    for (start, _) in line
+        .match_indices("crate::")
+        .chain(line.match_indices("super::"))
+    {
+        let before = line[..start].chars().last();
+        if before.is_some_and(|c| c.is_alphanumeric() || c == '_') {
+            continue;
+        }
+        // `super` names the parent of the file's module, whether it is a.rs or a/mod.rs.
+        let mut base: Vec<String> = module.to_vec();
+        let mut rest = &line[start..];
+        if rest.starts_with("crate::") {
+            base.clear();
+            rest = &rest["crate::".len()..];
+        } else {
+            while let Some(r) = rest.strip_prefix("super::") {
+                base.pop();
+                rest = r;
+            }
+        }
+        let segments = rest
+            .split("::")
+            .map(|s| {
+                s.chars()
+                    .take_while(|c| c.is_alphanumeric() || *c == '_')
+                    .collect::<String>()
+            })
+            .take_while(|s| !s.is_empty())
+            .collect::<Vec<_>>();
+        base.extend(segments);
+        found.push(base);
+    }
+    found
+}
+
+#[test]
+fn no_file_of_src_imports_itself_through_another() {
+    let root = src();
+    let mut files = Vec::new();
+    rust_files(&root, &mut files);
+    let mut by_module: BTreeMap<Vec<String>, String> = BTreeMap::new();
+    let mut texts = BTreeMap::new();
+    for f in &files {
+        let rel = f
+            .strip_prefix(&root)
+            .unwrap()
+            .to_string_lossy()
+            .replace('\\', "/");
+        by_module.insert(module_of(&rel), rel.clone());
+        texts.insert(
+            rel,
+            fs::read_to_string(f).expect("a source file is readable"),
+        );
+    }
+    let resolve = |path: &[String]| {
+        (0..=path.len())
+            .rev()
+            .find_map(|k| by_module.get(&path[..k]).cloned())
+    };
+    let mut edges: BTreeMap<String, BTreeSet<String>> = BTreeMap::new();
+    for (rel, text) in &texts {
+        if is_test_file(rel) {
+            continue;
+        }
+        let module = module_of(rel);
+        let deps = edges.entry(rel.clone()).or_default();
+        for line in code(text) {
+            for p in paths(line, &module) {
+                if let Some(target) = resolve(&p)
+                    && target != *rel
+                    && !is_test_file(&target)
+                {
+                    deps.insert(target);
+                }
+            }
+        }
+    }
+    // A depth-first walk: a file met again while still on the path closes a cycle.
+    fn walk(
+        at: &str,
+        edges: &BTreeMap<String, BTreeSet<String>>,
+        path: &mut Vec<String>,
+        done: &mut BTreeSet<String>,
+        cycles: &mut Vec<Vec<String>>,
+    ) {
+        if let Some(i) = path.iter().position(|p| p == at) {
+            cycles.push(path[i..].to_vec());
+            return;
+        }
+        if !done.insert(at.to_string()) {
+            return;
+        }
+        path.push(at.to_string());
+        for next in edges.get(at).into_iter().flatten() {
+            walk(next, edges, path, done, cycles);
+        }
+        path.pop();
+    }
+    let mut cycles = Vec::new();
+    let mut done = BTreeSet::new();
+    for start in edges.keys() {
+        walk(start, &edges, &mut Vec::new(), &mut done, &mut cycles);
+    }
+    assert!(cycles.is_empty(), "import cycles between files: {cycles:?}");
+    // The walk sees the graph: the autopilot depends on the flight loop, the node on it.
+    assert!(edges["vehicle/mod.rs"].contains("flight/mod.rs"));
+    assert!(edges["mavlink/mod.rs"].contains("vehicle/mod.rs"));
+}
+
+#[test]
+fn every_file_of_src_reads_in_a_sitting_and_the_autopilot_is_a_table_of_contents() {
+    let root = src();
+    let mut files = Vec::new();
+    rust_files(&root, &mut files);
+    let mut too_long = Vec::new();
+    for f in &files {
+        let rel = f
+            .strip_prefix(&root)
+            .unwrap()
+            .to_string_lossy()
+            .replace('\\', "/");
+        if is_test_file(&rel) {
+            continue;
+        }
+        let text = fs::read_to_string(f).expect("a source file is readable");
+        let lines = text
+            .lines()
+            .take_while(|l| !l.starts_with("#[cfg(test)]"))
+            .count();
+        let limit = if rel == "vehicle/mod.rs" {
+            MAX_AUTOPILOT_LINES
+        } else {
+            MAX_LINES
+        };
+        if lines > limit {
+            too_long.push(format!("{rel}: {lines} lines (at most {limit})"));
+        }
+    }
+    assert!(too_long.is_empty(), "{too_long:#?}");
+    assert!(files.len() > 50, "src/ was read: {} files", files.len());
+}
