@@ -5,6 +5,7 @@
 
 use super::dialect::mavlink_core::MessageData;
 use super::dialect::*;
+use super::frames::{GlobalAlt as AltRef, global_alt};
 use super::mode;
 use super::param;
 use super::telemetry::{self, MissionSummary, STREAMS, Schedule, stream_index};
@@ -17,17 +18,6 @@ use crate::vehicle::{
 const FORCE_MAGIC: f32 = 21196.0;
 /// QGroundControl's force-arm value.
 const FORCE_ARM_MAGIC: f32 = 2989.0;
-
-/// What a command's altitude is measured from, by its frame.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum AltRef {
-    /// Above mean sea level (the GLOBAL frames, and COMMAND_LONG).
-    MeanSeaLevel,
-    /// Above home (GLOBAL_RELATIVE_ALT).
-    Home,
-    /// Above the ground under the vehicle (GLOBAL_TERRAIN_ALT).
-    Ground,
-}
 
 /// A command from either message, with its location fields decoded.
 #[derive(Clone, Debug)]
@@ -73,24 +63,9 @@ impl Request {
             p: [c.param1, c.param2, c.param3, c.param4],
             p7: c.z,
             lat_lon: (!unset).then(|| (f64::from(c.x) * 1e-7, f64::from(c.y) * 1e-7)),
-            alt_ref: match c.frame {
-                MavFrame::MAV_FRAME_GLOBAL_RELATIVE_ALT
-                | MavFrame::MAV_FRAME_GLOBAL_RELATIVE_ALT_INT => AltRef::Home,
-                MavFrame::MAV_FRAME_GLOBAL_TERRAIN_ALT
-                | MavFrame::MAV_FRAME_GLOBAL_TERRAIN_ALT_INT => AltRef::Ground,
-                _ => AltRef::MeanSeaLevel,
-            },
+            alt_ref: global_alt(c.frame).unwrap_or(AltRef::MeanSeaLevel),
             infinite_location: false,
-            other_frame: (!matches!(
-                c.frame,
-                MavFrame::MAV_FRAME_GLOBAL
-                    | MavFrame::MAV_FRAME_GLOBAL_INT
-                    | MavFrame::MAV_FRAME_GLOBAL_RELATIVE_ALT
-                    | MavFrame::MAV_FRAME_GLOBAL_RELATIVE_ALT_INT
-                    | MavFrame::MAV_FRAME_GLOBAL_TERRAIN_ALT
-                    | MavFrame::MAV_FRAME_GLOBAL_TERRAIN_ALT_INT
-            ))
-            .then_some(c.frame),
+            other_frame: global_alt(c.frame).is_none().then_some(c.frame),
         }
     }
 

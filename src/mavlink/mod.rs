@@ -15,6 +15,7 @@
 pub mod codec;
 mod command;
 pub mod dialect;
+mod frames;
 mod ftp;
 pub mod ground;
 mod mission_protocol;

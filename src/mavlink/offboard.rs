@@ -2,6 +2,7 @@
 //! become the autopilot's setpoints, with the type masks MAVSDK and PX4 use.
 
 use super::dialect::*;
+use super::frames::GlobalAlt;
 use crate::vehicle::{Autopilot, OffboardFrame, OffboardSetpoint, Sticks, geo::GeoPoint};
 use nalgebra::{Quaternion, UnitQuaternion, Vector3};
 
@@ -94,13 +95,11 @@ pub fn global_int(
     ap: &mut Autopilot,
     m: &SET_POSITION_TARGET_GLOBAL_INT_DATA,
 ) -> Result<(), String> {
-    let relative = match m.coordinate_frame {
-        MavFrame::MAV_FRAME_GLOBAL | MavFrame::MAV_FRAME_GLOBAL_INT => false,
-        MavFrame::MAV_FRAME_GLOBAL_RELATIVE_ALT
-        | MavFrame::MAV_FRAME_GLOBAL_RELATIVE_ALT_INT
-        | MavFrame::MAV_FRAME_GLOBAL_TERRAIN_ALT
-        | MavFrame::MAV_FRAME_GLOBAL_TERRAIN_ALT_INT => true,
-        other => return Err(format!("frame {other:?} is not supported")),
+    // The ground is flat at home's height, so above the terrain is above home.
+    let relative = match super::frames::global_alt(m.coordinate_frame) {
+        Some(GlobalAlt::MeanSeaLevel) => false,
+        Some(GlobalAlt::Home | GlobalAlt::Ground) => true,
+        None => return Err(format!("frame {:?} is not supported", m.coordinate_frame)),
     };
     let mut p = parts(
         m.type_mask,

@@ -3,6 +3,7 @@
 
 use crate::control::PlateMode;
 use crate::mavlink::dialect::*;
+use crate::mavlink::frames::{GlobalAlt, global_alt_of_number};
 use crate::mission_files::PlanItem;
 use crate::vehicle::fence::{FenceZone, ZoneShape};
 use crate::vehicle::mission::{AltRef, ItemPosition, MissionItem, RallyPoint, SpeedChange};
@@ -82,9 +83,29 @@ pub struct PlanError {
 
 // ----- Item ↔ domain -----
 
-pub(super) const GLOBAL_FRAMES: [u8; 4] = [0, 3, 5, 6];
-pub(super) const POSITION_FRAMES: [u8; 5] = [0, 1, 3, 5, 6];
-pub(super) const ANY_FRAMES: [u8; 6] = [0, 1, 2, 3, 5, 6];
+/// A global frame a mission item may use: not a terrain frame (the vehicle keeps no terrain).
+fn mission_global(frame: u8) -> Option<AltRef> {
+    match global_alt_of_number(frame)? {
+        GlobalAlt::MeanSeaLevel => Some(AltRef::Amsl),
+        GlobalAlt::Home => Some(AltRef::Home),
+        GlobalAlt::Ground => None,
+    }
+}
+
+/// The frames of an item that carries a latitude and longitude.
+pub(super) fn global_frames(frame: u8) -> bool {
+    mission_global(frame).is_some()
+}
+
+/// The frames of a navigation item: global, or metres from the origin (LOCAL_NED).
+pub(super) fn position_frames(frame: u8) -> bool {
+    global_frames(frame) || frame == MavFrame::MAV_FRAME_LOCAL_NED as u8
+}
+
+/// The frames of any item: those, or MISSION (an item with no position).
+pub(super) fn any_frames(frame: u8) -> bool {
+    position_frames(frame) || frame == MavFrame::MAV_FRAME_MISSION as u8
+}
 
 /// An optional parameter: NaN is unset, other non-finite values are refused with `code`.
 pub(super) fn opt_param(
@@ -119,8 +140,8 @@ pub(super) fn time_param(v: f32, what: &str) -> Result<f64, ItemError> {
     }
 }
 
-pub(super) fn check_frame(it: &PlanItem, allowed: &[u8]) -> Result<(), ItemError> {
-    if allowed.contains(&it.frame) {
+pub(super) fn check_frame(it: &PlanItem, allowed: fn(u8) -> bool) -> Result<(), ItemError> {
+    if allowed(it.frame) {
         Ok(())
     } else {
         Err(item_err(
@@ -158,14 +179,14 @@ pub(super) fn lat_lon(it: &PlanItem, zero_is_unset: bool) -> Result<Option<(f64,
 /// Where a positional item is. Latitude and longitude 0/0 mean "here" (as for takeoff and
 /// land items in WPL files); a NaN altitude means "keep the altitude".
 pub(super) fn position(it: &PlanItem) -> Result<ItemPosition, ItemError> {
-    check_frame(it, &POSITION_FRAMES)?;
+    check_frame(it, position_frames)?;
     let alt = opt_param(
         it.z,
         MavMissionResult::MAV_MISSION_INVALID_PARAM7,
         "altitude",
     )?;
     Ok(match it.frame {
-        1 => ItemPosition::Local {
+        f if f == MavFrame::MAV_FRAME_LOCAL_NED as u8 => ItemPosition::Local {
             north_m: f64::from(it.x) * 1e-4,
             east_m: f64::from(it.y) * 1e-4,
             down_m: alt,
@@ -173,11 +194,7 @@ pub(super) fn position(it: &PlanItem) -> Result<ItemPosition, ItemError> {
         f => ItemPosition::Global {
             lat_lon_deg: lat_lon(it, true)?,
             alt_m: alt,
-            alt_ref: if f == 3 || f == 6 {
-                AltRef::Home
-            } else {
-                AltRef::Amsl
-            },
+            alt_ref: mission_global(f).unwrap_or(AltRef::Amsl),
         },
     })
 }
@@ -210,7 +227,7 @@ pub fn mission_item(it: &PlanItem) -> Result<MissionItem, ItemError> {
             yaw_rad: yaw_param(p[3])?,
         },
         MAV_CMD_NAV_RETURN_TO_LAUNCH => {
-            check_frame(it, &ANY_FRAMES)?;
+            check_frame(it, any_frames)?;
             MissionItem::ReturnToLaunch
         }
         MAV_CMD_NAV_LOITER_TIME => MissionItem::LoiterTime {
@@ -222,7 +239,7 @@ pub fn mission_item(it: &PlanItem) -> Result<MissionItem, ItemError> {
             yaw_rad: yaw_param(p[3])?,
         },
         MAV_CMD_DO_CHANGE_SPEED => {
-            check_frame(it, &ANY_FRAMES)?;
+            check_frame(it, any_frames)?;
             let v = p[1];
             MissionItem::ChangeSpeed(if v.is_finite() && v > 0.0 {
                 SpeedChange::To(f64::from(v))
@@ -238,7 +255,7 @@ pub fn mission_item(it: &PlanItem) -> Result<MissionItem, ItemError> {
             })
         }
         MAV_CMD_DO_JUMP => {
-            check_frame(it, &ANY_FRAMES)?;
+            check_frame(it, any_frames)?;
             let (target, repeat) = (p[0], p[1]);
             if !(target.is_finite() && target >= 0.0 && target.fract() == 0.0 && target <= 65535.0)
             {
@@ -259,7 +276,7 @@ pub fn mission_item(it: &PlanItem) -> Result<MissionItem, ItemError> {
             }
         }
         MAV_CMD_NAV_DELAY => {
-            check_frame(it, &ANY_FRAMES)?;
+            check_frame(it, any_frames)?;
             if !(p[0].is_finite() && p[0] >= 0.0) {
                 return Err(item_err(
                     MAV_MISSION_INVALID_PARAM1,
@@ -271,7 +288,7 @@ pub fn mission_item(it: &PlanItem) -> Result<MissionItem, ItemError> {
             }
         }
         MAV_CMD_DO_SET_PLATES => {
-            check_frame(it, &ANY_FRAMES)?;
+            check_frame(it, any_frames)?;
             let plate = |v: f32, code, name: &str| -> Result<Option<f64>, ItemError> {
                 match opt_param(v, code, name)? {
                     Some(x) if x.abs() > 10.0 => {
@@ -338,7 +355,7 @@ pub(super) fn fence_item(it: &PlanItem) -> Result<FenceItem, ItemError> {
         )
     })?;
     let located = |it: &PlanItem| -> Result<(f64, f64), ItemError> {
-        check_frame(it, &GLOBAL_FRAMES)?;
+        check_frame(it, global_frames)?;
         lat_lon(it, false)?.ok_or_else(|| item_err(MAV_MISSION_INVALID_PARAM5_X, "no position"))
     };
     let p1 = it.params[0];
@@ -389,7 +406,7 @@ pub(super) fn rally_point(it: &PlanItem) -> Result<RallyPoint, ItemError> {
             format!("command {} is not a rally point", it.command),
         ));
     }
-    check_frame(it, &GLOBAL_FRAMES)?;
+    check_frame(it, global_frames)?;
     let (lat, lon) = lat_lon(it, false)?.ok_or_else(|| {
         item_err(
             MavMissionResult::MAV_MISSION_INVALID_PARAM5_X,
@@ -406,11 +423,7 @@ pub(super) fn rally_point(it: &PlanItem) -> Result<RallyPoint, ItemError> {
         lat_deg: lat,
         lon_deg: lon,
         alt_m: alt,
-        alt_ref: if it.frame == 3 || it.frame == 6 {
-            AltRef::Home
-        } else {
-            AltRef::Amsl
-        },
+        alt_ref: mission_global(it.frame).unwrap_or(AltRef::Amsl),
     })
 }
 
