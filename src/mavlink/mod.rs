@@ -21,6 +21,7 @@ pub mod ground;
 mod mission_protocol;
 pub mod mode;
 mod offboard;
+pub mod outbox;
 mod param;
 mod plates;
 pub mod signing;
@@ -36,49 +37,10 @@ use signing::{SecretKey, Signature, Signing, SigningCounters, Verdict};
 use telemetry::{MissionSummary, Schedule};
 
 pub use mission_protocol::{ItemError, PlanError};
+pub use outbox::{Dest, Outbox, Outgoing, Queued};
 
 /// Index of a link of this node (one per socket or server).
 pub type LinkId = usize;
-
-/// Where an outgoing message goes.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Dest {
-    /// Every link.
-    All,
-    /// One link.
-    Link(LinkId),
-}
-
-/// An outgoing message with where it goes and whether it may be dropped under load.
-#[derive(Clone, Debug)]
-pub struct Queued {
-    /// Destination.
-    pub dest: Dest,
-    /// What to send.
-    pub item: Outgoing,
-    /// A reply or event that must not be dropped (telemetry may be).
-    pub reliable: bool,
-}
-
-/// An outgoing message.
-// Nearly everything sent is a `Msg`; boxing it would cost an allocation per message.
-#[allow(clippy::large_enum_variant)]
-#[derive(Clone, Debug)]
-pub enum Outgoing {
-    /// A message of the dialect.
-    Msg(MavMessage),
-    /// An ACK for a command id the dialect does not know.
-    RawAck {
-        /// Command id.
-        command: u16,
-        /// Result.
-        result: MavResult,
-        /// Requester.
-        target_system: u8,
-        /// Requester.
-        target_component: u8,
-    },
-}
 
 /// How a vehicle node is set up.
 #[derive(Clone, Debug)]
@@ -145,13 +107,12 @@ pub struct Node {
     sysid: u8,
     ap: Autopilot,
     links: Vec<Link>,
-    out: Vec<Queued>,
+    out: Outbox,
     params: param::Service,
     mission: mission_protocol::Service,
     last_landed: LandedState,
     unix_start_us: u64,
     counters: Counters,
-    statustext_id: u16,
     signing: Signing,
     /// Simulation time of the last "unsigned message ignored" notice, s.
     signing_notice_s: Option<f64>,
@@ -181,14 +142,13 @@ impl Node {
             params,
             ap,
             links: Vec::new(),
-            out: Vec::new(),
+            out: Outbox::default(),
             mission: mission_protocol::Service::default(),
             unix_start_us: cfg.unix_start_us,
             counters: Counters::default(),
             signing: Signing::new(None, cfg.unix_start_us),
             signing_notice_s: None,
             setpoint_notice: None,
-            statustext_id: 0,
         }
     }
 
@@ -225,25 +185,17 @@ impl Node {
 
     /// Takes everything queued for sending.
     pub fn drain(&mut self) -> std::vec::Drain<'_, Queued> {
-        self.out.drain(..)
+        self.out.drain()
     }
 
     /// Queues a reply or event (never dropped).
     fn send(&mut self, dest: Dest, msg: MavMessage) {
-        self.out.push(Queued {
-            dest,
-            item: Outgoing::Msg(msg),
-            reliable: true,
-        });
+        self.out.reply(dest, msg);
     }
 
     /// Queues a telemetry message (may be dropped when a link is congested).
     fn stream(&mut self, dest: Dest, msg: MavMessage) {
-        self.out.push(Queued {
-            dest,
-            item: Outgoing::Msg(msg),
-            reliable: false,
-        });
+        self.out.stream(dest, msg);
     }
 
     fn mission_summary(&self) -> MissionSummary {
@@ -280,7 +232,7 @@ impl Node {
         let header = self.header();
         let n = self.links.len();
         let mut frames = 0;
-        let queued = std::mem::take(&mut self.out);
+        let queued = self.out.take();
         for q in &queued {
             let links = match q.dest {
                 Dest::All => 0..n,
@@ -316,8 +268,7 @@ impl Node {
             }
         }
         // The queue's allocation is kept for the next step.
-        self.out = queued;
-        self.out.clear();
+        self.out.restore(queued);
         frames
     }
 
@@ -336,7 +287,7 @@ impl Node {
     /// Whatever the services and the autopilot had to say about it is in the outbox after.
     pub fn receive(&mut self, link: LinkId, frame: Frame, signature: Option<Signature>) {
         self.dispatch(link, frame, signature);
-        self.collect();
+        self.say_events();
     }
 
     fn dispatch(&mut self, link: LinkId, frame: Frame, signature: Option<Signature>) {
@@ -374,20 +325,13 @@ impl Node {
                 ..
             } => {
                 self.counters.commands += 1;
-                self.out.push(Queued {
-                    dest: Dest::Link(link),
-                    item: Outgoing::RawAck {
-                        command,
-                        result: if known_command {
-                            MavResult::MAV_RESULT_DENIED
-                        } else {
-                            MavResult::MAV_RESULT_UNSUPPORTED
-                        },
-                        target_system: header.system_id as u8,
-                        target_component: header.component_id,
-                    },
-                    reliable: true,
-                });
+                let to = (header.system_id as u8, header.component_id);
+                let result = if known_command {
+                    MavResult::MAV_RESULT_DENIED
+                } else {
+                    MavResult::MAV_RESULT_UNSUPPORTED
+                };
+                self.out.raw_ack(link, command, result, to);
             }
             Frame::UndecodableMissionItem {
                 header,
@@ -408,15 +352,15 @@ impl Node {
                     known_command,
                     from,
                     link,
+                    &mut self.out,
                 );
             }
             Frame::UndecodableParamSet {
                 header, param_id, ..
             } => {
                 let from = (header.system_id as u8, header.component_id);
-                for m in self.params.wrong_type(&self.ap, &param_id, from) {
-                    self.send(Dest::Link(link), m);
-                }
+                self.params
+                    .wrong_type(&self.ap, &param_id, from, link, &mut self.out);
             }
             Frame::UndecodableMissionRequest { header, .. } => {
                 let to = (header.system_id as u8, header.component_id);
@@ -536,30 +480,21 @@ impl Node {
                 self.links[link].params.start();
             }
             MavMessage::PARAM_REQUEST_READ(r) => {
-                let replies = self.params.read(&self.ap, &r, from);
-                for m in replies {
-                    self.send(Dest::Link(link), m);
-                }
+                self.params.read(&self.ap, &r, from, link, &mut self.out);
             }
             MavMessage::PARAM_SET(p) => {
-                let (dest_all, link_only) = self.params.set(&mut self.ap, &p, from);
-                for m in link_only {
-                    self.send(Dest::Link(link), m);
-                }
-                for m in dest_all {
-                    self.send(Dest::All, m);
-                }
+                self.params.set(&mut self.ap, &p, from, link, &mut self.out);
             }
-            other => if self.mission.handle(&mut self.ap, &other, from, link) {},
+            other => {
+                self.mission
+                    .handle(&mut self.ap, &other, from, link, &mut self.out);
+            }
         }
     }
 
     /// Queues a STATUSTEXT (chunked when long) for every link.
     fn say(&mut self, severity: crate::vehicle::Severity, text: &str) {
-        self.statustext_id = self.statustext_id.wrapping_add(1).max(1);
-        for m in telemetry::statustext(severity, text, self.statustext_id) {
-            self.send(Dest::All, m);
-        }
+        self.out.say(severity, text);
     }
 
     /// Tells the peers that a setpoint was dropped, and why; the same reason again within
@@ -630,19 +565,8 @@ impl Node {
         }
     }
 
-    /// Moves what the mission service queued, then the autopilot's status events (as
-    /// STATUSTEXT), into the outbox: the one place where the services' output joins it.
-    fn collect(&mut self) {
-        self.send_mission_outbox();
-        self.say_events();
-    }
-
-    fn send_mission_outbox(&mut self) {
-        for (dest, m) in self.mission.take_outbox() {
-            self.send(dest, m);
-        }
-    }
-
+    /// Moves the autopilot's status events into the outbox as STATUSTEXT, after what the
+    /// services queued for the same message or step.
     fn say_events(&mut self) {
         for e in self.ap.take_events() {
             self.say(e.severity, &e.text);
@@ -663,7 +587,7 @@ impl Node {
     /// Stores mission, fence and rally plans (e.g. from `--mission`), checked as an upload.
     pub fn load_plans(&mut self, plans: &PlanSet) -> Result<(), mission_protocol::PlanError> {
         let r = self.mission.load_plans(&mut self.ap, plans);
-        self.collect();
+        self.say_events();
         r
     }
 
@@ -680,7 +604,7 @@ impl Node {
     /// One fixed step: the autopilot and plant move, then the services queue what is due.
     pub fn step(&mut self) {
         self.ap.step();
-        self.mission.step(&mut self.ap);
+        self.mission.step(&mut self.ap, &mut self.out);
         self.say_events();
         let now = self.ap.time_s();
         let summary = self.mission_summary();
@@ -691,7 +615,6 @@ impl Node {
                 self.send(Dest::All, m);
             }
         }
-        self.send_mission_outbox();
         for i in 0..self.links.len() {
             let mut due = Vec::new();
             self.links[i].schedule.due(now, |id| due.push(id));

@@ -5,6 +5,7 @@
 //! MAV_CMD_PREFLIGHT_STORAGE reads, writes or resets the store.
 
 use super::dialect::*;
+use super::{Dest, LinkId, Outbox};
 use crate::params::{DEFS, ParamSet, ParamStore, ParamType, ParamValue, index_of};
 use crate::vehicle::{Autopilot, Severity};
 
@@ -115,8 +116,55 @@ fn name_of(id: &CharArray16) -> String {
 }
 
 impl Service {
-    /// PARAM_REQUEST_READ: the value, or PARAM_ERROR.
+    /// PARAM_REQUEST_READ from `link`: the value, or PARAM_ERROR, back to the sender.
     pub fn read(
+        &self,
+        ap: &Autopilot,
+        r: &PARAM_REQUEST_READ_DATA,
+        from: (u8, u8),
+        link: LinkId,
+        out: &mut Outbox,
+    ) {
+        for m in self.read_replies(ap, r, from) {
+            out.reply(Dest::Link(link), m);
+        }
+    }
+
+    /// A PARAM_SET from `link` whose param_type is no MAV_PARAM_TYPE: refused as a type
+    /// mismatch (PARAM_ERROR and the unchanged value), or DOES_NOT_EXIST for an unknown name.
+    pub fn wrong_type(
+        &self,
+        ap: &Autopilot,
+        param_id: &[u8; 16],
+        from: (u8, u8),
+        link: LinkId,
+        out: &mut Outbox,
+    ) {
+        for m in self.wrong_type_replies(ap, param_id, from) {
+            out.reply(Dest::Link(link), m);
+        }
+    }
+
+    /// PARAM_SET from `link`: on success the new value goes to every link; otherwise
+    /// PARAM_ERROR and the unchanged value go back to the sender.
+    pub fn set(
+        &mut self,
+        ap: &mut Autopilot,
+        p: &PARAM_SET_DATA,
+        from: (u8, u8),
+        link: LinkId,
+        out: &mut Outbox,
+    ) {
+        let (to_all, to_sender) = self.set_replies(ap, p, from);
+        for m in to_sender {
+            out.reply(Dest::Link(link), m);
+        }
+        for m in to_all {
+            out.reply(Dest::All, m);
+        }
+    }
+
+    fn read_replies(
         &self,
         ap: &Autopilot,
         r: &PARAM_REQUEST_READ_DATA,
@@ -139,9 +187,7 @@ impl Service {
         }
     }
 
-    /// A PARAM_SET whose param_type is no MAV_PARAM_TYPE: refused as a type mismatch
-    /// (PARAM_ERROR and the unchanged value), or DOES_NOT_EXIST for an unknown name.
-    pub fn wrong_type(
+    fn wrong_type_replies(
         &self,
         ap: &Autopilot,
         param_id: &[u8; 16],
@@ -166,9 +212,8 @@ impl Service {
         v
     }
 
-    /// PARAM_SET: on success the new value goes to every link; otherwise PARAM_ERROR and the
-    /// unchanged value go back to the sender. Returns (to all links, to the sender's link).
-    pub fn set(
+    /// Returns (to all links, to the sender's link).
+    fn set_replies(
         &mut self,
         ap: &mut Autopilot,
         p: &PARAM_SET_DATA,

@@ -25,7 +25,7 @@ pub use items::{ItemError, PlanError};
 use super::dialect::mavlink_core::MessageData;
 use super::dialect::*;
 use super::telemetry::{self, MissionSummary};
-use super::{Dest, LinkId};
+use super::{Dest, LinkId, Outbox};
 use crate::mission_files::{PlanItem, PlanSet};
 use crate::vehicle::mission::{MAX_ITEMS, Mission, MissionError};
 use crate::vehicle::{Autopilot, Command, Moment, Outcome, Severity};
@@ -78,7 +78,6 @@ pub struct Service {
     plans: [Stored; 3],
     upload: Option<Upload>,
     finished: Option<Finished>,
-    outbox: Vec<(Dest, MavMessage)>,
     announced: Option<(u16, u16, MissionState)>,
 }
 
@@ -124,15 +123,6 @@ impl Service {
             rally_id: self.plans[2].id,
             unix_start_us: 0,
         }
-    }
-
-    /// Takes the messages queued for sending, with where they go.
-    pub fn take_outbox(&mut self) -> Vec<(Dest, MavMessage)> {
-        std::mem::take(&mut self.outbox)
-    }
-
-    fn reply(&mut self, link: LinkId, msg: MavMessage) {
-        self.outbox.push((Dest::Link(link), msg));
     }
 
     /// Stores plans given at start (`--mission`), checked exactly as an upload would be.
@@ -228,16 +218,17 @@ impl Service {
         msg: &MavMessage,
         from: (u8, u8),
         link: LinkId,
+        out: &mut Outbox,
     ) -> bool {
         match msg {
-            MavMessage::MISSION_COUNT(c) => self.on_count(ap, c, from, link),
+            MavMessage::MISSION_COUNT(c) => self.on_count(ap, c, from, link, out),
             MavMessage::MISSION_ITEM_INT(m) => {
                 let incoming = Incoming {
                     seq: m.seq,
                     kind: Kind::from_wire(m.mission_type),
                     item: Ok(plan_item(m)),
                 };
-                self.on_item(ap, incoming, from, link);
+                self.on_item(ap, incoming, from, link, out);
             }
             MavMessage::MISSION_ITEM(m) => {
                 // Only MISSION_ITEM_INT is ever requested.
@@ -249,13 +240,13 @@ impl Service {
                         "MISSION_ITEM is not supported: send MISSION_ITEM_INT",
                     )),
                 };
-                self.on_item(ap, incoming, from, link);
+                self.on_item(ap, incoming, from, link, out);
             }
-            MavMessage::MISSION_REQUEST_INT(r) => self.on_request(r, from, link),
+            MavMessage::MISSION_REQUEST_INT(r) => self.on_request(r, from, link, out),
             MavMessage::MISSION_REQUEST(r) => {
                 // PX4: the float protocol is not served.
-                self.reply(
-                    link,
+                out.reply(
+                    Dest::Link(link),
                     ack(
                         from,
                         MavMissionResult::MAV_MISSION_UNSUPPORTED,
@@ -275,9 +266,9 @@ impl Service {
                     }),
                     None => ack(from, MavMissionResult::MAV_MISSION_ERROR, r.mission_type, 0),
                 };
-                self.reply(link, reply);
+                out.reply(Dest::Link(link), reply);
             }
-            MavMessage::MISSION_CLEAR_ALL(c) => self.on_clear(ap, c, from, link),
+            MavMessage::MISSION_CLEAR_ALL(c) => self.on_clear(ap, c, from, link, out),
             MavMessage::MISSION_SET_CURRENT(s) => {
                 let outcome = ap.command(Command::SetMissionCurrent {
                     seq: s.seq,
@@ -288,7 +279,7 @@ impl Service {
                 if outcome == Outcome::Accepted {
                     let summary = self.summary(ap);
                     if let Some(m) = telemetry::message(MISSION_CURRENT_DATA::ID, ap, &summary) {
-                        self.outbox.push((Dest::All, m));
+                        out.reply(Dest::All, m);
                     }
                     self.announced = Some((summary.current, summary.total, summary.state));
                 }
@@ -317,6 +308,7 @@ impl Service {
         known_command: bool,
         from: (u8, u8),
         link: LinkId,
+        out: &mut Outbox,
     ) {
         let error = if known_command {
             item_err(
@@ -334,7 +326,7 @@ impl Service {
             kind: Kind::from_raw(mission_type),
             item: Err(error),
         };
-        self.on_item(ap, incoming, from, link);
+        self.on_item(ap, incoming, from, link, out);
     }
 
     fn busy_with_other(&self, from: (u8, u8)) -> bool {
@@ -347,14 +339,21 @@ impl Service {
         c: &MISSION_COUNT_DATA,
         from: (u8, u8),
         link: LinkId,
+        out: &mut Outbox,
     ) {
         let t = c.mission_type;
         let Some(kind) = Kind::from_wire(t) else {
-            self.reply(link, ack(from, MavMissionResult::MAV_MISSION_ERROR, t, 0));
+            out.reply(
+                Dest::Link(link),
+                ack(from, MavMissionResult::MAV_MISSION_ERROR, t, 0),
+            );
             return;
         };
         if self.busy_with_other(from) {
-            self.reply(link, ack(from, MavMissionResult::MAV_MISSION_DENIED, t, 0));
+            out.reply(
+                Dest::Link(link),
+                ack(from, MavMissionResult::MAV_MISSION_DENIED, t, 0),
+            );
             return;
         }
         // The same partner starting again (e.g. its first request was lost): start over.
@@ -368,8 +367,8 @@ impl Service {
                     c.count
                 ),
             );
-            self.reply(
-                link,
+            out.reply(
+                Dest::Link(link),
                 ack(from, MavMissionResult::MAV_MISSION_NO_SPACE, t, 0),
             );
             return;
@@ -377,8 +376,8 @@ impl Service {
         if c.count == 0 {
             // An empty upload clears the plan.
             let _ = self.install(ap, kind, Vec::new());
-            self.reply(
-                link,
+            out.reply(
+                Dest::Link(link),
                 ack(from, MavMissionResult::MAV_MISSION_ACCEPTED, t, 0),
             );
             return;
@@ -392,20 +391,36 @@ impl Service {
             last_request: ap.moment(),
             retries: 0,
         });
-        self.reply(link, request(from, 0, kind));
+        out.reply(Dest::Link(link), request(from, 0, kind));
     }
 
-    fn fail_upload(&mut self, ap: &mut Autopilot, result: MavMissionResult, why: &str) {
+    fn fail_upload(
+        &mut self,
+        ap: &mut Autopilot,
+        result: MavMissionResult,
+        why: &str,
+        out: &mut Outbox,
+    ) {
         if let Some(up) = self.upload.take() {
             ap.notify(
                 Severity::Error,
                 format!("{} upload failed: {why}", capitalised(up.kind.name())),
             );
-            self.reply(up.link, ack(up.partner, result, up.kind.wire(), 0));
+            out.reply(
+                Dest::Link(up.link),
+                ack(up.partner, result, up.kind.wire(), 0),
+            );
         }
     }
 
-    fn on_item(&mut self, ap: &mut Autopilot, inc: Incoming, from: (u8, u8), link: LinkId) {
+    fn on_item(
+        &mut self,
+        ap: &mut Autopilot,
+        inc: Incoming,
+        from: (u8, u8),
+        link: LinkId,
+        out: &mut Outbox,
+    ) {
         let Some(up) = self.upload.as_ref() else {
             // The repeat of the last item of the upload that just finished: its ACK was lost.
             if let Some(f) = self.finished
@@ -413,8 +428,8 @@ impl Service {
                 && inc.kind == Some(f.kind)
                 && u32::from(inc.seq) + 1 == u32::from(f.count)
             {
-                self.reply(
-                    link,
+                out.reply(
+                    Dest::Link(link),
                     ack(
                         from,
                         MavMissionResult::MAV_MISSION_ACCEPTED,
@@ -430,7 +445,10 @@ impl Service {
             let t = inc
                 .kind
                 .map_or(MavMissionType::MAV_MISSION_TYPE_MISSION, Kind::wire);
-            self.reply(link, ack(from, MavMissionResult::MAV_MISSION_DENIED, t, 0));
+            out.reply(
+                Dest::Link(link),
+                ack(from, MavMissionResult::MAV_MISSION_DENIED, t, 0),
+            );
             return;
         }
         if inc.kind != Some(up.kind) {
@@ -438,7 +456,7 @@ impl Service {
                 "an item of another plan type arrived in a {} upload",
                 up.kind.name()
             );
-            self.fail_upload(ap, MavMissionResult::MAV_MISSION_ERROR, &why);
+            self.fail_upload(ap, MavMissionResult::MAV_MISSION_ERROR, &why, out);
             return;
         }
         let expected = up.staged.len() as u16;
@@ -448,7 +466,12 @@ impl Service {
         }
         if inc.seq > expected {
             let why = format!("item {} arrived, item {expected} was expected", inc.seq);
-            self.fail_upload(ap, MavMissionResult::MAV_MISSION_INVALID_SEQUENCE, &why);
+            self.fail_upload(
+                ap,
+                MavMissionResult::MAV_MISSION_INVALID_SEQUENCE,
+                &why,
+                out,
+            );
             return;
         }
         let kind = up.kind;
@@ -456,7 +479,7 @@ impl Service {
             Ok(it) => it,
             Err(e) => {
                 let why = format!("item {}: {}", inc.seq, e.reason);
-                self.fail_upload(ap, e.code, &why);
+                self.fail_upload(ap, e.code, &why, out);
                 return;
             }
         };
@@ -470,7 +493,7 @@ impl Service {
         if up.staged.len() < usize::from(up.count) {
             let next = request(up.partner, up.staged.len() as u16, up.kind);
             let link = up.link;
-            self.reply(link, next);
+            out.reply(Dest::Link(link), next);
             return;
         }
         let Some(up) = self.upload.take() else {
@@ -484,8 +507,8 @@ impl Service {
                     count: up.count,
                     id,
                 });
-                self.reply(
-                    up.link,
+                out.reply(
+                    Dest::Link(up.link),
                     ack(
                         up.partner,
                         MavMissionResult::MAV_MISSION_ACCEPTED,
@@ -503,12 +526,21 @@ impl Service {
                         e.reason
                     ),
                 );
-                self.reply(up.link, ack(up.partner, e.code, up.kind.wire(), 0));
+                out.reply(
+                    Dest::Link(up.link),
+                    ack(up.partner, e.code, up.kind.wire(), 0),
+                );
             }
         }
     }
 
-    fn on_request(&mut self, r: &MISSION_REQUEST_INT_DATA, from: (u8, u8), link: LinkId) {
+    fn on_request(
+        &mut self,
+        r: &MISSION_REQUEST_INT_DATA,
+        from: (u8, u8),
+        link: LinkId,
+        out: &mut Outbox,
+    ) {
         let reply = Kind::from_wire(r.mission_type).and_then(|k| {
             self.plans[k as usize]
                 .items
@@ -523,7 +555,7 @@ impl Service {
                 0,
             )
         });
-        self.reply(link, reply);
+        out.reply(Dest::Link(link), reply);
     }
 
     fn on_clear(
@@ -532,10 +564,14 @@ impl Service {
         c: &MISSION_CLEAR_ALL_DATA,
         from: (u8, u8),
         link: LinkId,
+        out: &mut Outbox,
     ) {
         let t = c.mission_type;
         if self.busy_with_other(from) {
-            self.reply(link, ack(from, MavMissionResult::MAV_MISSION_DENIED, t, 0));
+            out.reply(
+                Dest::Link(link),
+                ack(from, MavMissionResult::MAV_MISSION_DENIED, t, 0),
+            );
             return;
         }
         let kinds: &[Kind] = match t {
@@ -552,15 +588,15 @@ impl Service {
         for k in kinds {
             let _ = self.install(ap, *k, Vec::new());
         }
-        self.reply(
-            link,
+        out.reply(
+            Dest::Link(link),
             ack(from, MavMissionResult::MAV_MISSION_ACCEPTED, t, 0),
         );
     }
 
     /// One step: retries and timeouts of the upload, MISSION_ITEM_REACHED for every item the
     /// vehicle reached, and MISSION_CURRENT whenever the current item, count or state changes.
-    pub fn step(&mut self, ap: &mut Autopilot) {
+    pub fn step(&mut self, ap: &mut Autopilot, out: &mut Outbox) {
         if let Some(up) = self.upload.as_mut()
             && ap.time_since(up.last_request) >= RETRY_S
         {
@@ -569,27 +605,32 @@ impl Service {
                     "no answer for item {} after {MAX_RETRIES} requests",
                     up.staged.len()
                 );
-                self.fail_upload(ap, MavMissionResult::MAV_MISSION_OPERATION_CANCELLED, &why);
+                self.fail_upload(
+                    ap,
+                    MavMissionResult::MAV_MISSION_OPERATION_CANCELLED,
+                    &why,
+                    out,
+                );
             } else {
                 up.retries += 1;
                 up.last_request = ap.moment();
                 let again = request(up.partner, up.staged.len() as u16, up.kind);
                 let link = up.link;
-                self.reply(link, again);
+                out.reply(Dest::Link(link), again);
             }
         }
         for seq in ap.take_mission_reached() {
-            self.outbox.push((
+            out.reply(
                 Dest::All,
                 MavMessage::MISSION_ITEM_REACHED(MISSION_ITEM_REACHED_DATA { seq }),
-            ));
+            );
         }
         let summary = self.summary(ap);
         let now_state = (summary.current, summary.total, summary.state);
         if self.announced != Some(now_state) {
             self.announced = Some(now_state);
             if let Some(m) = telemetry::message(MISSION_CURRENT_DATA::ID, ap, &summary) {
-                self.outbox.push((Dest::All, m));
+                out.reply(Dest::All, m);
             }
         }
     }
