@@ -1,7 +1,7 @@
 //! Starting a vehicle: validated settings, bound sockets, the simulation thread.
 //!
-//! Reads the wall clock once, for SYSTEM_TIME's epoch; the simulation thread reads it for
-//! pacing and for mission upload retries.
+//! Reads the wall clock once, for SYSTEM_TIME's epoch; the pacing thread ([`crate::server`])
+//! reads it from then on.
 
 use crate::mavlink::signing::SecretKey;
 use crate::mavlink::{Node, NodeConfig};

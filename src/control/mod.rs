@@ -294,7 +294,7 @@ impl Controller {
         self.rate_target = None;
     }
 
-    /// Forgets the flight-loop integrals but not the plates'.
+    /// Forgets the plate PIDs' integrals (the flight loop's are [`Controller::reset`]'s).
     pub fn reset_plates(&mut self) {
         for pid in &mut self.plates {
             pid.reset();

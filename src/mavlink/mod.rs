@@ -591,12 +591,9 @@ impl Node {
         r
     }
 
-    /// Tells the node the wall time, s since any fixed origin. Only the timers that wait for a
-    /// client read it, since a client keeps its pace in wall time whatever the speed-up: the
-    /// mission upload's retries and the autopilot's data-link, offboard, stick and
-    /// no-takeoff-after-arming timers run out only when both clocks say so. The physics and
-    /// everything else stay on simulation time. A node never told runs on simulation time
-    /// alone, as in tests and scenarios.
+    /// Tells the node the wall time, s since any fixed origin, for the timers that wait for a
+    /// client (the mission upload's retries and the autopilot's; see
+    /// [`crate::vehicle::inputs`] for the two clocks).
     pub fn set_wall_time(&mut self, wall_s: f64) {
         self.ap.set_wall_time(wall_s);
     }

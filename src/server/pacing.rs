@@ -1,9 +1,8 @@
 //! The simulation thread: steps every vehicle at the fixed rate, paced to real time × speed-up
 //! (or as fast as possible), feeding inbound frames in and outbound frames out.
 //!
-//! The wall clock is read here, for pacing and for the one protocol timer that must wait for
-//! a client in wall time (mission upload retries, see [`Node::set_wall_time`]); the vehicles
-//! see simulation time alone.
+//! The wall clock is read here, for pacing and to tell the vehicles the wall time for the
+//! timers that wait for a client (the rule of the two clocks is [`crate::vehicle::inputs`]'s).
 //! A transport link may serve one vehicle or several (a shared link carries every vehicle's
 //! traffic, and inbound frames go to the vehicles they are addressed to).
 
@@ -269,7 +268,7 @@ impl Runner {
 
     /// Hands an inbound frame to the vehicles of its link that it is addressed to, each told
     /// the wall time first: a client's message is dated when it is taken in, never earlier,
-    /// so the timers that wait for clients (see `Node::set_wall_time`) cannot run out early.
+    /// so the timers that wait for clients cannot run out early.
     fn handle(&mut self, ev: Inbound) {
         let stamp = self.stamp_us();
         let wall_s = self.wall_origin.elapsed().as_secs_f64();

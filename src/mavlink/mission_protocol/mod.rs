@@ -5,10 +5,8 @@
 //! Sans-IO and on simulation time. An upload is bound to one partner (system and component):
 //! the vehicle asks that partner for each item in turn with MISSION_REQUEST_INT (addressed to
 //! the partner, which MAVProxy requires), asks again after [`RETRY_S`] of silence and gives up
-//! after [`MAX_RETRIES`] with MAV_MISSION_OPERATION_CANCELLED. The partner lives on the wall
-//! clock, so when the autopilot is told the wall time a retry also waits [`RETRY_S`] of wall
-//! time ([`Autopilot::time_since`]): at a speed-up of 100, half a second of simulation is
-//! 5 ms, far less than a client may take to answer. Others trying to upload or clear
+//! after [`MAX_RETRIES`] with MAV_MISSION_OPERATION_CANCELLED, on both clocks (see
+//! [`crate::vehicle::inputs`]). Others trying to upload or clear
 //! meanwhile get MAV_MISSION_DENIED. Items are checked as they arrive and the finished plan as
 //! a whole; any error ends the upload with the MISSION_ACK code that names the problem, and the
 //! stored plan stays as it was: items are staged and swapped in only on success. Plans are
