@@ -58,7 +58,7 @@ pub struct RunConfig {
     /// Delete the saved parameters before starting.
     pub wipe: bool,
     /// Plans loaded with `--mission`, and the file they came from.
-    pub mission: Option<(PathBuf, crate::mission_files::PlanSet)>,
+    pub mission: Option<(PathBuf, crate::mavlink::mission_files::PlanSet)>,
     /// The signing key of `--signing-key`.
     pub signing_key: Option<SecretKey>,
 }
@@ -106,7 +106,7 @@ pub enum ConfigError {
     },
     /// The mission file could not be read or parsed.
     #[error("--mission {0}")]
-    Mission(crate::mission_files::LoadError),
+    Mission(crate::mavlink::mission_files::LoadError),
     /// A bad signing key file.
     #[error("--signing-key: {0}")]
     SigningKey(#[from] crate::mavlink::signing::KeyError),
@@ -265,7 +265,7 @@ impl RunConfig {
             mission: match &a.mission {
                 Some(path) => Some((
                     path.clone(),
-                    crate::mission_files::load(path).map_err(ConfigError::Mission)?,
+                    crate::mavlink::mission_files::load(path).map_err(ConfigError::Mission)?,
                 )),
                 None => None,
             },

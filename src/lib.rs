@@ -13,8 +13,7 @@
 //! | [`control`] | pure control laws: PID, attitude, position, mixer, plate PID and assist |
 //! | [`flight`] | the flight loop: plant and controller stepped together at the fixed rate |
 //! | [`vehicle`] | the autopilot: commander, navigator, land detector, failsafes, setpoints |
-//! | [`mission_files`] | mission files (QGC `.plan`, `QGC WPL 110`) |
-//! | [`mavlink`] | one vehicle as a MAVLink node: codec, signing, one file per service |
+//! | [`mavlink`] | one vehicle as a MAVLink node: codec, signing, one file per service, and mission files (QGC `.plan`, `QGC WPL 110`) |
 //! | [`server`] | the real-time side: socket links, the pacing thread, the telemetry log |
 //! | [`scenario`] | the headless runner: format, trace, output files |
 //! | [`bench`], [`app`], [`cli`] | the benchmarks, `svquad run` put together, the flags |
@@ -40,7 +39,6 @@ pub mod cli;
 pub mod control;
 pub mod flight;
 pub mod mavlink;
-pub mod mission_files;
 pub mod model;
 pub mod params;
 pub mod scenario;

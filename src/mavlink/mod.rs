@@ -5,8 +5,7 @@
 //! on, everything the services send collects in one outbox, and [`Node::write_frames`] hands
 //! it out as finished (numbered, signed) frames, so the transport carries bytes only. Time
 //! is the simulation's. One file per microservice; wire units are converted here and nowhere
-//! else. May depend on [`crate::vehicle`] and below, and on [`crate::mission_files`]; never
-//! on sockets or clocks.
+//! else. May depend on [`crate::vehicle`] and below; never on sockets or clocks.
 
 // Clients still send the legacy messages (SET_MODE, REQUEST_DATA_STREAM, PING, …) that
 // MAVLink marks deprecated; answering them is the point.
@@ -18,6 +17,7 @@ pub mod dialect;
 mod frames;
 mod ftp;
 pub mod ground;
+pub mod mission_files;
 mod mission_protocol;
 pub mod mode;
 mod offboard;
@@ -27,12 +27,12 @@ mod plates;
 pub mod signing;
 pub mod telemetry;
 
-use crate::mission_files::PlanSet;
 use crate::params::{ParamSet, ParamStore};
 use crate::vehicle::{Autopilot, LandedState, geo::GeoPoint};
 use codec::Frame;
 use dialect::mavlink_core::{MavHeader, Message, MessageData};
 use dialect::*;
+use mission_files::PlanSet;
 use signing::{SecretKey, Signature, Signing, SigningCounters, Verdict};
 use telemetry::{MissionSummary, Schedule};
 

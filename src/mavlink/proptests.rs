@@ -6,7 +6,7 @@ use super::dialect::*;
 use super::ground::{self, GCS};
 use super::mission_protocol::{MAX_RETRIES, RETRY_S};
 use super::{Dest, Node, Outgoing};
-use crate::mission_files::PlanItem;
+use crate::mavlink::mission_files::PlanItem;
 use crate::params::{DEFS, ParamSet, ParamType, ParamValue};
 use crate::vehicle::mission::MAX_ITEMS;
 use proptest::prelude::*;

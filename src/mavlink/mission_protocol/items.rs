@@ -4,7 +4,7 @@
 use crate::control::PlateMode;
 use crate::mavlink::dialect::*;
 use crate::mavlink::frames::{GlobalAlt, global_alt_of_number};
-use crate::mission_files::PlanItem;
+use crate::mavlink::mission_files::PlanItem;
 use crate::vehicle::fence::{FenceZone, ZoneShape};
 use crate::vehicle::mission::{AltRef, ItemPosition, MissionItem, RallyPoint, SpeedChange};
 

@@ -24,7 +24,7 @@ use super::dialect::mavlink_core::MessageData;
 use super::dialect::*;
 use super::telemetry::{self, MissionSummary};
 use super::{Dest, LinkId, Outbox};
-use crate::mission_files::{PlanItem, PlanSet};
+use crate::mavlink::mission_files::{PlanItem, PlanSet};
 use crate::vehicle::mission::{MAX_ITEMS, Mission, MissionError};
 use crate::vehicle::{Autopilot, Command, Moment, Outcome, Severity};
 use items::*;

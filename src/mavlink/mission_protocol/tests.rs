@@ -4,7 +4,7 @@
 use super::super::codec::Frame;
 use super::super::{Dest, Node, Outgoing};
 use super::*;
-use crate::mission_files::{PlanItem, PlanSet};
+use crate::mavlink::mission_files::{PlanItem, PlanSet};
 use crate::params::ParamSet;
 
 use super::super::ground::{self, GCS};

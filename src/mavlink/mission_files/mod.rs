@@ -5,7 +5,9 @@
 //! parameters, x/y/z, flags), so that loading a file at start and uploading it over MAVLink
 //! take the same path into the vehicle. PX4's convention applies: the first item is index 0
 //! and there is no home item (a WPL file's home line and a `.plan`'s planned home are not
-//! items). Knows nothing of MAVLink messages or of the simulation.
+//! items). The files hold MAVLink's mission items, so they live with the mission service and
+//! convert to its wire units (degE7) here; they know nothing of MAVLink messages or of the
+//! simulation.
 
 mod plan;
 mod wpl;
