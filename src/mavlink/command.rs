@@ -125,12 +125,11 @@ fn result_of(o: Outcome) -> MavResult {
     }
 }
 
-/// FAILURE_UNIT of the plates (svquad.xml extends the common enum).
-const FAILURE_UNIT_PLATE: f32 = 150.0;
-
 /// MAV_CMD_INJECT_FAILURE's unit (param1), type (param2) and instance (param3, 0 = all) as
 /// a command, or why the vehicle cannot simulate it.
 fn inject_failure(p: [f32; 4]) -> Result<Command, String> {
+    use super::dialect::FailureUnit as DialectFailureUnit;
+    use super::dialect::num_traits::FromPrimitive;
     use crate::vehicle::{FailureKind, FailureUnit};
     let instance = p[2];
     if !(0.0..=255.0).contains(&instance) || instance.fract() != 0.0 {
@@ -139,17 +138,20 @@ fn inject_failure(p: [f32; 4]) -> Result<Command, String> {
         ));
     }
     let instance = instance as u8;
-    let unit = match p[0] {
-        3.0 => FailureUnit::Gps,
-        101.0 => FailureUnit::Motor(instance),
-        FAILURE_UNIT_PLATE => FailureUnit::Plate(instance),
-        other => return Err(format!("Failure injection: unit {other} is not simulated")),
+    // The numbers are the dialect's (common.xml's FAILURE_UNIT and FAILURE_TYPE, and
+    // svquad.xml's plate unit), read from the enums rather than written again here.
+    let whole = |v: f32| (v >= 0.0 && v.fract() == 0.0 && v <= 255.0).then_some(v as u32);
+    let unit = match whole(p[0]).and_then(DialectFailureUnit::from_u32) {
+        Some(DialectFailureUnit::FAILURE_UNIT_SENSOR_GPS) => FailureUnit::Gps,
+        Some(DialectFailureUnit::FAILURE_UNIT_SYSTEM_MOTOR) => FailureUnit::Motor(instance),
+        Some(DialectFailureUnit::FAILURE_UNIT_SVQUAD_PLATE) => FailureUnit::Plate(instance),
+        _ => return Err(format!("Failure injection: unit {} is not simulated", p[0])),
     };
-    let kind = match p[1] {
-        0.0 => FailureKind::Ok,
-        1.0 => FailureKind::Off,
-        2.0 => FailureKind::Stuck,
-        other => return Err(format!("Failure injection: type {other} is not simulated")),
+    let kind = match whole(p[1]).and_then(FailureType::from_u32) {
+        Some(FailureType::FAILURE_TYPE_OK) => FailureKind::Ok,
+        Some(FailureType::FAILURE_TYPE_OFF) => FailureKind::Off,
+        Some(FailureType::FAILURE_TYPE_STUCK) => FailureKind::Stuck,
+        _ => return Err(format!("Failure injection: type {} is not simulated", p[1])),
     };
     Ok(Command::InjectFailure { unit, kind })
 }

@@ -634,12 +634,13 @@ fn the_prearm_health_bit_says_whether_the_vehicle_would_arm() {
         1,
     );
     assert!(prearm_healthy(&mut n), "ready on the ground at boot");
+    let gps = FailureUnit::FAILURE_UNIT_SENSOR_GPS as u32 as f32;
     // No GPS: POSCTL cannot arm, and the bit says so before anyone tries.
     send(
         &mut n,
         command(
             MavCmd::MAV_CMD_INJECT_FAILURE,
-            [3.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+            [gps, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0],
             (1, 1),
         ),
     );
@@ -654,7 +655,7 @@ fn the_prearm_health_bit_says_whether_the_vehicle_would_arm() {
         &mut n,
         command(
             MavCmd::MAV_CMD_INJECT_FAILURE,
-            [3.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+            [gps, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
             (1, 1),
         ),
     );

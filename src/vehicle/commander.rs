@@ -83,16 +83,12 @@ pub enum Refusal {
     /// Disarming in the air without force.
     #[error("Disarming denied: vehicle is not landed")]
     DisarmInAir,
-    /// A takeoff altitude that is not a number.
-    #[error("Takeoff denied: altitude is not a number")]
-    TakeoffAltitudeNotANumber,
-    /// A takeoff altitude out of range.
-    #[error("Takeoff denied: {}{rel_m:.1} m above home (0.5 to 1000 m allowed)",
-        .asked_amsl_m.map_or(String::new(), |a| format!("{a:.1} m AMSL is ")))]
+    /// A takeoff altitude beyond 1,000 m above home.
+    #[error("Takeoff denied: {asked_amsl_m:.1} m AMSL is {rel_m:.1} m above home (at most 1000 m)")]
     TakeoffAltitude {
-        /// The AMSL altitude asked for, when one was (param7 is AMSL: said so, for the client
-        /// that sent a height).
-        asked_amsl_m: Option<f64>,
+        /// The AMSL altitude asked for (param7 is AMSL: said so, for the client that sent a
+        /// height).
+        asked_amsl_m: f64,
         /// The altitude above home it means, m.
         rel_m: f64,
     },

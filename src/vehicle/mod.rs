@@ -404,10 +404,19 @@ impl Autopilot {
     }
 
     fn takeoff(&mut self, alt_amsl_m: Option<f64>, yaw_rad: Option<f64>) -> Outcome {
-        let rel = match Navigator::takeoff_altitude(alt_amsl_m, &self.home, &self.params) {
-            Ok(rel) => rel,
+        let (rel, notice) = match Navigator::takeoff_altitude(alt_amsl_m, &self.home, &self.params)
+        {
+            Ok(found) => found,
             Err(why) => return self.deny(why),
         };
+        if let Some((text, warning)) = notice.map(|n| n.text()) {
+            let severity = if warning {
+                Severity::Critical
+            } else {
+                Severity::Info
+            };
+            self.say(severity, text);
+        }
         if let Some(y) = yaw_rad {
             self.nav.target.yaw_rad = wrap_pi(y);
         }
@@ -423,11 +432,12 @@ impl Autopilot {
             return Outcome::Accepted;
         }
         // In the air a takeoff never descends: already higher, the vehicle climbs no more
-        // and holds its altitude (as PX4).
-        let rel = if self.landed() {
-            rel
+        // and holds its altitude (as PX4, in its words).
+        let rel = if !self.landed() && rel < self.alt_above_home_m() {
+            self.say(Severity::Critical, "Already higher than takeoff altitude");
+            self.alt_above_home_m()
         } else {
-            rel.max(self.alt_above_home_m())
+            rel
         };
         self.start_takeoff(rel);
         Outcome::Accepted

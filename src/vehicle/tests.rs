@@ -46,18 +46,41 @@ fn airborne_at(alt: f64) -> Autopilot {
 
 /// MAVProxy's `takeoff 10` sends 10 as param7, which is AMSL: the refusal says so.
 #[test]
-fn a_takeoff_to_a_height_given_as_amsl_is_refused_saying_what_it_meant() {
+fn a_takeoff_below_the_minimum_climbs_to_mis_takeoff_alt_and_says_so_as_px4() {
     let mut ap = autopilot();
     let takeoff = |alt| Command::Takeoff {
         alt_amsl_m: Some(alt),
         yaw_rad: None,
     };
+    // MAVProxy's `takeoff 10` sends 10 m AMSL, 478 m below home: PX4 takes off all the same.
+    assert_eq!(ap.command(takeoff(10.0)), Outcome::Accepted);
+    let texts: Vec<_> = ap.take_events().into_iter().map(|e| e.text).collect();
+    assert!(
+        texts.contains(&"Using minimum takeoff altitude: 2.50 m".to_string()),
+        "{texts:?}"
+    );
+    assert_eq!(ap.command(Command::Arm { force: false }), Outcome::Accepted);
+    run(&mut ap, 8.0);
+    assert!(
+        (ap.alt_above_home_m() - 2.5).abs() < 0.2,
+        "{}",
+        ap.alt_above_home_m()
+    );
+    // Within 10 cm of the minimum PX4 raises it without a word; beyond 1,000 m is refused.
+    let mut quiet = autopilot();
+    assert_eq!(quiet.command(takeoff(488.0 + 2.45)), Outcome::Accepted);
+    assert!(
+        quiet
+            .take_events()
+            .iter()
+            .all(|e| !e.text.contains("minimum")),
+    );
     assert!(matches!(
-        ap.command(takeoff(10.0)),
-        Outcome::Denied(why)
-            if why.to_string() == "Takeoff denied: 10.0 m AMSL is -478.0 m above home (0.5 to 1000 m allowed)"
+        quiet.command(takeoff(488.0 + 1500.0)),
+        Outcome::Denied(why) if why.to_string()
+            == "Takeoff denied: 1988.0 m AMSL is 1500.0 m above home (at most 1000 m)"
     ));
-    assert_eq!(ap.command(takeoff(498.0)), Outcome::Accepted);
+    assert_eq!(quiet.command(takeoff(498.0)), Outcome::Accepted);
 }
 
 #[test]

@@ -4,7 +4,7 @@ Failsafes: data-link loss (NAV_DLL_ACT after COM_DL_LOSS_T without a ground-stat
 heartbeat, in AUTO and OFFBOARD), offboard-stream loss (COM_OBL_RC_ACT after COM_OF_LOSS_T)
 and battery depletion (warning at BAT_LOW_THR, return at BAT_CRIT_THR, land at
 BAT_EMERGEN_THR with COM_LOW_BAT_ACT 3). Failures: MAV_CMD_INJECT_FAILURE (param1 unit:
-101 motor, 3 GPS, 150 plate; param2 type: 0 OK, 1 OFF, 2 STUCK; param3 instance, 0 = all),
+101 motor, 4 GPS (FAILURE_UNIT_SENSOR_GPS), 150 plate; param2 type: 0 OK, 1 OFF, 2 STUCK; param3 instance, 0 = all),
 allowed only with SYS_FAILURE_EN 1.
 
 Times are simulation time: a failsafe's delay is measured from the timestamp of the newest
@@ -22,9 +22,12 @@ import os
 import re
 import struct
 import time
+from pathlib import Path
+from xml.etree import ElementTree
 
 import pytest
 from pymavlink import mavutil
+from pymavlink.dialects.v20 import common
 
 from conftest import (
     NAN,
@@ -59,9 +62,16 @@ LOITER = px4_custom_mode(4, 3)
 RTL = px4_custom_mode(4, 5)
 LAND = px4_custom_mode(4, 6)
 
-INJECT = 420  # MAV_CMD_INJECT_FAILURE
-UNIT_GPS, UNIT_MOTOR, UNIT_PLATE = 3, 101, 150
-OK, OFF, STUCK = 0, 1, 2
+# The numbers come from the dialect pymavlink generates from common.xml (the plate unit from
+# svquad.xml), never written here a second time.
+INJECT = common.MAV_CMD_INJECT_FAILURE
+UNIT_GPS, UNIT_MOTOR = common.FAILURE_UNIT_SENSOR_GPS, common.FAILURE_UNIT_SYSTEM_MOTOR
+UNIT_PLATE = int(
+    ElementTree.parse(Path(__file__).resolve().parents[2] / "svquad.xml")
+    .find(".//entry[@name='FAILURE_UNIT_SVQUAD_PLATE']")
+    .get("value")
+)
+OK, OFF, STUCK = common.FAILURE_TYPE_OK, common.FAILURE_TYPE_OFF, common.FAILURE_TYPE_STUCK
 
 
 def wall(sim_s):
@@ -596,9 +606,11 @@ def test_unsimulated_failures_are_unsupported_and_unknown_instances_denied(
         ((UNIT_GPS, STUCK, 0), m.MAV_RESULT_UNSUPPORTED),
         ((UNIT_PLATE, OFF, 1), m.MAV_RESULT_UNSUPPORTED),
         ((UNIT_MOTOR, STUCK, 1), m.MAV_RESULT_UNSUPPORTED),
-        ((0, OFF, 0), m.MAV_RESULT_UNSUPPORTED),  # FAILURE_UNIT_SENSOR_GYRO: not simulated
+        ((m.FAILURE_UNIT_SENSOR_GYRO, OFF, 0), m.MAV_RESULT_UNSUPPORTED),  # not simulated
+        # FAILURE_UNIT_SENSOR_BARO (3), which svquad once took for the GPS: not simulated.
+        ((m.FAILURE_UNIT_SENSOR_BARO, OFF, 0), m.MAV_RESULT_UNSUPPORTED),
         ((42, OFF, 0), m.MAV_RESULT_UNSUPPORTED),  # no such unit at all
-        ((UNIT_GPS, 7, 0), m.MAV_RESULT_UNSUPPORTED),  # FAILURE_TYPE_INTERMITTENT
+        ((UNIT_GPS, m.FAILURE_TYPE_INTERMITTENT, 0), m.MAV_RESULT_UNSUPPORTED),
         ((UNIT_MOTOR, OFF, 9), m.MAV_RESULT_DENIED),  # a quadrotor has motors 1…4
         ((UNIT_PLATE, STUCK, 3), m.MAV_RESULT_DENIED),  # plates 1 and 2
     ]

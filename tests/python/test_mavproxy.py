@@ -303,6 +303,31 @@ def test_mavproxy_over_tcp_downloads_parameters_promptly_and_sets_one(sim, mavpr
 
 
 @pytest.mark.timeout(90)
+def test_mavproxy_takeoff_10_takes_off_to_the_minimum_altitude_as_on_px4(sim, mavproxy, tmp_path):
+    """MAVProxy's ``takeoff 10`` sends 10 m AMSL, far below a 488 m home: PX4 raises it to
+    home + MIS_TAKEOFF_ALT and says "Using minimum takeoff altitude: 2.50 m"; so does svquad,
+    and the vehicle climbs to 2.5 m and stays armed."""
+    gcs_port = free_port("udp")
+    vehicle = sim("--gcs", f"127.0.0.1:{gcs_port}", "--speedup", "2", *isolation_args(tmp_path))
+    observer = vehicle.connect()
+    proxy = mavproxy(f"udpin:127.0.0.1:{gcs_port}")
+    wait_connected(proxy)
+    since = time.monotonic()
+    arm(proxy, observer)
+    proxy.send("takeoff 10")
+    proxy.wait_line(r"COMMAND_ACK: NAV_TAKEOFF: ACCEPTED", 5, since=since)
+    proxy.wait_line(r"Using minimum takeoff altitude: 2\.50 m", 5, since=since)
+    wait_msg(
+        observer,
+        "GLOBAL_POSITION_INT",
+        lambda g: abs(g.relative_alt / 1e3 - 2.5) <= 0.3,
+        timeout=30,
+        hold_s=1.0,
+    )
+    assert is_armed(wait_msg(observer, "HEARTBEAT", timeout=5)), "disarmed after the takeoff"
+
+
+@pytest.mark.timeout(90)
 def test_mavproxy_over_udp_modes_arm_takeoff_and_offboard(sim, mavproxy, tmp_path):
     gcs_port = free_port("udp")
     vehicle = sim("--gcs", f"127.0.0.1:{gcs_port}", "--speedup", "2", *isolation_args(tmp_path))

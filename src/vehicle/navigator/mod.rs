@@ -16,6 +16,8 @@ use crate::params::ParamSet;
 use mission::{Effect, Executor, Guidance, Mission, Progress, Situation};
 use nalgebra::{Vector2, Vector3};
 
+/// The highest takeoff above home, m.
+const MAX_TAKEOFF_M: f64 = 1000.0;
 /// A takeoff is complete within this distance of its altitude, m.
 const TAKEOFF_DONE_M: f64 = 0.2;
 /// An RTL climb or return leg is complete within this distance, m.
@@ -51,6 +53,27 @@ pub(super) struct Place {
     pub home_ned: Vector3<f64>,
     /// Altitude above home, m.
     pub alt_above_home_m: f64,
+}
+
+/// What a takeoff's altitude tells the users (PX4's navigator's words).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(super) enum TakeoffNotice {
+    /// No altitude was given: MIS_TAKEOFF_ALT, m.
+    Default(f64),
+    /// The altitude given was below home + MIS_TAKEOFF_ALT, and is raised to it, m.
+    Raised(f64),
+}
+
+impl TakeoffNotice {
+    /// The text, and whether it is a warning (critical) rather than information.
+    pub fn text(self) -> (String, bool) {
+        match self {
+            TakeoffNotice::Default(m) => {
+                (format!("Using minimum takeoff altitude: {m:.2} m"), false)
+            }
+            TakeoffNotice::Raised(m) => (format!("Using minimum takeoff altitude: {m:.2} m"), true),
+        }
+    }
 }
 
 /// What the navigator's progress asks of the autopilot.
@@ -176,24 +199,32 @@ impl Navigator {
         format!("Takeoff to {alt_rel_m:.1} m")
     }
 
-    /// The altitude above home a takeoff to `alt_amsl_m` (None: MIS_TAKEOFF_ALT) climbs to.
+    /// The altitude above home a takeoff to `alt_amsl_m` climbs to, and what to tell the
+    /// users about it, as PX4's navigator decides: none (or not a number) is MIS_TAKEOFF_ALT,
+    /// said as information; one below home + MIS_TAKEOFF_ALT is raised to it, said as a
+    /// warning when it was more than 10 cm below. Only one beyond 1,000 m is refused.
     pub fn takeoff_altitude(
         alt_amsl_m: Option<f64>,
         home: &GeoPoint,
         params: &ParamSet,
-    ) -> Result<f64, Refusal> {
-        let rel_m = match alt_amsl_m {
-            Some(a) if a.is_finite() => a - home.alt_amsl_m,
-            Some(_) => return Err(Refusal::TakeoffAltitudeNotANumber),
-            None => params.takeoff_alt,
+    ) -> Result<(f64, Option<TakeoffNotice>), Refusal> {
+        let minimum = params.takeoff_alt;
+        let Some(asked) = alt_amsl_m.filter(|a| a.is_finite()) else {
+            return Ok((minimum, Some(TakeoffNotice::Default(minimum))));
         };
-        if !(0.5..=1000.0).contains(&rel_m) {
+        let rel_m = asked - home.alt_amsl_m;
+        if rel_m > MAX_TAKEOFF_M {
             return Err(Refusal::TakeoffAltitude {
-                asked_amsl_m: alt_amsl_m,
+                asked_amsl_m: asked,
                 rel_m,
             });
         }
-        Ok(rel_m)
+        if rel_m < minimum {
+            // PX4 does not complain of a difference under 10 cm.
+            let notice = (rel_m < minimum - 0.1).then_some(TakeoffNotice::Raised(minimum));
+            return Ok((minimum, notice));
+        }
+        Ok((rel_m, None))
     }
 
     /// Flies to `t` (each coordinate left unset keeps the current one) at `speed` or the
