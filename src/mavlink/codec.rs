@@ -202,12 +202,16 @@ impl Decoder {
         self.reader.get_mut().bytes.extend_from_slice(bytes);
     }
 
-    /// Appends one whole datagram, after which nothing more of it will come. A false start
-    /// marker near its end announces more bytes than the datagram has left, and the framer
-    /// would wait for them and hold back the valid frames after the marker. So zeros follow
-    /// the datagram, enough for the longest frame: they hold no start marker, so they begin
-    /// no frame of their own; they complete the false candidate, which fails its CRC (as any
-    /// garbage does, but for a 1 in 65,536 chance), and framing resumes inside it.
+    /// Appends one whole datagram, after which nothing more of it will come.
+    ///
+    /// The framing rule: after a bad length or CRC the framer scans again from the byte after
+    /// the false start marker, and a datagram's end ends any partial frame. A false marker
+    /// near the end announces more bytes than the datagram has left, and the framer would
+    /// wait for them and hold back the valid frames after the marker; so zeros follow the
+    /// datagram, enough for the longest frame: they hold no start marker, so they begin no
+    /// frame of their own; they complete every false candidate that starts in the datagram,
+    /// which fails its CRC (as any garbage does, but for a 1 in 65,536 chance), and framing
+    /// resumes inside it.
     pub fn push_datagram(&mut self, bytes: &[u8]) {
         self.push(bytes);
         self.push(&[0; mavlink_core::consts::MAX_FRAME_SIZE]);
@@ -463,6 +467,44 @@ mod tests {
                 seen += 1;
             }
             assert_eq!(seen, 3, "{start:?}");
+        }
+    }
+
+    #[test]
+    fn a_false_start_of_any_length_anywhere_in_a_datagram_loses_no_frame_of_it_or_the_next() {
+        let frames: Vec<Vec<u8>> = (0..4).map(|_| heartbeat_frame()).collect();
+        let frame_len = frames[0].len();
+        for marker in [mavlink_core::MAV_STX, mavlink_core::MAV_STX_V2] {
+            for len in 0..=255u8 {
+                // The false start before the first frame, between two, and at the very end.
+                for at in [0, 2, 4] {
+                    let mut bytes = Vec::new();
+                    for (k, f) in frames.iter().enumerate() {
+                        if k == at {
+                            bytes.extend([marker, len]);
+                        }
+                        bytes.extend(f);
+                    }
+                    if at == frames.len() {
+                        bytes.extend([marker, len]);
+                    }
+                    let mut d = Decoder::new();
+                    d.push_datagram(&bytes);
+                    // The next datagram is framed whole as well.
+                    d.push_datagram(&frames[0]);
+                    let mut seen = 0;
+                    while let Some(f) = d.next_frame() {
+                        assert!(matches!(f, Frame::Message { .. }));
+                        assert_eq!(d.last_raw().len(), frame_len);
+                        seen += 1;
+                    }
+                    assert_eq!(
+                        seen,
+                        frames.len() + 1,
+                        "marker {marker:#x} len {len} at {at}"
+                    );
+                }
+            }
         }
     }
 
