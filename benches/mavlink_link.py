@@ -48,7 +48,9 @@ def first_heartbeat_ms(binary, runs):
         port = free_udp_port()
         listener = mavutil.mavlink_connection(f"udpin:127.0.0.1:{port}", dialect="svquad")
         t0 = time.perf_counter()
-        proc = start(binary, "--gcs", f"127.0.0.1:{port}", "--api", "off", "--tcp", "off")
+        proc = start(
+            binary, "--gcs", f"127.0.0.1:{port}", "--bind", "127.0.0.1:0", "--api", "off", "--tcp", "off"
+        )
         try:
             msg = listener.recv_match(type="HEARTBEAT", blocking=True, timeout=5)
             if msg is None:

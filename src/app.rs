@@ -20,8 +20,13 @@ const INBOUND_QUEUE: usize = 8192;
 /// A link to open.
 #[derive(Clone, Debug, PartialEq)]
 pub enum LinkSpec {
-    /// UDP to a fixed peer.
-    UdpClient(SocketAddr),
+    /// UDP to a fixed peer, sent from a local address.
+    UdpClient {
+        /// Where it sends.
+        peer: SocketAddr,
+        /// The local address it sends from (port 0: any free one).
+        from: SocketAddr,
+    },
     /// UDP server.
     UdpServer(SocketAddr),
     /// TCP server.
@@ -33,14 +38,12 @@ pub enum LinkSpec {
 pub struct RunConfig {
     /// System id of the first vehicle.
     pub sysid: u8,
-    /// Links of the first vehicle (the others' are shifted by 10·i ports unless shared).
-    pub links: Vec<LinkSpec>,
+    /// The links asked for; each vehicle's are [`RunConfig::links_of`].
+    pub links: LinkPlan,
     /// Number of vehicles.
     pub count: usize,
     /// All vehicles share the first vehicle's links (traffic routed by system id).
     pub shared_links: bool,
-    /// Local address of the UDP client links.
-    pub bind: SocketAddr,
     /// Pacing.
     pub pace: Pace,
     /// Home.
@@ -196,39 +199,152 @@ pub fn load_params(path: Option<&PathBuf>) -> Result<ParamSet, ConfigError> {
     })
 }
 
-/// A link flag: `off`, an address, or the default port shifted by the instance.
-fn link_flag(
-    flag: &'static str,
-    value: Option<&str>,
-    default_port: u16,
-    instance: u8,
-) -> Result<Option<SocketAddr>, ConfigError> {
+pub use crate::cli::PortScheme;
+
+/// One link flag: `off`, an address, or the default.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum LinkChoice {
+    /// No such link.
+    Off,
+    /// Where the port scheme puts it.
+    Default,
+    /// At this address (for the first vehicle; see [`RunConfig::links_of`] for the others).
+    At(SocketAddr),
+}
+
+/// The links asked for on the command line, before they are placed for each vehicle.
+#[derive(Clone, Debug, PartialEq)]
+pub struct LinkPlan {
+    /// How the default ports move with the instance.
+    pub scheme: PortScheme,
+    /// The first vehicle's instance number.
+    pub instance: u8,
+    /// The ground-station link (UDP client).
+    pub gcs: LinkChoice,
+    /// The API link (UDP client).
+    pub api: LinkChoice,
+    /// The TCP server.
+    pub tcp: LinkChoice,
+    /// Extra UDP servers.
+    pub udp: Vec<SocketAddr>,
+    /// `--bind`: the local address the UDP client links send from.
+    pub bind: Option<SocketAddr>,
+}
+
+fn link_choice(flag: &'static str, value: Option<&str>) -> Result<LinkChoice, ConfigError> {
     match value {
-        Some(v) if v.eq_ignore_ascii_case("off") => Ok(None),
-        Some(v) => addr(flag, v).map(Some),
-        None => Ok(Some(SocketAddr::from((
-            [127, 0, 0, 1],
-            default_port + 10 * u16::from(instance),
-        )))),
+        Some(v) if v.eq_ignore_ascii_case("off") => Ok(LinkChoice::Off),
+        Some(v) => addr(flag, v).map(LinkChoice::At),
+        None => Ok(LinkChoice::Default),
+    }
+}
+
+fn loopback(port: u16) -> SocketAddr {
+    SocketAddr::from(([127, 0, 0, 1], port))
+}
+
+impl LinkPlan {
+    /// The links of vehicle `i` of the fleet, which runs as instance `instance + i`.
+    ///
+    /// With the PX4 scheme the defaults are PX4's ports for that instance (see
+    /// [`PortScheme::Px4`]); an address given is the first vehicle's, the ground station's
+    /// shared by every vehicle (as 14550 is) and the others moved by `i`. With the stride
+    /// scheme every port, default or given, moves by 10·i (10·N from the defaults). Port 0
+    /// stays 0: any free port.
+    pub fn links_of(&self, i: usize) -> Vec<LinkSpec> {
+        let k = usize::from(self.instance) + i;
+        let port = |p: usize| u16::try_from(p).unwrap_or(u16::MAX);
+        let mut out = Vec::new();
+        match self.scheme {
+            PortScheme::Px4 => {
+                let from = |local: usize| self.bind.unwrap_or(loopback(port(local)));
+                match self.gcs {
+                    LinkChoice::Off => {}
+                    LinkChoice::Default => out.push(LinkSpec::UdpClient {
+                        peer: loopback(14550),
+                        from: from(18570 + k),
+                    }),
+                    LinkChoice::At(a) => out.push(LinkSpec::UdpClient {
+                        peer: a,
+                        from: from(18570 + k),
+                    }),
+                }
+                let api_local = from(14580 + k);
+                match self.api {
+                    LinkChoice::Off => {}
+                    LinkChoice::Default => out.push(LinkSpec::UdpClient {
+                        peer: loopback(if k <= 9 { port(14540 + k) } else { 14549 }),
+                        from: api_local,
+                    }),
+                    LinkChoice::At(a) => out.push(LinkSpec::UdpClient {
+                        peer: shifted(a, port(i)),
+                        from: api_local,
+                    }),
+                }
+                match self.tcp {
+                    LinkChoice::Off => {}
+                    LinkChoice::Default => out.push(LinkSpec::TcpServer(loopback(port(5760 + k)))),
+                    LinkChoice::At(a) => out.push(LinkSpec::TcpServer(shifted(a, port(i)))),
+                }
+                out.extend(
+                    self.udp
+                        .iter()
+                        .map(|&a| LinkSpec::UdpServer(shifted(a, port(i)))),
+                );
+            }
+            PortScheme::Stride => {
+                let from = self.bind.unwrap_or(loopback(0));
+                let place = |choice: LinkChoice, default: usize| match choice {
+                    LinkChoice::Off => None,
+                    LinkChoice::Default => Some(loopback(port(default + 10 * k))),
+                    LinkChoice::At(a) => Some(shifted(a, port(10 * i))),
+                };
+                if let Some(peer) = place(self.gcs, 14550) {
+                    out.push(LinkSpec::UdpClient { peer, from });
+                }
+                if let Some(peer) = place(self.api, 14540) {
+                    out.push(LinkSpec::UdpClient { peer, from });
+                }
+                if let Some(at) = place(self.tcp, 5760) {
+                    out.push(LinkSpec::TcpServer(at));
+                }
+                out.extend(
+                    self.udp
+                        .iter()
+                        .map(|&a| LinkSpec::UdpServer(shifted(a, port(10 * i)))),
+                );
+            }
+        }
+        out
+    }
+
+    /// The most vehicles whose ports this plan can place, from its instance on.
+    fn capacity(&self) -> usize {
+        match self.scheme {
+            // The API links' local ports (14580+N) must stay below the GCS links' (18570+N).
+            PortScheme::Px4 => 18570 - 14580,
+            // The shifted ports would run past 65535.
+            PortScheme::Stride => 4000,
+        }
     }
 }
 
 impl RunConfig {
     /// Validates the command line.
     pub fn from_args(a: &crate::cli::RunArgs) -> Result<RunConfig, ConfigError> {
-        let mut links = Vec::new();
-        if let Some(x) = link_flag("--gcs", a.gcs.as_deref(), 14550, a.instance)? {
-            links.push(LinkSpec::UdpClient(x));
-        }
-        if let Some(x) = link_flag("--api", a.api.as_deref(), 14540, a.instance)? {
-            links.push(LinkSpec::UdpClient(x));
-        }
-        if let Some(x) = link_flag("--tcp", a.tcp.as_deref(), 5760, a.instance)? {
-            links.push(LinkSpec::TcpServer(x));
-        }
-        for u in &a.udp {
-            links.push(LinkSpec::UdpServer(addr("--udp", u)?));
-        }
+        let links = LinkPlan {
+            scheme: a.port_scheme,
+            instance: a.instance,
+            gcs: link_choice("--gcs", a.gcs.as_deref())?,
+            api: link_choice("--api", a.api.as_deref())?,
+            tcp: link_choice("--tcp", a.tcp.as_deref())?,
+            udp: a
+                .udp
+                .iter()
+                .map(|u| addr("--udp", u))
+                .collect::<Result<_, _>>()?,
+            bind: a.bind.as_deref().map(|b| addr("--bind", b)).transpose()?,
+        };
         let (home, yaw) = parse_home(&a.home)?;
         let count = a.count;
         if count == 0 {
@@ -243,10 +359,10 @@ impl RunConfig {
                 why: "vehicles sharing links need distinct system ids 1…254",
             });
         }
-        if !a.shared_links && 10 * (usize::from(a.instance) + count) > 40_000 {
+        if !a.shared_links && usize::from(a.instance) + count > links.capacity() {
             return Err(ConfigError::Count {
                 count,
-                why: "the shifted ports would run past 65535; use --shared-links",
+                why: "the instances' ports would run into each other; use --shared-links",
             });
         }
         Ok(RunConfig {
@@ -254,7 +370,6 @@ impl RunConfig {
             links,
             count,
             shared_links: a.shared_links,
-            bind: addr("--bind", &a.bind)?,
             pace: parse_pace(&a.speedup)?,
             home,
             home_yaw_rad: yaw,
@@ -286,23 +401,15 @@ impl RunConfig {
 fn shifted(a: SocketAddr, by: u16) -> SocketAddr {
     let mut a = a;
     if a.port() != 0 {
-        a.set_port(a.port() + by);
+        a.set_port(a.port().saturating_add(by));
     }
     a
 }
 
 impl RunConfig {
-    /// The links of vehicle `i` (its own, shifted by 10·i ports).
-    fn links_of(&self, i: usize) -> Vec<LinkSpec> {
-        let by = 10 * i as u16;
-        self.links
-            .iter()
-            .map(|l| match *l {
-                LinkSpec::UdpClient(a) => LinkSpec::UdpClient(shifted(a, by)),
-                LinkSpec::UdpServer(a) => LinkSpec::UdpServer(shifted(a, by)),
-                LinkSpec::TcpServer(a) => LinkSpec::TcpServer(shifted(a, by)),
-            })
-            .collect()
+    /// The links of vehicle `i` (see [`LinkPlan::links_of`]).
+    pub fn links_of(&self, i: usize) -> Vec<LinkSpec> {
+        self.links.links_of(i)
     }
 
     /// The state directory of vehicle `i`: `--state-dir` itself for a single vehicle, its
@@ -366,6 +473,28 @@ impl RunConfig {
         Ok(node)
     }
 
+    /// What a fleet larger than the system-id space does, said at start: past id 254 the ids
+    /// start again at 1, and where every vehicle's ground-station link goes to one port (the
+    /// PX4 scheme's 14550) a ground station takes two vehicles with one id for one.
+    pub fn id_space_notice(&self) -> Option<String> {
+        let last = usize::from(self.sysid) - 1 + self.count;
+        if last <= 254 {
+            return None;
+        }
+        let shared_gcs = self.links.scheme == PortScheme::Px4 && self.links.gcs != LinkChoice::Off;
+        Some(format!(
+            "svquad: {} vehicles from system id {}: ids past 254 start again at 1{}",
+            self.count,
+            self.sysid,
+            if shared_gcs {
+                ", and a ground station on the shared GCS port shows each reused id as one \
+                 vehicle (--port-scheme stride gives each vehicle its own GCS port)"
+            } else {
+                " (each vehicle has links of its own, so every link still sees one vehicle per id)"
+            }
+        ))
+    }
+
     /// System id of vehicle `i`: 1+N+i, wrapping within 1…254 when links are not shared
     /// (each vehicle then has links of its own, so ids need only be unique per link).
     fn sysid_of(&self, i: usize) -> u8 {
@@ -375,13 +504,12 @@ impl RunConfig {
 
 async fn open_link(
     spec: &LinkSpec,
-    bind: SocketAddr,
     index: usize,
     sink: &InboundSink,
 ) -> anyhow::Result<(LinkSender, String)> {
     // Which link failed, and for a port in use the likely reason.
     let what = match *spec {
-        LinkSpec::UdpClient(peer) => format!("udp to {peer} (sending from {bind})"),
+        LinkSpec::UdpClient { peer, from } => format!("udp to {peer} (sending from {from})"),
         LinkSpec::UdpServer(at) => format!("udp {at}"),
         LinkSpec::TcpServer(at) => format!("tcp {at}"),
     };
@@ -394,8 +522,8 @@ async fn open_link(
         anyhow::anyhow!("cannot open link {what}: {e}{hint}")
     };
     Ok(match *spec {
-        LinkSpec::UdpClient(peer) => {
-            let (l, s) = links::spawn_udp(bind, UdpRole::Client(peer), index, sink.clone())
+        LinkSpec::UdpClient { peer, from } => {
+            let (l, s) = links::spawn_udp(from, UdpRole::Client(peer), index, sink.clone())
                 .await
                 .map_err(context)?;
             (s, format!("svquad: sending udp {peer} from {l}"))
@@ -440,14 +568,14 @@ pub fn run(cfg: RunConfig) -> anyhow::Result<()> {
             let mut ids = Vec::new();
             if cfg.shared_links && i > 0 {
                 // The same transports as vehicle 0.
-                ids = (0..cfg.links.len()).collect();
+                ids = (0..cfg.links_of(0).len()).collect();
                 for _ in &ids {
                     node.add_link();
                 }
             } else {
                 for spec in cfg.links_of(i) {
                     let index = transports.len();
-                    let (sender, line) = open_link(&spec, cfg.bind, index, &sink).await?;
+                    let (sender, line) = open_link(&spec, index, &sink).await?;
                     transports.push(sender);
                     node.add_link();
                     ids.push(index);
@@ -469,6 +597,9 @@ pub fn run(cfg: RunConfig) -> anyhow::Result<()> {
     };
     for l in &lines {
         println!("{l}");
+    }
+    if let Some(notice) = cfg.id_space_notice() {
+        println!("{notice}");
     }
     tracing::info!(
         "{} vehicle(s) from system id {}, {} link(s)",
@@ -550,6 +681,104 @@ mod tests {
             let e = RunConfig::from_args(&cli.run).unwrap_err().to_string();
             assert!(e.starts_with(&format!("{}: ", args[1])), "{e}");
         }
+    }
+
+    fn run_config(args: &[&str]) -> RunConfig {
+        let cli =
+            crate::cli::Cli::try_parse_from(std::iter::once("svquad").chain(args.iter().copied()))
+                .unwrap_or_else(|e| panic!("{e}"));
+        RunConfig::from_args(&cli.run).unwrap_or_else(|e| panic!("{e}"))
+    }
+
+    fn udp_client(peer: u16, from: u16) -> LinkSpec {
+        LinkSpec::UdpClient {
+            peer: loopback(peer),
+            from: loopback(from),
+        }
+    }
+
+    #[test]
+    fn each_instance_gets_px4_sitls_ports_by_default() {
+        // px4-rc.mavlink: GCS to 14550 from 18570+N, API to 14540+N from 14580+N (14549
+        // above instance 9); svquad's TCP server on 5760+N.
+        for (n, api) in [(0, 14540), (1, 14541), (9, 14549), (10, 14549), (40, 14549)] {
+            let instance = n.to_string();
+            let cfg = run_config(&["--instance", &instance]);
+            assert_eq!(cfg.sysid, 1 + n as u8);
+            assert_eq!(
+                cfg.links_of(0),
+                [
+                    udp_client(14550, 18570 + n),
+                    udp_client(api, 14580 + n),
+                    LinkSpec::TcpServer(loopback(5760 + n)),
+                ],
+                "instance {n}"
+            );
+        }
+        // A fleet is instances N, N+1, …: vehicle i of `--instance 2 --count 3` is instance 2+i.
+        let fleet = run_config(&["--instance", "2", "--count", "3", "--tcp", "off"]);
+        assert_eq!(
+            fleet.links_of(2),
+            [udp_client(14550, 18574), udp_client(14544, 14584)]
+        );
+        assert_eq!(fleet.sysid_of(2), 5);
+    }
+
+    #[test]
+    fn the_stride_scheme_moves_every_port_by_ten_per_instance() {
+        let cfg = run_config(&["--instance", "1", "--port-scheme", "stride", "--count", "2"]);
+        assert_eq!(
+            cfg.links_of(1),
+            [
+                udp_client(14570, 0),
+                udp_client(14560, 0),
+                LinkSpec::TcpServer(loopback(5780)),
+            ]
+        );
+    }
+
+    #[test]
+    fn given_addresses_are_the_first_vehicles_and_the_gcs_one_is_everyones() {
+        let cfg = run_config(&[
+            "--gcs",
+            "127.0.0.1:20000",
+            "--api",
+            "127.0.0.1:21000",
+            "--tcp",
+            "off",
+            "--udp",
+            "127.0.0.1:0",
+            "--bind",
+            "127.0.0.1:0",
+            "--count",
+            "3",
+        ]);
+        assert_eq!(
+            cfg.links_of(2),
+            [
+                udp_client(20000, 0),
+                udp_client(21002, 0),
+                LinkSpec::UdpServer(loopback(0)),
+            ]
+        );
+    }
+
+    #[test]
+    fn a_fleet_past_the_id_space_says_what_it_does() {
+        assert_eq!(run_config(&["--count", "254"]).id_space_notice(), None);
+        let notice = run_config(&["--count", "300"]).id_space_notice();
+        assert!(
+            notice
+                .as_deref()
+                .is_some_and(|n| n.contains("start again at 1") && n.contains("shared GCS port")),
+            "{notice:?}"
+        );
+        let own = run_config(&["--count", "300", "--port-scheme", "stride"]).id_space_notice();
+        assert!(own.is_some_and(|n| n.contains("links of its own")));
+        // Ports that would run into each other are refused.
+        let cli = crate::cli::Cli::try_parse_from(["svquad", "--count", "5000"]).unwrap();
+        let e = RunConfig::from_args(&cli.run).unwrap_err().to_string();
+        assert!(e.contains("run into each other"), "{e}");
     }
 
     #[test]

@@ -56,25 +56,32 @@ pub enum Command {
 /// Flags of the vehicle run.
 #[derive(Debug, Clone, clap::Args)]
 pub struct RunArgs {
-    /// Instance number N: system id 1+N and every default port +10·N.
+    /// Instance number N: system id 1+N, and its ports as PX4 SITL's instance N
+    /// (see --port-scheme).
     #[arg(long, default_value_t = 0, value_parser = clap::value_parser!(u8).range(0..=253))]
     pub instance: u8,
-    /// Ground-station link: UDP to this address (`off` to disable) [default: 127.0.0.1:14550+10·N].
+    /// How instance N's default ports move: `px4` (GCS link to 14550 from 18570+N for every
+    /// instance, API link to 14540+N from 14580+N, 14549 above instance 9, TCP 5760+N) or
+    /// `stride` (every port +10·N, as ArduPilot's SITL).
+    #[arg(long, value_enum, default_value = "px4")]
+    pub port_scheme: PortScheme,
+    /// Ground-station link: UDP to this address (`off` to disable) [default: 127.0.0.1:14550].
     #[arg(long, value_name = "ADDR|off")]
     pub gcs: Option<String>,
     /// API link: UDP to this address, MAVSDK's `udpin://:14540` (`off` to disable)
-    /// [default: 127.0.0.1:14540+10·N].
+    /// [default: 127.0.0.1:14540+N].
     #[arg(long, value_name = "ADDR|off")]
     pub api: Option<String>,
-    /// TCP server address (`off` to disable) [default: 127.0.0.1:5760+10·N].
+    /// TCP server address (`off` to disable) [default: 127.0.0.1:5760+N].
     #[arg(long, value_name = "ADDR|off")]
     pub tcp: Option<String>,
     /// Extra UDP server that answers whoever speaks to it (repeatable; port 0 picks a free one).
     #[arg(long, value_name = "ADDR")]
     pub udp: Vec<String>,
-    /// Local address the outgoing UDP links send from.
-    #[arg(long, default_value = "127.0.0.1:0", value_name = "ADDR")]
-    pub bind: String,
+    /// Local address the outgoing UDP links send from [default: PX4's local ports,
+    /// 127.0.0.1:18570+N and 14580+N; any free port with --port-scheme stride].
+    #[arg(long, value_name = "ADDR")]
+    pub bind: Option<String>,
     /// Simulation speed: a factor of real time (e.g. 20), or `max` for as fast as possible.
     #[arg(long, default_value = "1", allow_hyphen_values = true)]
     pub speedup: String,
@@ -88,7 +95,8 @@ pub struct RunArgs {
     /// Parameter file (NAME VALUE lines) overlaid on the defaults.
     #[arg(long)]
     pub params: Option<PathBuf>,
-    /// Number of vehicles: system ids 1+N…, each with its own links at +10·i ports.
+    /// Number of vehicles: instances N, N+1, … (system ids 1+N, 2+N, …), each with its own
+    /// links where its instance would have them.
     #[arg(long, default_value_t = 1)]
     pub count: usize,
     /// With --count: all vehicles share one set of links, traffic routed by system id (≤ 254).
@@ -118,4 +126,16 @@ pub struct RunArgs {
     /// client sends SETUP_SIGNING.
     #[arg(long, value_name = "FILE")]
     pub signing_key: Option<PathBuf>,
+}
+
+/// How an instance's default ports move.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum PortScheme {
+    /// PX4 SITL's (ROMFS `px4-rc.mavlink`): every instance's GCS link goes to 14550 (from
+    /// local port 18570+N), so that QGroundControl sees the whole fleet on its default link;
+    /// its API link goes to 14540+N (from 14580+N), instances above 9 all to 14549; the TCP
+    /// server, which PX4 does not have, listens on 5760+N.
+    Px4,
+    /// Every port +10·N, as ArduPilot's SITL moves its instances.
+    Stride,
 }

@@ -133,13 +133,15 @@ def dialect(tmp_path_factory):
 # --------------------------------------------------------------------------------------------
 
 # Links the harness switches off or pins unless a test passes the option itself: tests get one
-# UDP server link on a free port and nothing that pushes to the fixed GCS/API ports, so that
+# UDP server link on a free port, nothing that pushes to the fixed GCS/API ports, and the UDP
+# links a test turns on send from free ports rather than PX4's fixed local ones, so that
 # several simulators (and a real ground station) can run side by side.
 DEFAULT_ARGS = {
     "--gcs": "off",
     "--api": "off",
     "--tcp": "off",
     "--udp": "127.0.0.1:0",
+    "--bind": "127.0.0.1:0",
 }
 
 _LISTENING = re.compile(r"^svquad: listening (udp|tcp) (\S+):(\d+)$")

@@ -130,3 +130,78 @@ def test_telemetry_rates_follow_simulation_time_at_any_speed_up(sim):
     assert counts["ATTITUDE"] == pytest.approx(500, rel=0.05)
     assert counts["HEARTBEAT"] == pytest.approx(10, abs=1)
     assert wall < 10.0 / 20 * 3, f"10 s of simulation took {wall:.2f} s of wall time at 20x"
+
+
+def consecutive_free_udp_ports(n):
+    """A base port with ``n`` free consecutive UDP ports on 127.0.0.1, held open until used."""
+    import socket
+
+    for _ in range(50):
+        probe = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        probe.bind(("127.0.0.1", 0))
+        base = probe.getsockname()[1]
+        probe.close()
+        if base + n > 65535:
+            continue
+        held = []
+        try:
+            for p in range(base, base + n):
+                s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+                s.bind(("127.0.0.1", p))
+                held.append(s)
+        except OSError:
+            continue
+        finally:
+            for s in held:
+                s.close()
+        if len(held) == n:
+            return base
+    raise AssertionError(f"no {n} consecutive free UDP ports")
+
+
+@pytest.mark.timeout(60)
+def test_a_fleet_shows_on_one_ground_station_port_and_each_vehicle_on_its_own_api_port(sim):
+    """As PX4 SITL's instances: every vehicle's GCS link goes to one port (14550 by default),
+    so one listener there sees the whole fleet; vehicle N's API link goes to its own port
+    (14540+N by default), where only it is heard and only it answers."""
+    gcs = consecutive_free_udp_ports(1)
+    api = consecutive_free_udp_ports(3)
+    vehicle = sim(
+        "--count",
+        "3",
+        "--gcs",
+        f"127.0.0.1:{gcs}",
+        "--api",
+        f"127.0.0.1:{api}",
+        "--bind",
+        "127.0.0.1:0",
+    )
+    listener = mavutil.mavlink_connection(
+        f"udpin:127.0.0.1:{gcs}",
+        source_system=GCS_SYSID,
+        source_component=GCS_COMPID,
+        dialect="svquad",
+    )
+    try:
+        assert heartbeat_sysids(listener, 3.0) == {1, 2, 3}
+    finally:
+        listener.close()
+    m = mavutil.mavlink
+    for n in range(3):
+        conn = mavutil.mavlink_connection(
+            f"udpin:127.0.0.1:{api + n}",
+            source_system=GCS_SYSID,
+            source_component=GCS_COMPID,
+            dialect="svquad",
+        )
+        try:
+            assert heartbeat_sysids(conn, 2.0) == {n + 1}, f"API port {api + n}"
+            # Addressed to "any system" (0), only the vehicle on this link answers.
+            conn.mav.command_long_send(0, 0, m.MAV_CMD_REQUEST_MESSAGE, 0, 242, 0, 0, 0, 0, 0, 0)
+            ack = wait_msg(
+                conn, "COMMAND_ACK", lambda a: a.command == m.MAV_CMD_REQUEST_MESSAGE, src=None
+            )
+            assert ack.get_srcSystem() == n + 1
+        finally:
+            conn.close()
+    assert vehicle.proc.poll() is None
