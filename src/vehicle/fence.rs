@@ -44,7 +44,8 @@ enum Local {
 impl Local {
     fn contains(&self, p: Vector2<f64>) -> bool {
         match self {
-            Local::Circle { center, radius_m } => (p - center).norm() <= *radius_m,
+            // Strictly inside, as PX4's insideCircle: a circle of radius 0 holds no point.
+            Local::Circle { center, radius_m } => (p - center).norm() < *radius_m,
             Local::Polygon { vertices } => point_in_polygon(p, vertices),
         }
     }
@@ -87,6 +88,26 @@ impl Fence {
                 })
                 .collect(),
         }
+    }
+
+    /// Drops the zones that home at `home_ne_m` violates (an inclusion zone without it, an
+    /// exclusion zone around it), and those a flying vehicle at `flying_at_ne_m` violates, as
+    /// PX4's navigator discards them when a fence is loaded. Returns how many of each kind were
+    /// dropped.
+    pub fn drop_invalid(
+        &mut self,
+        home_ne_m: Vector2<f64>,
+        flying_at_ne_m: Option<Vector2<f64>>,
+    ) -> (usize, usize) {
+        let keeps = |zone: &Local, inclusion: bool, p: Vector2<f64>| zone.contains(p) == inclusion;
+        let before = self.zones.len();
+        self.zones.retain(|(z, inc)| keeps(z, *inc, home_ne_m));
+        let without_home = before - self.zones.len();
+        let before = self.zones.len();
+        if let Some(p) = flying_at_ne_m {
+            self.zones.retain(|(z, inc)| keeps(z, *inc, p));
+        }
+        (without_home, before - self.zones.len())
     }
 
     /// True when the fence has no zones (nothing is enforced).
@@ -211,6 +232,34 @@ mod tests {
         assert!(!fence.allows(Vector2::new(100.0, 1.0)));
         assert!(!fence.allows(Vector2::new(50.0, 0.0)));
         assert!(Fence::default().allows(Vector2::new(1e6, 1e6)));
+    }
+
+    #[test]
+    fn zones_that_home_or_a_flying_vehicle_violate_are_dropped_as_px4_drops_them() {
+        let f = frame();
+        let circle = |n: f64, e: f64, radius_m: f64, inclusion: bool| FenceZone {
+            shape: ZoneShape::Circle {
+                center_deg: deg(&f, n, e),
+                radius_m,
+            },
+            inclusion,
+        };
+        let zones = [
+            circle(0.0, 0.0, 100.0, true),
+            // Radius 0: contains nothing, not even its centre at home.
+            circle(0.0, 0.0, 0.0, true),
+            // An exclusion around home.
+            circle(0.0, 0.0, 10.0, false),
+            // An exclusion where the vehicle flies.
+            circle(50.0, 0.0, 10.0, false),
+        ];
+        let mut fence = Fence::new(&zones, &f);
+        assert_eq!(
+            fence.drop_invalid(Vector2::zeros(), Some(Vector2::new(50.0, 0.0))),
+            (2, 1)
+        );
+        assert!(fence.allows(Vector2::new(50.0, 0.0)));
+        assert!(!fence.allows(Vector2::new(150.0, 0.0)));
     }
 
     #[test]

@@ -157,9 +157,26 @@ impl Autopilot {
         }
     }
 
-    /// Replaces the geofence (an empty list removes it).
+    /// Replaces the geofence (an empty list removes it). As PX4's navigator, a zone that home
+    /// violates (an inclusion zone without it, an exclusion zone around it) is dropped, and so
+    /// is one a flying vehicle with a geofence action violates; each drop is told.
     pub fn set_fence(&mut self, zones: &[FenceZone]) {
         self.fence = Fence::new(zones, &self.frame);
+        let flying = !self.landed() && self.failsafe.actions().geofence != failsafe::Action::None;
+        let here = flying.then(|| self.state().pos_ned.xy());
+        let (without_home, without_here) = self.fence.drop_invalid(self.home_ned.xy(), here);
+        if without_home > 0 {
+            self.say(
+                Severity::Critical,
+                "Geofence invalid, doesn't contain Home position",
+            );
+        }
+        if without_here > 0 {
+            self.say(
+                Severity::Critical,
+                "Geofence invalid, doesn't contain current vehicle position",
+            );
+        }
         self.failsafe.fence_replaced();
     }
 

@@ -822,3 +822,111 @@ def test_mavlink_direct_loads_svquad_xml_sends_plate_setpoint_and_receives_plate
             await statuses.aclose()
 
     run(body(), 45)
+
+
+# --------------------------------------------------------------------------------------------
+# Failure injection and geofences as a PX4 script does them
+# --------------------------------------------------------------------------------------------
+
+
+@pytest.mark.timeout(90)
+def test_failure_inject_gps_off_loses_the_fix_and_ok_brings_it_back(sim, dialect, tmp_path):
+    """MAVSDK's Failure plugin, ``inject(SENSOR_GPS, OFF, 0)`` with SYS_FAILURE_EN 1, as on PX4
+    SITL: accepted, the vehicle reports no fix; ``OK`` gives it back. The barometer, which
+    svquad does not simulate, is refused as UNSUPPORTED rather than taken for the GPS."""
+    from mavsdk.asyncio.plugins.failure import FailureAsync, FailureError
+    from mavsdk.plugins.failure import FailureType, FailureUnit
+
+    vehicle, api_port = start_vehicle(sim, tmp_path)
+    observer = vehicle.connect()
+
+    async def body():
+        async with connected(api_port) as (system, _):
+            param = ParamAsync(system)
+            await param.set_param_int("SYS_FAILURE_EN", 1)
+            failure = FailureAsync(system)
+            telemetry = TelemetryAsync(system)
+            await failure.inject(FailureUnit.SENSOR_GPS, FailureType.OFF, 0)
+            await wait_for(
+                telemetry.gps_info,
+                lambda g: g.fix_type == FixType.NO_FIX,
+                10,
+                "GPS without a fix",
+            )
+            with pytest.raises(FailureError) as refused:
+                await failure.inject(FailureUnit.SENSOR_BARO, FailureType.OFF, 0)
+            assert "UNSUPPORTED" in str(refused.value).upper(), refused.value
+            await failure.inject(FailureUnit.SENSOR_GPS, FailureType.OK, 0)
+            await wait_for(
+                telemetry.gps_info,
+                lambda g: g.fix_type == FixType.FIX_3D,
+                10,
+                "the 3D fix back",
+            )
+
+    run(body(), 80)
+    raw = wait_msg(observer, "GPS_RAW_INT", timeout=5)
+    assert raw.fix_type == dialect.GPS_FIX_TYPE_3D_FIX
+
+
+@pytest.mark.timeout(90)
+def test_geofence_upload_of_a_polygon_and_a_zero_radius_circle_is_taken_as_px4_takes_it(
+    sim, dialect, tmp_path
+):
+    """An inclusion polygon around home plus an inclusion circle of radius 0, uploaded as fence
+    items (MAVSDK MissionRaw ``upload_geofence``; MAVSDK's high-level Geofence plugin refuses a
+    zero radius itself, INVALID_ARGUMENT, before anything is sent). PX4 accepts such an upload
+    and discards the circle, which cannot contain home ("Geofence invalid, doesn't contain Home
+    position"); the polygon stays the fence. So does svquad: the upload succeeds, and flying out
+    of the polygon breaches it (GF_ACTION 3: return)."""
+    from mavsdk.asyncio.plugins.geofence import GeofenceAsync, GeofenceError
+    from mavsdk.plugins.geofence import Circle, FenceType, GeofenceData, Point, Polygon
+
+    vehicle, api_port = start_vehicle(sim, tmp_path, "--speedup", FLIGHT_SPEEDUP)
+    observer = vehicle.connect()
+    home = wait_msg(observer, "HOME_POSITION", timeout=10)
+    lat, lon = home.latitude / 1e7, home.longitude / 1e7
+    corners = [offset_deg(lat, lon, n, e) for n, e in ((30, 30), (30, -30), (-30, -30), (-30, 30))]
+    m = dialect
+    fence_type = m.MAV_MISSION_TYPE_FENCE
+    rel = m.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT
+    vertex = m.MAV_CMD_NAV_FENCE_POLYGON_VERTEX_INCLUSION
+    items = [
+        RawItem(k, rel, vertex, 0, 1, 4.0, 0.0, 0.0, 0.0, round(a * 1e7), round(b * 1e7), 0.0, fence_type)
+        for k, (a, b) in enumerate(corners)
+    ]
+    centre = offset_deg(lat, lon, 5, 5)
+    items.append(
+        RawItem(
+            4, rel, m.MAV_CMD_NAV_FENCE_CIRCLE_INCLUSION, 0, 1, 0.0, 0.0, 0.0, 0.0,
+            round(centre[0] * 1e7), round(centre[1] * 1e7), 0.0, fence_type,
+        )
+    )
+
+    async def body():
+        async with connected(api_port) as (system, _):
+            telemetry = TelemetryAsync(system)
+            # What MAVSDK's Geofence plugin does with the same fence: refuses it itself.
+            polygon = Polygon([Point(a, b) for a, b in corners], FenceType.INCLUSION)
+            circle = Circle(Point(*centre), 0.0, FenceType.INCLUSION)
+            with pytest.raises(GeofenceError):
+                await GeofenceAsync(system).upload_geofence(GeofenceData([polygon], [circle]))
+            raw = MissionRawAsync(system)
+            await raw.upload_geofence(items)
+            downloaded = await raw.download_geofence()
+            assert len(downloaded) == len(items)
+            action = ActionAsync(system)
+            await arm_and_take_off(action, telemetry, 2.5)
+            # Out of the polygon, 60 m north: the breach brings it back home.
+            target = offset_deg(lat, lon, 60, 0)
+            await action.goto_location(target[0], target[1], home.altitude / 1e3 + 5, 0)
+            await wait_for(
+                telemetry.flight_mode,
+                lambda mode: mode == FlightMode.RETURN_TO_LAUNCH,
+                40,
+                "RTL after leaving the polygon",
+            )
+
+    run(body(), 85)
+    # The observer's socket kept what the vehicle said during the upload.
+    wait_text(observer, r"^Geofence invalid, doesn't contain Home position$", timeout=5)

@@ -374,10 +374,12 @@ pub(super) fn fence_item(it: &PlanItem) -> Result<FenceItem, ItemError> {
             }
         }
         MAV_CMD_NAV_FENCE_CIRCLE_INCLUSION | MAV_CMD_NAV_FENCE_CIRCLE_EXCLUSION => {
-            if !(p1.is_finite() && p1 > 0.0) {
+            // Radius 0 is taken, as PX4 takes it: such a circle holds no point, and the fence
+            // drops it when it is loaded (see `Autopilot::set_fence`).
+            if !(p1.is_finite() && p1 >= 0.0) {
                 return Err(item_err(
                     MAV_MISSION_INVALID_PARAM1,
-                    format!("radius {p1} must be positive"),
+                    format!("radius {p1} must be zero or more"),
                 ));
             }
             FenceItem::Circle {
