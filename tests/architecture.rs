@@ -29,6 +29,27 @@ fn rust_files(dir: &Path, out: &mut Vec<PathBuf>) {
     }
 }
 
+/// Every file of `src/`, as its path relative to `src/` (with `/`) and its text.
+fn sources() -> Vec<(String, String)> {
+    let root = src();
+    let mut files = Vec::new();
+    rust_files(&root, &mut files);
+    files
+        .iter()
+        .map(|f| {
+            let rel = f
+                .strip_prefix(&root)
+                .unwrap()
+                .to_string_lossy()
+                .replace('\\', "/");
+            (
+                rel,
+                fs::read_to_string(f).expect("a source file is readable"),
+            )
+        })
+        .collect()
+}
+
 fn is_test_file(rel: &str) -> bool {
     rel.ends_with("tests.rs")
 }
@@ -98,23 +119,11 @@ fn paths(line: &str, module: &[String]) -> Vec<Vec<String>> {
 
 #[test]
 fn no_file_of_src_imports_itself_through_another() {
-    let root = src();
-    let mut files = Vec::new();
-    rust_files(&root, &mut files);
-    let mut by_module: BTreeMap<Vec<String>, String> = BTreeMap::new();
-    let mut texts = BTreeMap::new();
-    for f in &files {
-        let rel = f
-            .strip_prefix(&root)
-            .unwrap()
-            .to_string_lossy()
-            .replace('\\', "/");
-        by_module.insert(module_of(&rel), rel.clone());
-        texts.insert(
-            rel,
-            fs::read_to_string(f).expect("a source file is readable"),
-        );
-    }
+    let texts: BTreeMap<String, String> = sources().into_iter().collect();
+    let by_module: BTreeMap<Vec<String>, String> = texts
+        .keys()
+        .map(|rel| (module_of(rel), rel.clone()))
+        .collect();
     let resolve = |path: &[String]| {
         (0..=path.len())
             .rev()
@@ -172,20 +181,12 @@ fn no_file_of_src_imports_itself_through_another() {
 
 #[test]
 fn every_file_of_src_reads_in_a_sitting_and_the_autopilot_is_a_table_of_contents() {
-    let root = src();
-    let mut files = Vec::new();
-    rust_files(&root, &mut files);
+    let files = sources();
     let mut too_long = Vec::new();
-    for f in &files {
-        let rel = f
-            .strip_prefix(&root)
-            .unwrap()
-            .to_string_lossy()
-            .replace('\\', "/");
-        if is_test_file(&rel) {
+    for (rel, text) in &files {
+        if is_test_file(rel) {
             continue;
         }
-        let text = fs::read_to_string(f).expect("a source file is readable");
         let lines = text
             .lines()
             .take_while(|l| !l.starts_with("#[cfg(test)]"))

@@ -25,8 +25,8 @@
 
 pub mod seeds;
 
-use svquad::mavlink::codec::{self, Decoder};
-use svquad::mavlink::{Node, NodeConfig, Outgoing};
+use svquad::mavlink::codec::Decoder;
+use svquad::mavlink::{FrameSink, LinkId, Node, NodeConfig};
 use svquad::params::DEFS;
 use svquad::vehicle::LandedState;
 
@@ -247,31 +247,20 @@ pub fn check_params(node: &Node) {
     }
 }
 
-/// Encodes everything the node queued and panics unless each message is a frame that decodes
-/// again. `scratch` is reused between calls.
+/// Frames everything the node queued, as it goes on the wire (numbered and, with a key,
+/// signed: [`Node::write_frames`]), and panics unless each frame decodes again. `scratch` is
+/// reused between calls.
 pub fn check_outbox(node: &mut Node, scratch: &mut Vec<u8>) {
-    scratch.clear();
-    let header = node.header();
-    let mut sent = 0;
-    for q in node.drain() {
-        match q.item {
-            Outgoing::Msg(m) => codec::encode(scratch, header, &m),
-            Outgoing::RawAck {
-                command,
-                result,
-                target_system,
-                target_component,
-            } => codec::encode_raw_command_ack(
-                scratch,
-                header,
-                command,
-                result,
-                target_system,
-                target_component,
-            ),
+    /// Every link's frames, of both kinds, into one buffer.
+    struct OneBuffer<'a>(&'a mut Vec<u8>);
+    impl FrameSink for OneBuffer<'_> {
+        fn buffer(&mut self, _link: LinkId, _reliable: bool) -> &mut Vec<u8> {
+            self.0
         }
-        sent += 1;
+        fn framed(&mut self, _link: LinkId, _reliable: bool, _start: usize) {}
     }
+    scratch.clear();
+    let sent = node.write_frames(&mut OneBuffer(scratch));
     let mut decoder = Decoder::new();
     decoder.push(scratch);
     let mut decoded = 0;
