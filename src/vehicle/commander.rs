@@ -430,23 +430,29 @@ impl Autopilot {
 
     /// The failsafes of this step, each carried out before the next is looked at.
     pub(super) fn failsafes(&mut self, dt_s: f64) {
-        if self.arming.armed && !self.landed() {
-            let (roll, pitch, _) = self.state().euler();
-            self.failsafe.watch_attitude(self.mode, roll, pitch, dt_s);
+        // Nothing acts on a vehicle disarmed or on the ground (see `Failsafe::evaluate`).
+        if !self.arming.armed || self.landed() {
+            return;
         }
+        let (roll, pitch, _) = self.state().euler();
+        self.failsafe.watch_attitude(self.mode, roll, pitch, dt_s);
         loop {
+            let mode = self.mode;
+            // Each input's freshness is looked at only in the modes whose failsafe reads it.
+            let offboard = mode == FlightMode::Offboard;
             let situation = failsafe::Situation {
-                mode: self.mode,
+                mode,
                 armed: self.arming.armed,
                 landed: self.landed(),
-                landing: self.nav.landing(self.mode),
+                landing: self.nav.landing(mode),
                 has_position: self.has_position(),
-                sticks_fresh: self.sticks_fresh(),
-                offboard_fresh: self.offboard_fresh(),
-                data_link_lost: self
-                    .inputs
-                    .gcs_heartbeat
-                    .is_some_and(|heard| self.time_since(heard) > self.params.dl_loss_t),
+                sticks_fresh: !(offboard || mode.needs_sticks()) || self.sticks_fresh(),
+                offboard_fresh: !offboard || self.offboard_fresh(),
+                data_link_lost: matches!(mode, FlightMode::Auto(_) | FlightMode::Offboard)
+                    && self
+                        .inputs
+                        .gcs_heartbeat
+                        .is_some_and(|heard| self.time_since(heard) > self.params.dl_loss_t),
                 battery_remaining: self.battery.remaining(),
                 inside_fence: (!self.fence.is_empty())
                     .then(|| self.fence.allows(self.state().pos_ned.xy())),

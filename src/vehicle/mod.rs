@@ -519,15 +519,15 @@ impl Autopilot {
         self.last_ctrl = self.flight.last_output().thrust_cmd_n;
         let thrust_n = self.state().thrust_n;
         self.battery.step(&thrust_n, dt, self.arming.armed);
-        let (place, s, cruise) = (
-            self.place(),
-            *self.state(),
-            self.nav.cruise_speed(&self.params),
-        );
-        if let Some(NavEvent::TakeoffComplete) =
-            self.nav
-                .progress(self.mode, &s, &place, self.landed(), cruise)
-        {
+        let (cruise, landed) = (self.nav.cruise_speed(&self.params), self.landed());
+        // The flight loop and the navigator are borrowed apart: the state is not copied.
+        if let Some(NavEvent::TakeoffComplete) = self.nav.progress(
+            self.mode,
+            self.flight.state(),
+            self.home_ned,
+            landed,
+            cruise,
+        ) {
             self.mode = FlightMode::Auto(AutoMode::Loiter);
             self.say(Severity::Info, "Takeoff complete, holding");
         }
@@ -537,8 +537,10 @@ impl Autopilot {
     /// The land detector's step, and what follows from it: the landed state, the hold point
     /// on touchdown, and the auto-disarm.
     fn detect_landing(&mut self, dt_s: f64) {
-        let state = *self.state();
-        match self.land.update(&state, self.arming.armed, dt_s) {
+        match self
+            .land
+            .update(self.flight.state(), self.arming.armed, dt_s)
+        {
             Some(LandEvent::Liftoff) => self.arming.flown_since_arming = true,
             Some(LandEvent::Touchdown) => {
                 self.arming.landed_at_s = self.time_s();

@@ -276,14 +276,14 @@ impl Navigator {
         &mut self,
         mode: FlightMode,
         state: &PlantState,
-        place: &Place,
+        home_ned: Vector3<f64>,
         landed: bool,
         cruise_mps: f64,
     ) -> Option<NavEvent> {
+        let alt_above_home_m = home_ned.z - state.pos_ned.z;
         match mode {
             FlightMode::Auto(AutoMode::Takeoff)
-                if !landed
-                    && (place.alt_above_home_m - self.takeoff_alt_m).abs() < TAKEOFF_DONE_M =>
+                if !landed && (alt_above_home_m - self.takeoff_alt_m).abs() < TAKEOFF_DONE_M =>
             {
                 return Some(NavEvent::TakeoffComplete);
             }
@@ -292,16 +292,16 @@ impl Navigator {
                     if (state.pos_ned.z - self.target.pos_ned.z).abs() < RTL_LEG_DONE_M =>
                 {
                     self.rtl_phase = RtlPhase::Return;
-                    self.target.pos_ned.x = place.home_ned.x;
-                    self.target.pos_ned.y = place.home_ned.y;
+                    self.target.pos_ned.x = home_ned.x;
+                    self.target.pos_ned.y = home_ned.y;
                     self.target.speed_mps = Some(cruise_mps);
                 }
                 RtlPhase::Return
-                    if (state.pos_ned.xy() - place.home_ned.xy()).norm() < RTL_LEG_DONE_M
+                    if (state.pos_ned.xy() - home_ned.xy()).norm() < RTL_LEG_DONE_M
                         && state.vel_ned.xy().norm() < RTL_ARRIVED_MPS =>
                 {
                     self.rtl_phase = RtlPhase::Land;
-                    self.land_ne = place.home_ned.xy();
+                    self.land_ne = home_ned.xy();
                 }
                 _ => {}
             },
