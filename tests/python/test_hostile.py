@@ -1304,7 +1304,8 @@ def test_absurd_targets_are_refused_and_absurd_speeds_clamped(sim, dialect):
       relative, to a point 10^6 m away, to latitude 100° or longitude 200° (COMMAND_INT and
       COMMAND_LONG with 1e30°), DO_SET_HOME 10^9 m down, DO_CHANGE_SPEED −1e9 m/s,
       DO_SET_PLATES 1e30 m (and PLATE_SETPOINT 1e30 m: refused with a STATUSTEXT),
-      NAV_TAKEOFF to ±1e9 m (on the ground);
+      NAV_TAKEOFF to 1e9 m (on the ground); NAV_TAKEOFF to −1e9 m climbs to the minimum takeoff
+      altitude once armed, as PX4's;
     * clamped, as PX4 clamps them to MPC_XY_VEL_MAX and to the stick range: DO_CHANGE_SPEED
       1e9 m/s and a DO_REPOSITION at 1e9 m/s fly no faster than MPC_XY_VEL_MAX (12 m/s);
       MANUAL_CONTROL at ±32767 (the range is ±1000) flies full stick, no more;
@@ -1327,10 +1328,15 @@ def test_absurd_targets_are_refused_and_absurd_speeds_clamped(sim, dialect):
         if ack.result not in [getattr(m, f"MAV_RESULT_{x}") for x in results]:
             failures.append(f"{what}: {result_name(ack.result)}, expected {results}")
 
-    for alt in (-1e9, 1e9):
-        ack = command_long(conn, 22, NAN, 0, 0, NAN, NAN, NAN, alt)
-        expect(ack, "DENIED", what=f"takeoff {alt:g}")
+    # Beyond 1,000 m above home is refused; below home PX4 takes the minimum takeoff altitude
+    # (navigator takeoff.cpp), and so does svquad: the vehicle waits in AUTO.TAKEOFF to be armed.
+    ack = command_long(conn, 22, NAN, 0, 0, NAN, NAN, NAN, 1e9)
+    expect(ack, "DENIED", what="takeoff 1e9")
     assert snapshot(conn).custom_mode == px4_custom_mode(3)
+    ack = command_long(conn, 22, NAN, 0, 0, NAN, NAN, NAN, -1e9)
+    expect(ack, "ACCEPTED", what="takeoff -1e9")
+    assert snapshot(conn).custom_mode == px4_custom_mode(4, 2)
+    set_mode(conn, "POSCTL")
 
     arm_and_takeoff(conn, 10.0)
     set_mode(conn, "LOITER")
