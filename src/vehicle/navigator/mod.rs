@@ -120,7 +120,7 @@ impl Navigator {
         }
     }
 
-    /// Where a vehicle in `state` is.
+    /// Where the vehicle is: its hold target here, home, and its altitude above home.
     pub fn place(here: Target, home_ned: Vector3<f64>, alt_above_home_m: f64) -> Place {
         Place {
             here,
