@@ -468,9 +468,9 @@ impl Autopilot {
     /// have becomes AUTO.LAND (it would only be left again at the next step); a battery
     /// failsafe that would not change the mode, or comes while landing, only warns.
     pub(super) fn apply_failsafe(&mut self, d: Decision) {
+        // (The geofence acts only with a fix, so this never changes its mode.)
         let mode = d.action.mode().map(|m| {
-            let keep = matches!(d.reason, Reason::Geofence);
-            if !keep && m.needs_position() && !self.has_position() {
+            if m.needs_position() && !self.has_position() {
                 FlightMode::Auto(AutoMode::Land)
             } else {
                 m

@@ -225,7 +225,8 @@ impl Failsafe {
     /// Failsafes configured by `params`, nothing lost yet.
     pub fn new(params: &ParamSet) -> Failsafe {
         let mut f = Failsafe {
-            actions: Actions::from_params(params),
+            // Filled in by `configure`, the one place the parameters are decoded.
+            actions: Actions::from_params(&ParamSet::default()),
             thresholds: [0.0; 3],
             data_link_active: false,
             battery_level: BatteryLevel::Normal,
@@ -539,17 +540,22 @@ mod tests {
         let mut p = params();
         p.dll_act = 2;
         let mut f = Failsafe::new(&p);
-        let s = Situation {
+        let mut s = Situation {
             data_link_lost: true,
             battery_remaining: 0.0,
-            sticks_fresh: false,
             offboard_fresh: false,
             inside_fence: Some(false),
             ..flying(FlightMode::Offboard)
         };
-        let reasons: Vec<_> = std::iter::from_fn(|| f.evaluate(&s).map(|d| d.reason))
-            .take(10)
-            .collect();
+        // Each decision carried out as the autopilot does: its mode is entered.
+        let mut reasons = Vec::new();
+        while let Some(d) = f.evaluate(&s) {
+            reasons.push(d.reason);
+            if let Some(m) = d.action.mode() {
+                s.mode = m;
+            }
+            assert!(reasons.len() < 10, "{reasons:?}");
+        }
         assert_eq!(
             reasons,
             [
@@ -557,17 +563,10 @@ mod tests {
                     level: BatteryLevel::Emergency,
                     percent: 0.0
                 },
+                // In AUTO.LAND now, the data link still acts (not a return's landing leg).
                 Reason::DataLink,
-                // The mode has not changed (nothing carried the decisions out), so the
-                // offboard loss stays: the caller's switch is what ends it.
-                Reason::Offboard,
-                Reason::Offboard,
-                Reason::Offboard,
-                Reason::Offboard,
-                Reason::Offboard,
-                Reason::Offboard,
-                Reason::Offboard,
-                Reason::Offboard,
+                // Out of OFFBOARD by then, so its loss no longer acts; the fence comes last.
+                Reason::Geofence,
             ]
         );
     }

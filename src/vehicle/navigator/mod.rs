@@ -65,14 +65,14 @@ pub(super) enum TakeoffNotice {
 }
 
 impl TakeoffNotice {
-    /// The text, and whether it is a warning (critical) rather than information.
+    /// The text, and whether it is a warning (critical) rather than information: PX4 says
+    /// the same words either way.
     pub fn text(self) -> (String, bool) {
-        match self {
-            TakeoffNotice::Default(m) => {
-                (format!("Using minimum takeoff altitude: {m:.2} m"), false)
-            }
-            TakeoffNotice::Raised(m) => (format!("Using minimum takeoff altitude: {m:.2} m"), true),
-        }
+        let (TakeoffNotice::Default(m) | TakeoffNotice::Raised(m)) = self;
+        (
+            format!("Using minimum takeoff altitude: {m:.2} m"),
+            matches!(self, TakeoffNotice::Raised(_)),
+        )
     }
 }
 
