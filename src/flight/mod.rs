@@ -136,11 +136,17 @@ impl FlightLoop {
     /// it, a vehicle on the ground holding an altitude of zero would be held up by the
     /// altitude loop's hover thrust, its full weight, and the ground would carry none of it.
     pub fn step_idle(&mut self, plates: &PlateSetpoint) -> &ControlOutput {
-        self.controller.reset();
         let idle = [self.controller.config().thrust_min_n; 4];
+        self.step_motors(idle, plates)
+    }
+
+    /// One step of a vehicle on the ground whose motors are commanded one by one (idling, or
+    /// a motor test), the flight integrators held at zero and the plates driven.
+    pub fn step_motors(&mut self, thrust_n: [f64; 4], plates: &PlateSetpoint) -> &ControlOutput {
+        self.controller.reset();
         let s = self.plant.state();
         let hold = Setpoint::hold(s.pos_ned, s.euler().2);
-        self.step_open_loop(idle, &hold, plates)
+        self.step_open_loop(thrust_n, &hold, plates)
     }
 
     /// One step with the motors commanded directly (controller bypassed); the plate PIDs

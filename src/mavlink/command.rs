@@ -10,6 +10,7 @@ use super::mode;
 use super::param;
 use super::telemetry::{self, MissionSummary, STREAMS, Schedule, stream_index};
 use crate::control::PlateMode as DomainPlateMode;
+use crate::vehicle::navigator::orbit::OrbitYaw;
 use crate::vehicle::{
     AutoMode, Autopilot, Command, FlightMode, Outcome, TargetPoint, geo::GeoPoint,
 };
@@ -26,6 +27,8 @@ pub struct Request {
     pub command: MavCmd,
     /// param1 … param4.
     pub p: [f32; 4],
+    /// param5 as sent (COMMAND_INT's x), for the commands whose param5 is no latitude.
+    pub p5: f64,
     /// param7 / z.
     pub p7: f32,
     /// Latitude and longitude, degrees, when the command carries a location (None = unset).
@@ -47,6 +50,7 @@ impl Request {
         Request {
             command: c.command,
             p: [c.param1, c.param2, c.param3, c.param4],
+            p5: f64::from(c.param5),
             p7: c.param7,
             lat_lon: (lat.is_finite() && lon.is_finite()).then_some((lat, lon)),
             alt_ref: AltRef::MeanSeaLevel,
@@ -61,6 +65,7 @@ impl Request {
         Request {
             command: c.command,
             p: [c.param1, c.param2, c.param3, c.param4],
+            p5: f64::from(c.x),
             p7: c.z,
             lat_lon: (!unset).then(|| (f64::from(c.x) * 1e-7, f64::from(c.y) * 1e-7)),
             alt_ref: global_alt(c.frame).unwrap_or(AltRef::MeanSeaLevel),
@@ -115,6 +120,95 @@ fn opt(v: f32) -> Option<f64> {
     v.is_finite().then_some(f64::from(v))
 }
 
+/// DO_SET_ROI_LOCATION (or DO_SET_ROI with MAV_ROI_LOCATION): the vehicle faces the point.
+fn roi_location(ctx: &mut Context<'_>, req: &Request) -> (MavResult, Vec<MavMessage>) {
+    let Some((lat, lon)) = req.lat_lon else {
+        let text = "ROI denied: no location".to_string();
+        return (result_of(ctx.ap.refuse(text)), Vec::new());
+    };
+    let alt = req.alt_amsl(ctx.ap).unwrap_or(ctx.ap.home().alt_amsl_m);
+    let point = GeoPoint {
+        lat_deg: lat,
+        lon_deg: lon,
+        alt_amsl_m: alt,
+    };
+    vehicle(ctx, Command::SetRoi(Some(point)))
+}
+
+/// DO_CHANGE_ALTITUDE: a reposition to `alt` (in MAV_FRAME `frame`) where the vehicle is,
+/// as PX4's navigator makes of it.
+fn change_altitude(ctx: &mut Context<'_>, alt: f32, frame: f32) -> (MavResult, Vec<MavMessage>) {
+    use crate::mavlink::dialect::num_traits::FromPrimitive;
+    if !alt.is_finite() {
+        let text = "Change altitude denied: the altitude is not a number".to_string();
+        return (result_of(ctx.ap.refuse(text)), Vec::new());
+    }
+    let Some(reference) = MavFrame::from_f32(frame).and_then(global_alt) else {
+        let text = format!("Change altitude denied: frame {frame} is not a global frame");
+        ctx.ap.refuse(text);
+        return (
+            MavResult::MAV_RESULT_COMMAND_UNSUPPORTED_MAV_FRAME,
+            Vec::new(),
+        );
+    };
+    let alt = f64::from(alt);
+    let amsl = match reference {
+        AltRef::MeanSeaLevel => alt,
+        AltRef::Home => ctx.ap.home().alt_amsl_m + alt,
+        AltRef::Ground => ctx.ap.local_frame().origin.alt_amsl_m + alt,
+    };
+    let target = TargetPoint {
+        lat_deg: None,
+        lon_deg: None,
+        alt_amsl_m: Some(amsl),
+    };
+    vehicle(
+        ctx,
+        Command::Reposition {
+            target,
+            speed_mps: None,
+            yaw_rad: None,
+        },
+    )
+}
+
+/// A motor test of motor `instance` (1-based) at `fraction` of full thrust (NaN stops every
+/// test) for `timeout_s`.
+fn motor_test(
+    ctx: &mut Context<'_>,
+    instance: f32,
+    fraction: f64,
+    timeout_s: f32,
+) -> (MavResult, Vec<MavMessage>) {
+    if fraction.is_nan() {
+        let stop = Command::MotorTest {
+            motor: 0,
+            fraction: None,
+            duration_s: 0.0,
+        };
+        return vehicle(ctx, stop);
+    }
+    let motor_ok =
+        instance.is_finite() && (1.0..=255.0).contains(&instance) && instance.fract() == 0.0;
+    if !(motor_ok && timeout_s.is_finite()) || fraction.is_infinite() {
+        let text = format!("Motor test denied: motor {instance} for {timeout_s} s is not valid");
+        return (result_of(ctx.ap.refuse(text)), Vec::new());
+    }
+    vehicle(
+        ctx,
+        Command::MotorTest {
+            motor: instance as usize - 1,
+            fraction: Some(fraction),
+            duration_s: f64::from(timeout_s),
+        },
+    )
+}
+
+/// Carries out `cmd` on the vehicle: its outcome is the ACK, nothing follows it.
+fn vehicle(ctx: &mut Context<'_>, cmd: Command) -> (MavResult, Vec<MavMessage>) {
+    (result_of(ctx.ap.command(cmd)), Vec::new())
+}
+
 fn result_of(o: Outcome) -> MavResult {
     match o {
         Outcome::Accepted => MavResult::MAV_RESULT_ACCEPTED,
@@ -160,13 +254,13 @@ fn inject_failure(p: [f32; 4]) -> Result<Command, String> {
 pub fn run(ctx: &mut Context<'_>, req: &Request) -> (MavResult, Vec<MavMessage>) {
     use MavCmd::*;
     let p = req.p;
-    let vehicle =
-        |ctx: &mut Context<'_>, cmd: Command| (result_of(ctx.ap.command(cmd)), Vec::new());
     let takes_a_position = match req.command {
         MAV_CMD_NAV_TAKEOFF => Some("Takeoff"),
         MAV_CMD_NAV_LAND => Some("Land"),
         MAV_CMD_DO_REPOSITION => Some("Reposition"),
         MAV_CMD_DO_SET_HOME => Some("Set home"),
+        MAV_CMD_DO_ORBIT => Some("Orbit"),
+        MAV_CMD_DO_SET_ROI_LOCATION => Some("ROI"),
         _ => None,
     };
     if let Some(what) = takes_a_position
@@ -265,6 +359,98 @@ pub fn run(ctx: &mut Context<'_>, req: &Request) -> (MavResult, Vec<MavMessage>)
                     yaw_rad: opt(p[3]),
                 },
             )
+        }
+        MAV_CMD_DO_ORBIT => {
+            let location = if req.infinite_location {
+                f32::INFINITY
+            } else {
+                0.0
+            };
+            if let Some(r) = refuse_infinite(ctx, "Orbit", &[p[0], p[1], req.p7, location]) {
+                return (r, Vec::new());
+            }
+            // ORBIT_YAW_BEHAVIOUR; NaN and UNCHANGED keep the current behaviour.
+            let yaw = match p[2] {
+                v if v.is_nan()
+                    || v == OrbitYawBehaviour::ORBIT_YAW_BEHAVIOUR_UNCHANGED as u8 as f32 =>
+                {
+                    None
+                }
+                v if v.fract() == 0.0 && (0.0..=255.0).contains(&v) => {
+                    match OrbitYaw::from_number(v as u8) {
+                        Some(y) => Some(y),
+                        None => {
+                            let text = format!("Orbit denied: yaw behaviour {v} is unknown");
+                            return (result_of(ctx.ap.refuse(text)), Vec::new());
+                        }
+                    }
+                }
+                v => {
+                    let text = format!("Orbit denied: yaw behaviour {v} is unknown");
+                    return (result_of(ctx.ap.refuse(text)), Vec::new());
+                }
+            };
+            let center = TargetPoint {
+                lat_deg: req.lat_lon.map(|l| l.0),
+                lon_deg: req.lat_lon.map(|l| l.1),
+                alt_amsl_m: req.alt_amsl(ctx.ap),
+            };
+            // param4 (how far to orbit) is ignored, as by PX4: an orbit goes on until the
+            // mode changes.
+            vehicle(
+                ctx,
+                Command::Orbit {
+                    radius_m: opt(p[0]),
+                    speed_mps: opt(p[1]),
+                    yaw,
+                    center,
+                },
+            )
+        }
+        MAV_CMD_DO_SET_ROI_LOCATION => roi_location(ctx, req),
+        MAV_CMD_DO_SET_ROI_NONE => vehicle(ctx, Command::SetRoi(None)),
+        MAV_CMD_DO_SET_ROI => {
+            use crate::mavlink::dialect::num_traits::FromPrimitive;
+            match MavRoi::from_f32(p[0]) {
+                Some(MavRoi::MAV_ROI_NONE) => vehicle(ctx, Command::SetRoi(None)),
+                Some(MavRoi::MAV_ROI_LOCATION) => roi_location(ctx, req),
+                _ => {
+                    let text = format!("ROI mode {} is not supported (NONE, LOCATION)", p[0]);
+                    (result_of(ctx.ap.unsupported(text)), Vec::new())
+                }
+            }
+        }
+        MAV_CMD_DO_CHANGE_ALTITUDE => change_altitude(ctx, p[0], p[1]),
+        MAV_CMD_DO_LAND_START => vehicle(ctx, Command::LandStart),
+        MAV_CMD_DO_MOTOR_TEST => {
+            use crate::mavlink::dialect::num_traits::FromPrimitive;
+            if MotorTestThrottleType::from_f32(p[1])
+                != Some(MotorTestThrottleType::MOTOR_TEST_THROTTLE_PERCENT)
+            {
+                let text = format!(
+                    "Motor test: throttle type {} is not supported (percent)",
+                    p[1]
+                );
+                return (result_of(ctx.ap.unsupported(text)), Vec::new());
+            }
+            motor_test(ctx, p[0], f64::from(p[2]) / 100.0, p[3])
+        }
+        MAV_CMD_ACTUATOR_TEST => {
+            // param5 is the output function: MOTOR1 … MOTOR16 are motors 1 … 16.
+            let first = ActuatorOutputFunction::ACTUATOR_OUTPUT_FUNCTION_MOTOR1 as u32 as f64;
+            let last = ActuatorOutputFunction::ACTUATOR_OUTPUT_FUNCTION_MOTOR16 as u32 as f64;
+            if !(first..=last).contains(&req.p5) || req.p5.fract() != 0.0 {
+                let text = format!("Actuator test: output function {} is not a motor", req.p5);
+                return (result_of(ctx.ap.unsupported(text)), Vec::new());
+            }
+            // NaN stops the test; a motor's value runs from -1 (stopped) to 1 (full thrust).
+            let value = f64::from(p[0]);
+            let fraction = if value.is_nan() {
+                f64::NAN
+            } else {
+                (value + 1.0) / 2.0
+            };
+            motor_test(ctx, (req.p5 - first + 1.0) as f32, fraction, p[1])
         }
         MAV_CMD_DO_CHANGE_SPEED => {
             let speed = p[1];

@@ -8,6 +8,7 @@ pub fn px4_main_sub(mode: FlightMode) -> (u8, u8) {
         FlightMode::Manual => (1, 0),
         FlightMode::AltCtl => (2, 0),
         FlightMode::PosCtl => (3, 0),
+        FlightMode::Orbit => (3, 1),
         FlightMode::Acro => (5, 0),
         FlightMode::Offboard => (6, 0),
         FlightMode::Stabilized => (7, 0),
@@ -36,7 +37,11 @@ pub fn from_px4(main: u8, sub: u8) -> Option<FlightMode> {
     Some(match main {
         1 => FlightMode::Manual,
         2 => FlightMode::AltCtl,
-        3 => FlightMode::PosCtl,
+        3 => match sub {
+            0 => FlightMode::PosCtl,
+            1 => FlightMode::Orbit,
+            _ => return None,
+        },
         5 => FlightMode::Acro,
         6 => FlightMode::Offboard,
         7 => FlightMode::Stabilized,
@@ -59,12 +64,13 @@ pub fn from_custom_mode(custom_mode: u32) -> Option<FlightMode> {
 }
 
 /// Every mode a user can select, in the order AVAILABLE_MODES lists them.
-pub const SELECTABLE: [FlightMode; 11] = [
+pub const SELECTABLE: [FlightMode; 12] = [
     FlightMode::Manual,
     FlightMode::Stabilized,
     FlightMode::Acro,
     FlightMode::AltCtl,
     FlightMode::PosCtl,
+    FlightMode::Orbit,
     FlightMode::Offboard,
     FlightMode::Auto(AutoMode::Takeoff),
     FlightMode::Auto(AutoMode::Loiter),
@@ -90,5 +96,6 @@ mod tests {
         }
         assert_eq!(from_px4(9, 0), None);
         assert_eq!(from_px4(4, 9), None);
+        assert_eq!(px4_custom_mode(FlightMode::Orbit), (1 << 24) | (3 << 16));
     }
 }

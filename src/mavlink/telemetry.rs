@@ -83,6 +83,10 @@ pub const STREAMS: &[Stream] = &[
         default_hz: 10.0,
     }, // PLATE_STATUS
     Stream {
+        id: ORBIT_EXECUTION_STATUS_DATA::ID,
+        default_hz: 2.0,
+    }, // ORBIT_EXECUTION_STATUS, only while orbiting (as PX4)
+    Stream {
         id: RC_CHANNELS_DATA::ID,
         default_hz: 0.0,
     }, // RC_CHANNELS
@@ -225,7 +229,7 @@ fn mode_flags(mode: FlightMode) -> MavModeFlag {
         FlightMode::Auto(_) | FlightMode::Offboard => {
             MavModeFlag::MAV_MODE_FLAG_AUTO_ENABLED | guided | stabilized
         }
-        FlightMode::PosCtl => manual | stabilized | guided,
+        FlightMode::PosCtl | FlightMode::Orbit => manual | stabilized | guided,
         FlightMode::Manual | FlightMode::AltCtl | FlightMode::Stabilized => manual | stabilized,
         FlightMode::Acro => manual,
     }
@@ -524,6 +528,18 @@ fn build(id: u32, ap: &Autopilot, mission: &MissionSummary) -> Option<MavMessage
             child_frame_id: MavFrame::MAV_FRAME_LOCAL_NED,
             ..Default::default()
         }),
+        ORBIT_EXECUTION_STATUS_DATA::ID => {
+            let o = ap.orbit()?;
+            let center = ap.local_frame().to_geo(&o.center_ned());
+            MavMessage::ORBIT_EXECUTION_STATUS(ORBIT_EXECUTION_STATUS_DATA {
+                time_usec: time_usec(ap),
+                radius: o.signed_radius_m() as f32,
+                x: deg_e7(center.lat_deg),
+                y: deg_e7(center.lon_deg),
+                z: center.alt_amsl_m as f32,
+                frame: MavFrame::MAV_FRAME_GLOBAL,
+            })
+        }
         CURRENT_MODE_DATA::ID => MavMessage::CURRENT_MODE(CURRENT_MODE_DATA {
             custom_mode: px4_custom_mode(ap.mode()),
             intended_custom_mode: px4_custom_mode(ap.mode()),
@@ -663,6 +679,7 @@ pub fn standard_mode(mode: FlightMode) -> MavStandardMode {
     match mode {
         FlightMode::PosCtl => MavStandardMode::MAV_STANDARD_MODE_POSITION_HOLD,
         FlightMode::AltCtl => MavStandardMode::MAV_STANDARD_MODE_ALTITUDE_HOLD,
+        FlightMode::Orbit => MavStandardMode::MAV_STANDARD_MODE_ORBIT,
         FlightMode::Auto(AutoMode::Mission) => MavStandardMode::MAV_STANDARD_MODE_MISSION,
         FlightMode::Auto(AutoMode::Rtl) => MavStandardMode::MAV_STANDARD_MODE_SAFE_RECOVERY,
         FlightMode::Auto(AutoMode::Land) => MavStandardMode::MAV_STANDARD_MODE_LAND,

@@ -130,11 +130,16 @@ declare_params! {
     z_vel_max_dn "MPC_Z_VEL_MAX_DN": f64 = 1.5, [0.2, 20.0], "m/s", "Largest descent rate.";
     land_speed "MPC_LAND_SPEED": f64 = 0.7, [0.1, 5.0], "m/s", "Descent rate of the last part of a landing.";
     tko_speed "MPC_TKO_SPEED": f64 = 1.5, [0.1, 10.0], "m/s", "Climb rate of a takeoff.";
+    acc_hor "MPC_ACC_HOR": f64 = 3.0, [2.0, 15.0], "m/s^2", "Horizontal acceleration an orbit may ask for: its speed on a radius r is at most sqrt(a.r).";
+    orbit_rad_max "MC_ORBIT_RAD_MAX": f64 = 1000.0, [1.0, 10000.0], "m", "Largest orbit radius (DO_ORBIT); larger radii are clamped to it.";
+    orbit_yaw_mod "MC_ORBIT_YAW_MOD": i32 = 0, [0, 4], "", "Orbit yaw behaviour when DO_ORBIT gives none (ORBIT_YAW_BEHAVIOUR: 0 front to centre, 1 initial heading, 2 uncontrolled, 3 tangent, 4 RC).";
 
     // --- Autopilot: takeoff, return, acceptance, failsafes (PX4 names and meanings) ---
     takeoff_alt "MIS_TAKEOFF_ALT": f64 = 2.5, [0.5, 1000.0], "m", "Takeoff altitude above home when a takeoff gives none.";
     rtl_return_alt "RTL_RETURN_ALT": f64 = 60.0, [0.0, 1000.0], "m", "Altitude above home at which RTL returns (it climbs there first if lower).";
     nav_acc_rad "NAV_ACC_RAD": f64 = 2.0, [0.05, 200.0], "m", "Default acceptance radius of a waypoint.";
+    yaw_err "MIS_YAW_ERR": f64 = 12.0, [0.0, 90.0], "deg", "Heading error within which a mission's CONDITION_YAW counts as reached.";
+    mot_test_en "COM_MOT_TEST_EN": i32 = 1, [0, 1], "", "Allow the motor test (DO_MOTOR_TEST, ACTUATOR_TEST) when disarmed on the ground; 0 denies it.";
     dl_loss_t "COM_DL_LOSS_T": f64 = 10.0, [1.0, 300.0], "s", "Time without a ground-station heartbeat before the data-link failsafe.";
     dll_act "NAV_DLL_ACT": i32 = 0, [0, 3], "", "Data-link loss action in AUTO and OFFBOARD: 0 none, 1 hold, 2 return, 3 land.";
     of_loss_t "COM_OF_LOSS_T": f64 = 1.0, [0.1, 60.0], "s", "Time without offboard setpoints before the offboard-loss failsafe.";

@@ -131,6 +131,30 @@ pub enum Refusal {
     /// A reposition too far away.
     #[error("Reposition denied: target out of reach")]
     RepositionOutOfReach,
+    /// An orbit on the ground.
+    #[error("Orbit denied: not flying")]
+    OrbitNotFlying,
+    /// An orbit about no valid or reachable place.
+    #[error("Orbit denied: centre or altitude out of reach")]
+    OrbitOutOfReach,
+    /// A region of interest that is no valid place.
+    #[error("ROI denied: invalid position")]
+    RoiInvalid,
+    /// DO_LAND_START on the ground.
+    #[error("Land start denied: not flying")]
+    LandStartNotFlying,
+    /// DO_LAND_START without a landing in the mission.
+    #[error("Land start denied: the mission has no DO_LAND_START item")]
+    LandStartNone,
+    /// A motor test with COM_MOT_TEST_EN at 0.
+    #[error("Motor test denied: COM_MOT_TEST_EN is 0")]
+    MotorTestDisabled,
+    /// A motor test armed or in the air.
+    #[error("Motor test denied: disarm on the ground first")]
+    MotorTestArmed,
+    /// A motor test of a motor that does not exist.
+    #[error("Motor test denied: there is no motor {0} (motors 1 to 4)")]
+    MotorTestNoMotor(usize),
     /// A home that is no valid place.
     #[error("Set home denied: invalid position")]
     HomeInvalid,

@@ -18,6 +18,7 @@
 //! plant, parameters); speaks domain types ([`Command`], [`FlightMode`], [`OffboardSetpoint`])
 //! and never MAVLink, which translates to and from them above.
 
+mod actions;
 mod battery;
 pub mod commander;
 pub mod failsafe;
@@ -83,6 +84,8 @@ pub struct Autopilot {
     wall_s: Option<f64>,
     /// Reboots since svquad started.
     reboots: u32,
+    /// The motor test running, if any.
+    motor_test: Option<actions::MotorTest>,
 }
 
 impl Autopilot {
@@ -123,6 +126,7 @@ impl Autopilot {
             failures: Failures::default(),
             wall_s: None,
             reboots: 0,
+            motor_test: None,
         }
     }
 
@@ -241,6 +245,7 @@ impl Autopilot {
             nav_acc_rad_m: self.params.nav_acc_rad,
             takeoff_alt_m: self.params.takeoff_alt,
             cruise_mps: self.nav.cruise_speed(&self.params),
+            yaw_err_rad: self.params.yaw_err.to_radians(),
             dt_s,
         };
         let (effects, rtl) = self.nav.fly_mission(&situation);
@@ -251,6 +256,7 @@ impl Autopilot {
                     self.set_plates(ep1_m, ep2_m, mode);
                 }
                 Effect::Warn(text) => self.say(Severity::Warning, text),
+                Effect::Roi(at) => self.nav.roi_ned = at,
                 Effect::Reached(_) => {}
             }
         }
@@ -370,23 +376,20 @@ impl Autopilot {
                 target,
                 speed_mps,
                 yaw_rad,
-            } => {
-                if !self.arming.armed || self.landed() {
-                    return self.deny(Refusal::RepositionNotFlying);
-                }
-                let cruise = self.nav.cruise_speed(&self.params);
-                let s = *self.state();
-                match self
-                    .nav
-                    .reposition(&self.frame, &s, target, speed_mps, yaw_rad, cruise)
-                {
-                    Ok(()) => {
-                        self.mode = FlightMode::Auto(AutoMode::Loiter);
-                        Outcome::Accepted
-                    }
-                    Err(why) => self.deny(why),
-                }
-            }
+            } => self.reposition(target, speed_mps, yaw_rad),
+            Command::Orbit {
+                radius_m,
+                speed_mps,
+                yaw,
+                center,
+            } => self.start_orbit(radius_m, speed_mps, yaw, center),
+            Command::SetRoi(point) => self.set_roi(point),
+            Command::LandStart => self.land_start(),
+            Command::MotorTest {
+                motor,
+                fraction,
+                duration_s,
+            } => self.motor_test(motor, fraction, duration_s),
             Command::ChangeSpeed { speed_mps } => {
                 self.nav.change_speed(self.mode, speed_mps);
                 Outcome::Accepted
@@ -507,6 +510,8 @@ impl Autopilot {
         let plates = self.followed_plates();
         if controlling {
             self.flight.step(&sp, &plates);
+        } else if let Some(thrusts) = self.motor_test_thrusts(dt) {
+            self.flight.step_motors(thrusts, &plates);
         } else {
             // Disarmed, or armed and idling on the ground.
             self.flight.step_idle(&plates);

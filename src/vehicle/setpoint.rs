@@ -13,6 +13,8 @@ use crate::model::PlantState;
 use crate::params::ParamSet;
 use nalgebra::{Vector2, Vector3};
 
+/// Closer than this to the region of interest, horizontally, the heading is left as it is, m.
+const ROI_MIN_DISTANCE_M: f64 = 1.0;
 /// Stick deflection below which a stick counts as centred.
 const STICK_DEADBAND: f64 = 0.05;
 /// Largest yaw rate the yaw stick commands, rad/s (PX4's MPC_MAN_Y_MAX, 150 °/s).
@@ -51,7 +53,10 @@ impl Flying<'_> {
                 climb_limit_mps: Some(self.params.tko_speed),
                 ..hold(&t)
             },
-            FlightMode::Auto(AutoMode::Loiter) | FlightMode::Auto(AutoMode::Ready) => hold(&t),
+            FlightMode::Auto(AutoMode::Loiter) | FlightMode::Auto(AutoMode::Ready) => Setpoint {
+                heading: Heading::Angle(self.facing_roi(t.yaw_rad)),
+                ..hold(&t)
+            },
             FlightMode::Auto(AutoMode::Mission) => match self.nav.guidance {
                 Some(Guidance::Fly {
                     pos_ned,
@@ -59,13 +64,15 @@ impl Flying<'_> {
                     speed_mps,
                 }) => Setpoint {
                     speed_limit_mps: Some(speed_mps),
-                    ..Setpoint::hold(pos_ned, yaw_rad)
+                    ..Setpoint::hold(pos_ned, self.facing_roi(yaw_rad))
                 },
                 Some(Guidance::Climb { pos_ned, yaw_rad }) => Setpoint {
                     climb_limit_mps: Some(self.params.tko_speed),
                     ..Setpoint::hold(pos_ned, yaw_rad)
                 },
-                Some(Guidance::Hold { pos_ned, yaw_rad }) => Setpoint::hold(pos_ned, yaw_rad),
+                Some(Guidance::Hold { pos_ned, yaw_rad }) => {
+                    Setpoint::hold(pos_ned, self.facing_roi(yaw_rad))
+                }
                 Some(Guidance::Land { .. }) => self.land_setpoint(),
                 Some(Guidance::ReturnToLaunch) | None => hold(&t),
             },
@@ -76,8 +83,28 @@ impl Flying<'_> {
             },
             FlightMode::Offboard => self.offboard_to_setpoint(),
             FlightMode::PosCtl => self.posctl_setpoint(),
+            FlightMode::Orbit => match &self.nav.orbit {
+                Some(o) => o.setpoint(self.state, self.nav.cruise_speed(self.params)),
+                None => hold(&t),
+            },
             FlightMode::AltCtl => self.altctl_setpoint(),
             FlightMode::Manual | FlightMode::Stabilized | FlightMode::Acro => self.stick_setpoint(),
+        }
+    }
+
+    /// The heading toward the region of interest, if one is set and the vehicle is not over
+    /// it; `yaw_rad` otherwise (PX4's navigator points a multicopter at its ROI).
+    fn facing_roi(&self, yaw_rad: f64) -> f64 {
+        match self.nav.roi_ned {
+            Some(roi) => {
+                let to = roi.xy() - self.state.pos_ned.xy();
+                if to.norm() > ROI_MIN_DISTANCE_M {
+                    to.y.atan2(to.x)
+                } else {
+                    yaw_rad
+                }
+            }
+            None => yaw_rad,
         }
     }
 

@@ -76,6 +76,19 @@ impl Autopilot {
         self.frame.to_geo(&self.state().pos_ned)
     }
 
+    /// The orbit being flown, in ORBIT.
+    pub fn orbit(&self) -> Option<&super::navigator::orbit::Orbit> {
+        self.nav
+            .orbit
+            .as_ref()
+            .filter(|_| self.mode == FlightMode::Orbit)
+    }
+
+    /// The region of interest the AUTO modes face, NED, m.
+    pub fn roi_ned(&self) -> Option<Vector3<f64>> {
+        self.nav.roi_ned
+    }
+
     /// The plate setpoint in force.
     pub fn plate_setpoint(&self) -> &PlateSetpoint {
         &self.plates

@@ -7,18 +7,22 @@ fn zurich() -> GeoPoint {
     geo::DEFAULT_HOME
 }
 
-fn autopilot() -> Autopilot {
+pub(super) fn autopilot() -> Autopilot {
     Autopilot::new(ParamSet::default(), zurich(), 0.0)
 }
 
-fn run(ap: &mut Autopilot, seconds: f64) {
+pub(super) fn run(ap: &mut Autopilot, seconds: f64) {
     let n = (seconds / ap.flight().dt_s()).round() as usize;
     for _ in 0..n {
         ap.step();
     }
 }
 
-fn run_until(ap: &mut Autopilot, timeout_s: f64, cond: impl Fn(&Autopilot) -> bool) -> bool {
+pub(super) fn run_until(
+    ap: &mut Autopilot,
+    timeout_s: f64,
+    cond: impl Fn(&Autopilot) -> bool,
+) -> bool {
     let n = (timeout_s / ap.flight().dt_s()).round() as usize;
     for _ in 0..n {
         if cond(ap) {
@@ -29,7 +33,7 @@ fn run_until(ap: &mut Autopilot, timeout_s: f64, cond: impl Fn(&Autopilot) -> bo
     cond(ap)
 }
 
-fn airborne_at(alt: f64) -> Autopilot {
+pub(super) fn airborne_at(alt: f64) -> Autopilot {
     let mut ap = autopilot();
     assert_eq!(ap.command(Command::Arm { force: false }), Outcome::Accepted);
     assert_eq!(
@@ -488,7 +492,7 @@ fn home_is_where_the_vehicle_arms_unless_a_command_set_it() {
 
 // ----- Missions and the geofence (issue 4) -----
 
-fn local_item(n: f64, e: f64, up: f64) -> mission::ItemPosition {
+pub(super) fn local_item(n: f64, e: f64, up: f64) -> mission::ItemPosition {
     mission::ItemPosition::Local {
         north_m: n,
         east_m: e,
@@ -496,14 +500,14 @@ fn local_item(n: f64, e: f64, up: f64) -> mission::ItemPosition {
     }
 }
 
-fn takeoff_item(up: f64) -> mission::MissionItem {
+pub(super) fn takeoff_item(up: f64) -> mission::MissionItem {
     mission::MissionItem::Takeoff {
         at: local_item(0.0, 0.0, up),
         yaw_rad: None,
     }
 }
 
-fn waypoint_item(n: f64, e: f64, up: f64) -> mission::MissionItem {
+pub(super) fn waypoint_item(n: f64, e: f64, up: f64) -> mission::MissionItem {
     mission::MissionItem::Waypoint {
         at: local_item(n, e, up),
         hold_s: 0.0,
@@ -512,7 +516,7 @@ fn waypoint_item(n: f64, e: f64, up: f64) -> mission::MissionItem {
     }
 }
 
-fn land_item() -> mission::MissionItem {
+pub(super) fn land_item() -> mission::MissionItem {
     mission::MissionItem::Land {
         at: mission::ItemPosition::Global {
             lat_lon_deg: None,
@@ -523,7 +527,7 @@ fn land_item() -> mission::MissionItem {
     }
 }
 
-fn with_mission(items: Vec<mission::MissionItem>) -> Autopilot {
+pub(super) fn with_mission(items: Vec<mission::MissionItem>) -> Autopilot {
     let mut ap = autopilot();
     ap.set_mission(mission::Mission::new(items).unwrap(), 0);
     ap

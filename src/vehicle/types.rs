@@ -16,6 +16,8 @@ pub enum FlightMode {
     AltCtl,
     /// Position hold; sticks fly velocity, climb rate and yaw rate.
     PosCtl,
+    /// Circling a point (PX4's Orbit, reported as a POSCTL sub-mode; DO_ORBIT).
+    Orbit,
     /// Sticks fly body rates and collective thrust.
     Acro,
     /// Setpoints from an offboard computer.
@@ -57,7 +59,7 @@ impl FlightMode {
     pub fn needs_position(self) -> bool {
         matches!(
             self,
-            FlightMode::PosCtl | FlightMode::Offboard | FlightMode::Auto(_)
+            FlightMode::PosCtl | FlightMode::Orbit | FlightMode::Offboard | FlightMode::Auto(_)
         ) && self != FlightMode::Auto(AutoMode::Land)
     }
 
@@ -67,6 +69,7 @@ impl FlightMode {
             FlightMode::Manual => "MANUAL",
             FlightMode::AltCtl => "ALTCTL",
             FlightMode::PosCtl => "POSCTL",
+            FlightMode::Orbit => "ORBIT",
             FlightMode::Acro => "ACRO",
             FlightMode::Offboard => "OFFBOARD",
             FlightMode::Stabilized => "STABILIZED",
@@ -182,6 +185,33 @@ pub enum Command {
     /// Start again as a reboot would (MAV_CMD_PREFLIGHT_REBOOT_SHUTDOWN): see
     /// [`super::Autopilot::command`].
     Reboot,
+    /// Circle a point (MAV_CMD_DO_ORBIT): each None keeps the current orbit's value, or the
+    /// default (see [`super::navigator::orbit::Orbit::new`]).
+    Orbit {
+        /// Radius, m: positive clockwise, negative counter-clockwise.
+        radius_m: Option<f64>,
+        /// Tangential speed, m/s.
+        speed_mps: Option<f64>,
+        /// Yaw behaviour (None = unchanged, or MC_ORBIT_YAW_MOD).
+        yaw: Option<super::navigator::orbit::OrbitYaw>,
+        /// The centre (unset latitude or longitude = here) and altitude (unset = as now).
+        center: TargetPoint,
+    },
+    /// Face a point in the AUTO modes (DO_SET_ROI_LOCATION), or stop facing it (None:
+    /// DO_SET_ROI_NONE).
+    SetRoi(Option<GeoPoint>),
+    /// Fly the mission's landing, from its DO_LAND_START item on (MAV_CMD_DO_LAND_START).
+    LandStart,
+    /// Spin one motor on the ground, disarmed (DO_MOTOR_TEST, ACTUATOR_TEST); a `fraction`
+    /// of None stops every motor test.
+    MotorTest {
+        /// The motor, 0-based.
+        motor: usize,
+        /// Thrust as a fraction of SV_THR_MAX, 0…1 (None = stop).
+        fraction: Option<f64>,
+        /// How long, s (at most 3 s, as PX4).
+        duration_s: f64,
+    },
     /// Make a mission item the current one.
     SetMissionCurrent {
         /// The item's index.

@@ -6,7 +6,9 @@ use crate::mavlink::dialect::*;
 use crate::mavlink::frames::{GlobalAlt, global_alt_of_number};
 use crate::mavlink::mission_files::PlanItem;
 use crate::vehicle::fence::{FenceZone, ZoneShape};
-use crate::vehicle::mission::{AltRef, ItemPosition, MissionItem, RallyPoint, SpeedChange};
+use crate::vehicle::mission::{
+    AltRef, ItemPosition, MissionItem, RallyPoint, SpeedChange, YawChange,
+};
 
 /// The three plan types.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -314,6 +316,35 @@ pub fn mission_item(it: &PlanItem) -> Result<MissionItem, ItemError> {
                 ep2_m: plate(p[1], MAV_MISSION_INVALID_PARAM2, "EP2")?,
                 mode,
             }
+        }
+        MAV_CMD_DO_LAND_START => MissionItem::LandStart,
+        MAV_CMD_DO_SET_ROI_LOCATION => MissionItem::SetRoi(Some(position(it)?)),
+        MAV_CMD_DO_SET_ROI_NONE => {
+            check_frame(it, any_frames)?;
+            MissionItem::SetRoi(None)
+        }
+        MAV_CMD_CONDITION_YAW => {
+            check_frame(it, any_frames)?;
+            let angle = p[0];
+            if !(angle.is_finite() && angle.abs() <= 360.0) {
+                return Err(item_err(
+                    MAV_MISSION_INVALID_PARAM1,
+                    format!("yaw {angle} degrees is not an angle"),
+                ));
+            }
+            let angle = f64::from(angle).to_radians();
+            // param3: -1 counter-clockwise, 1 (or 0) clockwise; param4: 1 relative, 0 absolute.
+            let turn = if p[2] == -1.0 { -angle } else { angle };
+            MissionItem::ConditionYaw(match p[3] {
+                v if v == 0.0 || v.is_nan() => YawChange::To(angle),
+                1.0 => YawChange::By(turn),
+                v => {
+                    return Err(item_err(
+                        MAV_MISSION_INVALID_PARAM4,
+                        format!("{v} is neither absolute (0) nor relative (1)"),
+                    ));
+                }
+            })
         }
         other => {
             return Err(item_err(

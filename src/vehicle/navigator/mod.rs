@@ -7,6 +7,7 @@
 //! the commander or the failsafes.
 
 pub mod mission;
+pub mod orbit;
 
 use super::geo::{GeoPoint, LocalFrame};
 use super::{AutoMode, FlightMode, LandedState, Refusal, TargetPoint};
@@ -15,6 +16,7 @@ use crate::model::PlantState;
 use crate::params::ParamSet;
 use mission::{Effect, Executor, Guidance, Mission, Progress, Situation};
 use nalgebra::{Vector2, Vector3};
+use orbit::{Orbit, OrbitRequest};
 
 /// The highest takeoff above home, m.
 const MAX_TAKEOFF_M: f64 = 1000.0;
@@ -97,6 +99,11 @@ pub(super) struct Navigator {
     mission: Executor,
     /// What the mission asks for this step (AUTO.MISSION only).
     pub guidance: Option<Guidance>,
+    /// The orbit flown in ORBIT (the last one, in the other modes).
+    pub orbit: Option<Orbit>,
+    /// The region of interest (DO_SET_ROI_LOCATION), NED, m: the AUTO modes that hold or
+    /// fly to a point face it.
+    pub roi_ned: Option<Vector3<f64>>,
     /// Mission items reached since the last look.
     pub mission_reached: Vec<u16>,
 }
@@ -116,6 +123,8 @@ impl Navigator {
             cruise_override_mps: None,
             mission: Executor::default(),
             guidance: None,
+            orbit: None,
+            roi_ned: None,
             mission_reached: Vec::new(),
         }
     }
@@ -176,6 +185,16 @@ impl Navigator {
                     yaw_rad: here.yaw_rad,
                     speed_mps: None,
                 };
+            }
+            // Selected as a mode rather than by DO_ORBIT: PX4's default orbit, here.
+            FlightMode::Orbit => {
+                self.orbit = Some(Orbit::new(
+                    &OrbitRequest::default(),
+                    None,
+                    here.pos_ned,
+                    here.yaw_rad,
+                    params,
+                ));
             }
             // The offboard anchor is the inputs' (see `Inputs::anchor_offboard`).
             FlightMode::Offboard => {}
@@ -259,6 +278,24 @@ impl Navigator {
         Ok(())
     }
 
+    /// Flies the orbit `req` asks for, from `here` and the orbit flown in `mode`, if any.
+    pub fn orbit(
+        &mut self,
+        mode: FlightMode,
+        req: &OrbitRequest,
+        here: &Target,
+        params: &ParamSet,
+    ) {
+        let now = self.orbit.filter(|_| mode == FlightMode::Orbit);
+        self.orbit = Some(Orbit::new(
+            req,
+            now.as_ref(),
+            here.pos_ned,
+            here.yaw_rad,
+            params,
+        ));
+    }
+
     /// DO_CHANGE_SPEED in `mode`: a hold flies on at the new speed, and a mission's own
     /// speed changes give way to it.
     pub fn change_speed(&mut self, mode: FlightMode, speed_mps: Option<f64>) {
@@ -282,6 +319,11 @@ impl Navigator {
     ) -> Option<NavEvent> {
         let alt_above_home_m = home_ned.z - state.pos_ned.z;
         match mode {
+            FlightMode::Orbit => {
+                if let Some(o) = &mut self.orbit {
+                    o.update(state);
+                }
+            }
             FlightMode::Auto(AutoMode::Takeoff)
                 if !landed && (alt_above_home_m - self.takeoff_alt_m).abs() < TAKEOFF_DONE_M =>
             {

@@ -35,6 +35,7 @@ impl Toy {
             nav_acc_rad_m: 2.0,
             takeoff_alt_m: 2.5,
             cruise_mps: 5.0,
+            yaw_err_rad: 12f64.to_radians(),
             dt_s: DT,
         }
     }

@@ -1,0 +1,194 @@
+//! The actions a ground station asks of the vehicle beside a mode change: reposition, orbit,
+//! region of interest and the mission's landing in flight; the motor test on the ground.
+//!
+//! Part of the autopilot (they act on [`Autopilot`]); domain types only, never MAVLink. Each
+//! refusal is a [`Refusal`] the users are told.
+
+use super::geo::GeoPoint;
+use super::mission::MissionItem;
+use super::navigator::orbit::{OrbitRequest, OrbitYaw};
+use super::{AutoMode, Autopilot, FlightMode, Outcome, Refusal, Severity, TargetPoint};
+
+/// The longest motor test, s (PX4's).
+const MOTOR_TEST_MAX_S: f64 = 3.0;
+
+/// A motor spinning for a test: which, how hard, until when.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(super) struct MotorTest {
+    /// The motor, 0-based.
+    pub motor: usize,
+    /// Its thrust, N.
+    pub thrust_n: f64,
+    /// Time left, s.
+    pub remaining_s: f64,
+}
+
+impl Autopilot {
+    /// Flies to `target` and holds there (AUTO.LOITER).
+    pub(super) fn reposition(
+        &mut self,
+        target: TargetPoint,
+        speed_mps: Option<f64>,
+        yaw_rad: Option<f64>,
+    ) -> Outcome {
+        if !self.arming.armed || self.landed() {
+            return self.deny(Refusal::RepositionNotFlying);
+        }
+        let cruise = self.nav.cruise_speed(&self.params);
+        let s = *self.state();
+        match self
+            .nav
+            .reposition(&self.frame, &s, target, speed_mps, yaw_rad, cruise)
+        {
+            Ok(()) => {
+                self.mode = FlightMode::Auto(AutoMode::Loiter);
+                Outcome::Accepted
+            }
+            Err(why) => self.deny(why),
+        }
+    }
+
+    /// Circles a point (ORBIT); a new orbit while orbiting changes what it gives.
+    pub(super) fn start_orbit(
+        &mut self,
+        radius_m: Option<f64>,
+        speed_mps: Option<f64>,
+        yaw: Option<OrbitYaw>,
+        center: TargetPoint,
+    ) -> Outcome {
+        if !self.arming.armed || self.landed() {
+            return self.deny(Refusal::OrbitNotFlying);
+        }
+        if !self.has_position() {
+            return self.deny(Refusal::ModeNeedsPosition(FlightMode::Orbit));
+        }
+        let here = self.here();
+        let geo_here = self.frame.to_geo(&here.pos_ned);
+        let center_ne = match (center.lat_deg, center.lon_deg) {
+            (Some(lat), Some(lon)) => {
+                let point = GeoPoint {
+                    lat_deg: lat,
+                    lon_deg: lon,
+                    alt_amsl_m: geo_here.alt_amsl_m,
+                };
+                let ned = self.frame.to_ned(&point);
+                if !point.is_valid() || ned.xy().norm() > 100_000.0 {
+                    return self.deny(Refusal::OrbitOutOfReach);
+                }
+                Some(ned.xy())
+            }
+            _ => None,
+        };
+        let down_m = match center.alt_amsl_m {
+            Some(alt) => {
+                let down = self.frame.origin.alt_amsl_m - alt;
+                // The ground is flat at the local origin's height (down = 0).
+                if !(-10_000.0..=0.0).contains(&down) {
+                    return self.deny(Refusal::OrbitOutOfReach);
+                }
+                Some(down)
+            }
+            None => None,
+        };
+        let req = OrbitRequest {
+            radius_m,
+            speed_mps,
+            yaw,
+            center_ne,
+            down_m,
+        };
+        self.nav.orbit(self.mode, &req, &here, &self.params);
+        self.mode = FlightMode::Orbit;
+        Outcome::Accepted
+    }
+
+    /// Faces `point` in the AUTO modes from now on, or no longer (None).
+    pub(super) fn set_roi(&mut self, point: Option<GeoPoint>) -> Outcome {
+        match point {
+            Some(p) if !p.is_valid() => self.deny(Refusal::RoiInvalid),
+            Some(p) => {
+                self.nav.roi_ned = Some(self.frame.to_ned(&p));
+                Outcome::Accepted
+            }
+            None => {
+                self.nav.roi_ned = None;
+                Outcome::Accepted
+            }
+        }
+    }
+
+    /// Flies the mission from its first DO_LAND_START item on (AUTO.MISSION).
+    pub(super) fn land_start(&mut self) -> Outcome {
+        if !self.arming.armed || self.landed() {
+            return self.deny(Refusal::LandStartNotFlying);
+        }
+        let Some(seq) = self
+            .nav
+            .mission()
+            .mission()
+            .items()
+            .iter()
+            .position(|i| *i == MissionItem::LandStart)
+        else {
+            return self.deny(Refusal::LandStartNone);
+        };
+        if let Err(why) = self.nav.set_mission_current(seq as u16, false) {
+            return self.deny(Refusal::MissionCurrent(why));
+        }
+        if self.mode != FlightMode::Auto(AutoMode::Mission) {
+            self.enter_mode(FlightMode::Auto(AutoMode::Mission));
+        }
+        self.say(Severity::Info, format!("Landing: mission from item {seq}"));
+        Outcome::Accepted
+    }
+
+    /// Spins `motor` at `fraction` of SV_THR_MAX for `duration_s` (at most 3 s), disarmed on
+    /// the ground and with COM_MOT_TEST_EN; a `fraction` of None stops the test.
+    pub(super) fn motor_test(
+        &mut self,
+        motor: usize,
+        fraction: Option<f64>,
+        duration_s: f64,
+    ) -> Outcome {
+        let Some(fraction) = fraction else {
+            self.motor_test = None;
+            return Outcome::Accepted;
+        };
+        if self.params.mot_test_en == 0 {
+            return self.deny(Refusal::MotorTestDisabled);
+        }
+        if self.arming.armed || !self.landed() {
+            return self.deny(Refusal::MotorTestArmed);
+        }
+        if motor >= 4 {
+            return self.deny(Refusal::MotorTestNoMotor(motor + 1));
+        }
+        let duration = duration_s.clamp(0.0, MOTOR_TEST_MAX_S);
+        self.motor_test = (duration > 0.0).then(|| MotorTest {
+            motor,
+            thrust_n: fraction.clamp(0.0, 1.0) * self.params.thrust_max,
+            remaining_s: duration,
+        });
+        Outcome::Accepted
+    }
+
+    /// The motor thrusts of a running motor test this step, N, counting its time down; none
+    /// when no test runs (arming stops one).
+    pub(super) fn motor_test_thrusts(&mut self, dt_s: f64) -> Option<[f64; 4]> {
+        if self.arming.armed {
+            self.motor_test = None;
+        }
+        let t = self.motor_test.as_mut()?;
+        t.remaining_s -= dt_s;
+        let (motor, thrust_n) = (t.motor, t.thrust_n);
+        if t.remaining_s <= 0.0 {
+            self.motor_test = None;
+        }
+        let mut thrusts = [self.params.thrust_min; 4];
+        thrusts[motor] = thrust_n.max(self.params.thrust_min);
+        Some(thrusts)
+    }
+}
+
+#[cfg(test)]
+mod tests;
