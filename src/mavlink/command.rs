@@ -390,10 +390,12 @@ pub fn run(ctx: &mut Context<'_>, req: &Request) -> (MavResult, Vec<MavMessage>)
                     return (result_of(ctx.ap.refuse(text)), Vec::new());
                 }
             };
+            // The altitude is AMSL whatever the frame, as PX4's Orbit reads it (MAVSDK's
+            // do_orbit sends an absolute altitude in a COMMAND_INT of a relative frame).
             let center = TargetPoint {
                 lat_deg: req.lat_lon.map(|l| l.0),
                 lon_deg: req.lat_lon.map(|l| l.1),
-                alt_amsl_m: req.alt_amsl(ctx.ap),
+                alt_amsl_m: opt(req.p7),
             };
             // param4 (how far to orbit) is ignored, as by PX4: an orbit goes on until the
             // mode changes.

@@ -153,7 +153,7 @@ pub enum Refusal {
     #[error("Motor test denied: disarm on the ground first")]
     MotorTestArmed,
     /// A motor test of a motor that does not exist.
-    #[error("Motor test denied: there is no motor {0} (motors 1 to 4)")]
+    #[error("Motor test denied: no motor {0} (1 to 4)")]
     MotorTestNoMotor(usize),
     /// A home that is no valid place.
     #[error("Set home denied: invalid position")]
