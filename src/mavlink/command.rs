@@ -445,12 +445,13 @@ pub fn run(ctx: &mut Context<'_>, req: &Request) -> (MavResult, Vec<MavMessage>)
                 let text = format!("Actuator test: output function {} is not a motor", req.p5);
                 return (result_of(ctx.ap.unsupported(text)), Vec::new());
             }
-            // NaN stops the test; a motor's value runs from -1 (stopped) to 1 (full thrust).
+            // PX4's actuator_test: for a motor 0 is the least thrust and 1 the most; a negative
+            // value or NaN stops it.
             let value = f64::from(p[0]);
-            let fraction = if value.is_nan() {
+            let fraction = if value.is_nan() || value < 0.0 {
                 f64::NAN
             } else {
-                (value + 1.0) / 2.0
+                value
             };
             motor_test(ctx, (req.p5 - first + 1.0) as f32, fraction, p[1])
         }

@@ -104,9 +104,9 @@ def test_motor_test_and_actuator_test_spin_one_motor_disarmed_and_stop(sim, dial
     assert (out.servo1_raw, out.servo2_raw, out.servo4_raw) == (1000, 1000, 1000), out
     assert out.servo3_raw == 1250, out
     wait_msg(conn, "SERVO_OUTPUT_RAW", lambda s: s.servo3_raw == 1000, timeout=5)
-    # QGroundControl's motor test: ACTUATOR_TEST, value -1…1, output function MOTOR2.
+    # QGroundControl's motor test: ACTUATOR_TEST, a motor's value 0…1, output function MOTOR2.
     ack = command_long(
-        conn, m.MAV_CMD_ACTUATOR_TEST, 0.0, 2.0, 0, 0, m.ACTUATOR_OUTPUT_FUNCTION_MOTOR2
+        conn, m.MAV_CMD_ACTUATOR_TEST, 0.5, 2.0, 0, 0, m.ACTUATOR_OUTPUT_FUNCTION_MOTOR2
     )
     assert_result(ack, m.MAV_RESULT_ACCEPTED)
     out = wait_msg(conn, "SERVO_OUTPUT_RAW", lambda s: s.servo2_raw > 1100, timeout=5)
