@@ -560,6 +560,8 @@ pub fn run(ctx: &mut Context<'_>, req: &Request) -> (MavResult, Vec<MavMessage>)
             vec![telemetry::protocol_version()],
         ),
         MAV_CMD_PREFLIGHT_STORAGE => param::storage_command(ctx.ap, ctx.params, p[0]),
+        // The checks run every step (SYS_STATUS reports them): there is nothing to start.
+        MAV_CMD_RUN_PREARM_CHECKS => (MavResult::MAV_RESULT_ACCEPTED, Vec::new()),
         // param1: 0 asks nothing of the autopilot (PX4 accepts it), 1 reboots it; shutting
         // down and the bootloader have nothing to simulate.
         MAV_CMD_PREFLIGHT_REBOOT_SHUTDOWN => match p[0] {
