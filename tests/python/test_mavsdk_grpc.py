@@ -340,3 +340,28 @@ def test_do_orbit_flies_a_circle_of_the_asked_radius_at_the_asked_speed(sim, tmp
     assert status.radius == pytest.approx(12.0)
     heartbeat = wait_msg(observer, "HEARTBEAT", lambda h: h.type != 6, timeout=5)
     assert ((heartbeat.custom_mode >> 16) & 0xFF, heartbeat.custom_mode >> 24) == (3, 1)
+
+
+@pytest.mark.timeout(90)
+def test_each_vehicle_of_a_fleet_is_reached_by_mavsdk_on_its_own_api_port(sim, dialect, tmp_path):
+    from test_fleet import consecutive_free_udp_ports
+
+    api = consecutive_free_udp_ports(3)
+    vehicle = sim("--count", "3", "--api", f"127.0.0.1:{api}", "--bind", "127.0.0.1:0")
+    observer = vehicle.connect()  # on vehicle 1's server link
+
+    async def script():
+        homes = []
+        for n in range(3):
+            async with drone_at(api + n) as drone:
+                homes.append(await first(drone.telemetry.home))
+                if n == 1:
+                    await drone.action.arm()
+                    await wait_for(lambda: first(drone.telemetry.armed), bool, 5, "vehicle 2 armed")
+        return homes
+
+    homes = asyncio.run(asyncio.wait_for(script(), 80))
+    assert len(homes) == 3
+    # Only the vehicle on the second API port armed: vehicle 1, on the observer's link, did not.
+    heartbeat = wait_msg(observer, "HEARTBEAT", lambda h: h.type != 6, timeout=5)
+    assert not heartbeat.base_mode & dialect.MAV_MODE_FLAG_SAFETY_ARMED, "vehicle 1 stayed disarmed"
