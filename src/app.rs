@@ -60,6 +60,8 @@ pub struct RunConfig {
     pub state_dir: Option<PathBuf>,
     /// Delete the saved parameters before starting.
     pub wipe: bool,
+    /// `--log-dir`: where flight logs go (None: `log/` in each state directory; `off`: none).
+    pub log_dir: Option<PathBuf>,
     /// Plans loaded with `--mission`, and the file they came from.
     pub mission: Option<(PathBuf, crate::mavlink::mission_files::PlanSet)>,
     /// The signing key of `--signing-key`.
@@ -377,6 +379,7 @@ impl RunConfig {
             tlog: a.tlog.clone(),
             state_dir: a.state_dir.clone(),
             wipe: a.wipe,
+            log_dir: a.log_dir.clone(),
             mission: match &a.mission {
                 Some(path) => Some((
                     path.clone(),
@@ -423,6 +426,18 @@ impl RunConfig {
         }
     }
 
+    /// Where vehicle `i`'s flight logs go: `--log-dir` (its `instance-K` subdirectories with
+    /// `--count`), else `log/` in its state directory; None with `--log-dir off`.
+    pub fn log_dir_of(&self, i: usize, state_dir: &std::path::Path) -> Option<PathBuf> {
+        let instance = usize::from(self.sysid) - 1 + i;
+        match &self.log_dir {
+            Some(d) if d.as_os_str() == "off" => None,
+            Some(d) if self.count == 1 => Some(d.clone()),
+            Some(d) => Some(d.join(format!("instance-{instance}"))),
+            None => Some(state_dir.join("log")),
+        }
+    }
+
     /// Vehicle `i`'s node: its saved parameters on top of the defaults and `--params`, the
     /// state directory that keeps them (locked while it runs), and the `--mission` plans.
     /// A state file that cannot be read is an error and is left as it is.
@@ -450,6 +465,9 @@ impl RunConfig {
             unix_start_us,
         });
         node.attach_param_store(Box::new(store), self.params.clone());
+        if let Some(logs) = self.log_dir_of(i, &dir) {
+            node.attach_flight_logs(logs);
+        }
         if let Some(key) = &self.signing_key {
             node.set_signing_key(key.clone());
         }

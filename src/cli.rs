@@ -114,6 +114,11 @@ pub struct RunArgs {
     /// ~/.local/state/svquad/instance-N].
     #[arg(long, value_name = "DIR")]
     pub state_dir: Option<PathBuf>,
+    /// Where each flight's ULog goes, as `YYYY-MM-DD/HH_MM_SS.ulg` (with --count: one
+    /// `instance-K` subdirectory per vehicle); `off` logs nothing [default: `log/` in the state
+    /// directory].
+    #[arg(long, value_name = "DIR|off")]
+    pub log_dir: Option<PathBuf>,
     /// Start fresh: delete the saved parameters in the state directory first.
     #[arg(long)]
     pub wipe: bool,

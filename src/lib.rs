@@ -13,6 +13,7 @@
 //! | [`control`] | pure control laws: PID, attitude, position, mixer, plate PID and assist |
 //! | [`flight`] | the flight loop: plant and controller stepped together at the fixed rate |
 //! | [`vehicle`] | the autopilot: commander, navigator, land detector, failsafes, setpoints |
+//! | [`ulog`] | flight logs: PX4's ULog format, one file per flight, written off the step |
 //! | [`mavlink`] | one vehicle as a MAVLink node: codec, signing, one file per service, and mission files (QGC `.plan`, `QGC WPL 110`) |
 //! | [`server`] | the real-time side: socket links, the pacing thread, the telemetry log |
 //! | [`scenario`] | the headless runner: format, trace, output files |
@@ -44,4 +45,5 @@ pub mod params;
 pub mod scenario;
 pub mod server;
 pub mod textfile;
+pub mod ulog;
 pub mod vehicle;

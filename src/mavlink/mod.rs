@@ -17,6 +17,7 @@ pub mod dialect;
 mod frames;
 mod ftp;
 pub mod ground;
+pub mod log_protocol;
 pub mod mission_files;
 mod mission_protocol;
 pub mod mode;
@@ -118,6 +119,8 @@ pub struct Node {
     signing_notice_s: Option<f64>,
     /// The last "Setpoint ignored" text sent, and when (simulation time, s).
     setpoint_notice: Option<(String, f64)>,
+    /// The flight logs (ULog) and the log service that lists and sends them.
+    logs: Option<log_protocol::Service>,
 }
 
 /// Least simulation time between two notices that unsigned messages are being ignored, s.
@@ -149,6 +152,7 @@ impl Node {
             signing: Signing::new(None, cfg.unix_start_us),
             signing_notice_s: None,
             setpoint_notice: None,
+            logs: None,
         }
     }
 
@@ -476,6 +480,26 @@ impl Node {
                     self.send(Dest::Link(link), reply);
                 }
             }
+            MavMessage::LOG_REQUEST_LIST(r) => {
+                if let Some(logs) = self.logs.as_mut() {
+                    logs.list(&r, link, &mut self.out);
+                }
+            }
+            MavMessage::LOG_REQUEST_DATA(r) => {
+                if let Some(logs) = self.logs.as_mut() {
+                    logs.request_data(&r, link, &mut self.out);
+                }
+            }
+            MavMessage::LOG_ERASE(_) => {
+                if let Some(logs) = self.logs.as_mut() {
+                    logs.erase();
+                }
+            }
+            MavMessage::LOG_REQUEST_END(_) => {
+                if let Some(logs) = self.logs.as_mut() {
+                    logs.end();
+                }
+            }
             MavMessage::PARAM_REQUEST_LIST(_) => {
                 self.links[link].params.start();
             }
@@ -568,9 +592,20 @@ impl Node {
     /// Moves the autopilot's status events into the outbox as STATUSTEXT, after what the
     /// services queued for the same message or step.
     fn say_events(&mut self) {
-        for e in self.ap.take_events() {
+        let events = self.ap.take_events();
+        if let Some(logs) = self.logs.as_mut() {
+            logs.recorder.events(self.ap.time_s(), &events);
+        }
+        for e in events {
             self.say(e.severity, &e.text);
         }
+    }
+
+    /// Logs every flight as a ULog file under `dir` (PX4's `log/`) and serves the files over
+    /// the MAVLink log protocol.
+    pub fn attach_flight_logs(&mut self, dir: std::path::PathBuf) {
+        let recorder = crate::ulog::FlightRecorder::new(dir, self.unix_start_us);
+        self.logs = Some(log_protocol::Service::new(recorder));
     }
 
     /// Applies a parameter set (e.g. loaded from storage) as if set one by one.
@@ -603,6 +638,10 @@ impl Node {
         self.ap.step();
         self.mission.step(&mut self.ap, &mut self.out);
         self.say_events();
+        if let Some(logs) = self.logs.as_mut() {
+            logs.recorder.after_step(&self.ap);
+            logs.poll(&mut self.out);
+        }
         let now = self.ap.time_s();
         let summary = self.mission_summary();
         // Landed-state changes go out at once (EXTENDED_SYS_STATE "on change").

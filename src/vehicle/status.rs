@@ -89,6 +89,11 @@ impl Autopilot {
         self.nav.roi_ned
     }
 
+    /// The controller setpoint of the current mode and inputs (what the flight loop flies).
+    pub fn controller_setpoint(&self) -> crate::control::Setpoint {
+        self.current_setpoint()
+    }
+
     /// The plate setpoint in force.
     pub fn plate_setpoint(&self) -> &PlateSetpoint {
         &self.plates

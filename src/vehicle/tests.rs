@@ -1268,8 +1268,14 @@ fn in_wind_a_vehicle_on_the_ground_stays_where_it_is() {
             assert_eq!(ap.command(takeoff), Outcome::Accepted);
             run(&mut ap, 10.0);
             let pitch = ap.state().euler().1;
-            assert!(pitch > 0.02, "hovering, it leans into the wind: pitch {pitch}");
-            assert_eq!(ap.command(Command::Land { yaw_rad: None }), Outcome::Accepted);
+            assert!(
+                pitch > 0.02,
+                "hovering, it leans into the wind: pitch {pitch}"
+            );
+            assert_eq!(
+                ap.command(Command::Land { yaw_rad: None }),
+                Outcome::Accepted
+            );
             assert!(run_until(&mut ap, 30.0, |a| a.landed_state() == LandedState::OnGround));
         }
         let before = ap.state().pos_ned;
@@ -1277,7 +1283,10 @@ fn in_wind_a_vehicle_on_the_ground_stays_where_it_is() {
         let s = ap.state();
         let moved = (s.pos_ned - before).xy().norm();
         let case = (model, gust_std, armed, after_landing);
-        assert!(moved < 1e-3, "{case:?}: moved {moved} m in 10 s on the ground");
+        assert!(
+            moved < 1e-3,
+            "{case:?}: moved {moved} m in 10 s on the ground"
+        );
         assert!(s.vel_ned.norm() < 1e-3, "{case:?}: {:?}", s.vel_ned);
     }
 }
