@@ -81,6 +81,16 @@ impl Request {
         self.other_frame.is_some() && (self.lat_lon.is_some() || self.p7.is_finite())
     }
 
+    /// The location as one more parameter for [`refuse_infinite`]: infinite when COMMAND_LONG
+    /// gave an infinite latitude or longitude.
+    fn location_as_param(&self) -> f32 {
+        if self.infinite_location {
+            f32::INFINITY
+        } else {
+            0.0
+        }
+    }
+
     /// The target altitude AMSL, if given.
     fn alt_amsl(&self, ap: &Autopilot) -> Option<f64> {
         let z = f64::from(self.p7);
@@ -337,11 +347,7 @@ pub fn run(ctx: &mut Context<'_>, req: &Request) -> (MavResult, Vec<MavMessage>)
             }
         }
         MAV_CMD_DO_REPOSITION => {
-            let location = if req.infinite_location {
-                f32::INFINITY
-            } else {
-                0.0
-            };
+            let location = req.location_as_param();
             if let Some(r) = refuse_infinite(ctx, "Reposition", &[p[0], p[3], req.p7, location]) {
                 return (r, Vec::new());
             }
@@ -361,33 +367,22 @@ pub fn run(ctx: &mut Context<'_>, req: &Request) -> (MavResult, Vec<MavMessage>)
             )
         }
         MAV_CMD_DO_ORBIT => {
-            let location = if req.infinite_location {
-                f32::INFINITY
-            } else {
-                0.0
-            };
+            let location = req.location_as_param();
             if let Some(r) = refuse_infinite(ctx, "Orbit", &[p[0], p[1], req.p7, location]) {
                 return (r, Vec::new());
             }
             // ORBIT_YAW_BEHAVIOUR; NaN and UNCHANGED keep the current behaviour.
-            let yaw = match p[2] {
-                v if v.is_nan()
-                    || v == OrbitYawBehaviour::ORBIT_YAW_BEHAVIOUR_UNCHANGED as u8 as f32 =>
-                {
-                    None
-                }
-                v if v.fract() == 0.0 && (0.0..=255.0).contains(&v) => {
-                    match OrbitYaw::from_number(v as u8) {
-                        Some(y) => Some(y),
-                        None => {
-                            let text = format!("Orbit denied: yaw behaviour {v} is unknown");
-                            return (result_of(ctx.ap.refuse(text)), Vec::new());
-                        }
+            let unchanged = OrbitYawBehaviour::ORBIT_YAW_BEHAVIOUR_UNCHANGED as u8 as f32;
+            let yaw = if p[2].is_nan() || p[2] == unchanged {
+                None
+            } else {
+                let whole = p[2].fract() == 0.0 && (0.0..=255.0).contains(&p[2]);
+                match whole.then(|| OrbitYaw::from_number(p[2] as u8)).flatten() {
+                    Some(y) => Some(y),
+                    None => {
+                        let text = format!("Orbit denied: yaw behaviour {} is unknown", p[2]);
+                        return (result_of(ctx.ap.refuse(text)), Vec::new());
                     }
-                }
-                v => {
-                    let text = format!("Orbit denied: yaw behaviour {v} is unknown");
-                    return (result_of(ctx.ap.refuse(text)), Vec::new());
                 }
             };
             // The altitude is AMSL whatever the frame, as PX4's Orbit reads it (MAVSDK's

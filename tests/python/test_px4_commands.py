@@ -156,3 +156,8 @@ def test_orbit_by_mode_number_circles_where_the_vehicle_is(sim, dialect):
     status = wait_msg(conn, "ORBIT_EXECUTION_STATUS", timeout=5)
     assert status.radius == pytest.approx(1.0), "PX4's default orbit: 1 m, clockwise"
     assert status.frame == m.MAV_FRAME_GLOBAL
+    # A yaw behaviour that ORBIT_YAW_BEHAVIOUR does not have is refused, and the orbit goes on.
+    ack = command_long(conn, m.MAV_CMD_DO_ORBIT, 5.0, 1.0, 9, NAN, NAN, NAN, NAN)
+    assert_result(ack, m.MAV_RESULT_DENIED)
+    wait_text(conn, r"^Orbit denied: yaw behaviour 9 is unknown$")
+    assert wait_msg(conn, "ORBIT_EXECUTION_STATUS", timeout=5).radius == pytest.approx(1.0)

@@ -15,9 +15,10 @@ import numpy as np
 import pytest
 from pyulog import ULog
 
+from client_support import isolate_home
 from conftest import arm_and_takeoff, assert_result, command_long, land, wait_msg
-from test_mavsdk_grpc import drone_at
 from flight_support import start_vehicle
+from test_mavsdk_grpc import drone_at
 
 TOPICS = (
     "vehicle_attitude",
@@ -33,6 +34,12 @@ TOPICS = (
     "vehicle_land_detected",
     "plate_status",
 )
+
+
+@pytest.fixture(autouse=True)
+def _isolated_home(monkeypatch, tmp_path):
+    """mavsdk_server keeps caches under HOME: never the real one."""
+    return isolate_home(monkeypatch, tmp_path)
 
 
 def logs_in(directory):
