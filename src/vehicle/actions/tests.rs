@@ -205,3 +205,25 @@ fn the_motor_test_spins_one_motor_disarmed_on_the_ground_for_its_time() {
         Outcome::Denied(Refusal::MotorTestDisabled)
     );
 }
+
+#[test]
+fn an_orbit_in_plate_assist_is_flown_with_the_plates_leaning_into_the_turn() {
+    let mut ap = airborne_at(10.0);
+    let assist = super::super::Command::SetPlates {
+        ep1_m: None,
+        ep2_m: None,
+        mode: Some(crate::control::PlateMode::Assist),
+    };
+    assert_eq!(ap.command(assist), Outcome::Accepted);
+    let center = ap.state().pos_ned.xy();
+    assert_eq!(orbit_here(&mut ap, 10.0, 3.0), Outcome::Accepted);
+    run(&mut ap, 40.0);
+    let mut travel = 0.0f64;
+    for [dist, speed, ..] in orbit_figures(&mut ap, center, 10.0) {
+        assert!((dist - 10.0).abs() < 0.5, "radius {dist}");
+        assert!((speed - 3.0).abs() < 0.3, "speed {speed}");
+        travel = travel.max(ap.state().plate_pos_m.norm());
+    }
+    // 0.9 m/s² toward the centre needs a steady tilt, and assist moves the plates with it.
+    assert!(travel > 0.005, "the plates took part: {travel} m");
+}
