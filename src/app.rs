@@ -441,7 +441,12 @@ impl RunConfig {
     /// Vehicle `i`'s node: its saved parameters on top of the defaults and `--params`, the
     /// state directory that keeps them (locked while it runs), and the `--mission` plans.
     /// A state file that cannot be read is an error and is left as it is.
-    fn node_of(&self, i: usize, unix_start_us: u64) -> anyhow::Result<Node> {
+    fn node_of(
+        &self,
+        i: usize,
+        unix_start_us: u64,
+        log_writer: &crate::ulog::writer::LogWriter,
+    ) -> anyhow::Result<Node> {
         let dir = self.state_dir_of(i)?;
         let store = crate::params::StateDir::open(&dir, self.wipe)?;
         tracing::info!(
@@ -466,7 +471,7 @@ impl RunConfig {
         });
         node.attach_param_store(Box::new(store), self.params.clone());
         if let Some(logs) = self.log_dir_of(i, &dir) {
-            node.attach_flight_logs(logs);
+            node.attach_flight_logs(logs, log_writer.clone());
         }
         if let Some(key) = &self.signing_key {
             node.set_signing_key(key.clone());
@@ -577,9 +582,11 @@ pub fn run(cfg: RunConfig) -> anyhow::Result<()> {
     let mut transports: Vec<LinkSender> = Vec::new();
     let mut vehicles = Vec::new();
     let mut lines = Vec::new();
+    // One thread writes every vehicle's flight logs.
+    let log_writer = crate::ulog::writer::LogWriter::start().context("the flight log writer")?;
     // State directories first: a bad one stops the start before any socket opens.
     let nodes = (0..cfg.count)
-        .map(|i| cfg.node_of(i, unix_start_us))
+        .map(|i| cfg.node_of(i, unix_start_us, &log_writer))
         .collect::<anyhow::Result<Vec<Node>>>()?;
     rt.block_on(async {
         for (i, mut node) in nodes.into_iter().enumerate() {

@@ -601,10 +601,14 @@ impl Node {
         }
     }
 
-    /// Logs every flight as a ULog file under `dir` (PX4's `log/`) and serves the files over
-    /// the MAVLink log protocol.
-    pub fn attach_flight_logs(&mut self, dir: std::path::PathBuf) {
-        let recorder = crate::ulog::FlightRecorder::new(dir, self.unix_start_us);
+    /// Logs every flight as a ULog file under `dir` (PX4's `log/`), written by `writer`, and
+    /// serves the files over the MAVLink log protocol.
+    pub fn attach_flight_logs(
+        &mut self,
+        dir: std::path::PathBuf,
+        writer: crate::ulog::writer::LogWriter,
+    ) {
+        let recorder = crate::ulog::FlightRecorder::new(dir, writer, self.unix_start_us);
         self.logs = Some(log_protocol::Service::new(recorder));
     }
 

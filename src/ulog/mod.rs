@@ -2,19 +2,19 @@
 //! `log/YYYY-MM-DD/HH_MM_SS.ulg`, with the topics Flight Review and PlotJuggler plot for a
 //! PX4 multicopter, plus the plates.
 //!
-//! Reads the autopilot after each step (never changes it); the bytes go to a writer thread of
-//! their own, so a step does no file I/O. Depends on the vehicle and the ULog encoding
+//! Reads the autopilot after each step (never changes it); the bytes go to the process's one
+//! writer thread ([`writer`]), so a step does no file I/O. Depends on the vehicle and the ULog encoding
 //! ([`format`]); never on MAVLink.
 
 pub mod format;
+pub mod writer;
 
 use crate::control::{Horizontal, PlateMode, Vertical};
 use crate::params::{DEFS, ParamValue};
 use crate::vehicle::{AutoMode, Autopilot, FlightMode, LandedState, Severity, StatusEvent};
 use format::{Encoder, Field, Packed};
-use std::io::Write;
 use std::path::{Path, PathBuf};
-use std::sync::mpsc;
+use writer::{LogFile, LogWriter};
 
 /// How often the topics are sampled, in simulation time, Hz.
 const RATE_HZ: f64 = 50.0;
@@ -298,61 +298,43 @@ fn samples(ap: &Autopilot, t_us: u64) -> Vec<Vec<u8>> {
     ]
 }
 
-/// A file being written: the encoder and the thread that writes what it encodes.
+/// A file being written: the encoder, and the file on the shared writer.
 struct OpenLog {
     path: PathBuf,
     enc: Encoder,
-    tx: Option<mpsc::Sender<Vec<u8>>>,
-    writer: Option<std::thread::JoinHandle<std::io::Result<()>>>,
+    file: LogFile,
 }
 
 impl OpenLog {
-    fn create(path: PathBuf, enc: Encoder) -> std::io::Result<OpenLog> {
+    fn create(path: PathBuf, enc: Encoder, writer: &LogWriter) -> std::io::Result<OpenLog> {
         if let Some(dir) = path.parent() {
             std::fs::create_dir_all(dir)?;
         }
-        let file = std::fs::File::create(&path)?;
-        let (tx, rx) = mpsc::channel::<Vec<u8>>();
-        let writer = std::thread::Builder::new()
-            .name("ulog".into())
-            .spawn(move || {
-                let mut w = std::io::BufWriter::with_capacity(1 << 16, file);
-                for chunk in rx {
-                    w.write_all(&chunk)?;
-                }
-                w.flush()
-            })?;
-        let mut log = OpenLog {
-            path,
-            enc,
-            tx: Some(tx),
-            writer: Some(writer),
-        };
+        let file = writer.create(&path)?;
+        let mut log = OpenLog { path, enc, file };
         log.flush();
         Ok(log)
     }
 
     fn flush(&mut self) {
         let bytes = self.enc.take();
-        if let (Some(tx), false) = (&self.tx, bytes.is_empty()) {
-            let _ = tx.send(bytes);
+        if !bytes.is_empty() {
+            // A failed write is reported when the file is closed.
+            let _ = self.file.write(bytes);
         }
     }
 
     /// Writes what is left and waits for the file to be complete.
     fn close(mut self) -> std::io::Result<PathBuf> {
         self.flush();
-        self.tx = None;
-        match self.writer.take().map(|w| w.join()) {
-            Some(Ok(result)) => result.map(|()| self.path.clone()),
-            _ => Err(std::io::Error::other("the ULog writer thread panicked")),
-        }
+        self.file.close().map(|()| self.path)
     }
 }
 
 /// Writes one ULog file per flight into a log directory.
 pub struct FlightRecorder {
     dir: PathBuf,
+    writer: LogWriter,
     unix_start_us: u64,
     open: Option<OpenLog>,
     next_sample_s: f64,
@@ -361,11 +343,12 @@ pub struct FlightRecorder {
 }
 
 impl FlightRecorder {
-    /// A recorder writing under `dir` (PX4's `log/`), dating files from the vehicle's boot
-    /// at `unix_start_us` plus simulation time.
-    pub fn new(dir: PathBuf, unix_start_us: u64) -> FlightRecorder {
+    /// A recorder writing under `dir` (PX4's `log/`) through `writer`, dating files from the
+    /// vehicle's boot at `unix_start_us` plus simulation time.
+    pub fn new(dir: PathBuf, writer: LogWriter, unix_start_us: u64) -> FlightRecorder {
         FlightRecorder {
             dir,
+            writer,
             unix_start_us,
             open: None,
             next_sample_s: 0.0,
@@ -472,7 +455,7 @@ impl FlightRecorder {
         for (id, (name, _)) in TOPICS.iter().enumerate() {
             enc.subscribe(id as u16, name);
         }
-        OpenLog::create(path, enc)
+        OpenLog::create(path, enc, &self.writer)
     }
 
     /// The logs this recorder completed.
