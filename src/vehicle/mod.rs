@@ -559,11 +559,13 @@ impl Autopilot {
     }
 
     fn setpoint(&mut self) -> Setpoint {
-        // Stick modes latch their hold points from the sticks; the rest is read-only.
+        // The sticks move the stick modes' hold points and the orbit; the rest is read-only.
+        let sticks = self.inputs.current_sticks(self.sticks_fresh());
         if matches!(self.mode, FlightMode::PosCtl | FlightMode::AltCtl) {
-            let sticks = self.inputs.current_sticks(self.sticks_fresh());
             let here = self.here();
             latch_stick_holds(&mut self.nav.target, self.mode, &sticks, here);
+        } else if let (FlightMode::Orbit, Some(o)) = (self.mode, self.nav.orbit.as_mut()) {
+            o.steer(&sticks, self.flight.dt_s(), &self.params);
         }
         self.current_setpoint()
     }

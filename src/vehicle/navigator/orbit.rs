@@ -7,6 +7,7 @@
 use crate::control::{Heading, Horizontal, Setpoint, Vertical, wrap_pi};
 use crate::model::PlantState;
 use crate::params::ParamSet;
+use crate::vehicle::Sticks;
 use nalgebra::{Vector2, Vector3};
 
 /// The smallest orbit radius, m (PX4's FlightTaskOrbit).
@@ -15,6 +16,8 @@ pub const RADIUS_MIN_M: f64 = 1.0;
 const DEFAULT_SPEED_MPS: f64 = 1.0;
 /// Within this distance of the circle the approach ends and the circling begins, m.
 const ON_CIRCLE_M: f64 = 0.5;
+/// Stick deflection below which a stick changes nothing.
+const STICK_DEADBAND: f64 = 0.05;
 
 /// Where the vehicle's front points while it orbits (ORBIT_YAW_BEHAVIOUR).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -163,6 +166,34 @@ impl Orbit {
             (Vector2::new(1.0, 0.0), 0.0)
         } else {
             (d / n, n)
+        }
+    }
+
+    /// The sticks steer the orbit as PX4's do. Forward on the pitch stick shrinks the radius
+    /// (up to MC_ORBIT_RAD_MAX / 8 per second), back widens it. Right on the roll stick slows
+    /// the clockwise speed (up to MPC_XY_VEL_MAX / 4 per second², through zero into the other
+    /// sense), left speeds it up. The throttle climbs or descends at up to
+    /// MPC_Z_VEL_MAX_UP / DN. Centred sticks change nothing.
+    pub fn steer(&mut self, st: &Sticks, dt_s: f64, p: &ParamSet) {
+        let dead = |v: f64| if v.abs() > STICK_DEADBAND { v } else { 0.0 };
+        let (pitch, roll, climb) = (dead(st.pitch), dead(st.roll), dead(st.throttle - 0.5) * 2.0);
+        let rad_max = p.orbit_rad_max.max(RADIUS_MIN_M);
+        if pitch != 0.0 {
+            self.radius_m =
+                (self.radius_m - pitch * dt_s * rad_max / 8.0).clamp(RADIUS_MIN_M, rad_max);
+        }
+        if roll != 0.0 {
+            self.velocity_mps -= roll * dt_s * p.xy_vel_max / 4.0;
+        }
+        let most = p.xy_vel_max.min((p.acc_hor * self.radius_m).sqrt());
+        self.velocity_mps = self.velocity_mps.clamp(-most, most);
+        if climb != 0.0 {
+            let rate = if climb > 0.0 {
+                climb * p.z_vel_max_up
+            } else {
+                climb * p.z_vel_max_dn
+            };
+            self.down_m -= rate * dt_s;
         }
     }
 
@@ -338,6 +369,60 @@ mod tests {
             panic!();
         };
         assert!(ne_mps.x < 0.0);
+    }
+
+    #[test]
+    fn the_sticks_steer_radius_speed_and_altitude_as_px4s_and_centred_change_nothing() {
+        let p = ParamSet::default();
+        let req = OrbitRequest {
+            radius_m: Some(20.0),
+            speed_mps: Some(2.0),
+            ..OrbitRequest::default()
+        };
+        let mut o = Orbit::new(&req, None, Vector3::new(0.0, 0.0, -10.0), 0.0, &p);
+        let centred = Sticks {
+            pitch: 0.0,
+            roll: 0.0,
+            throttle: 0.5,
+            yaw: 0.0,
+        };
+        let before = o;
+        o.steer(&centred, 1.0, &p);
+        assert_eq!(o, before);
+        // Forward: 1/8 of MC_ORBIT_RAD_MAX per second, here 0.01 s of half a stick.
+        o.steer(
+            &Sticks {
+                pitch: 0.5,
+                ..centred
+            },
+            0.01,
+            &p,
+        );
+        assert!((o.radius_m - (20.0 - 0.5 * 0.01 * p.orbit_rad_max / 8.0)).abs() < 1e-9);
+        // Right roll slows the clockwise orbit, through zero into counter-clockwise.
+        for _ in 0..200 {
+            o.steer(
+                &Sticks {
+                    roll: 1.0,
+                    ..centred
+                },
+                0.01,
+                &p,
+            );
+        }
+        assert!(o.velocity_mps < 0.0, "{}", o.velocity_mps);
+        assert!(o.velocity_mps >= -(p.acc_hor * o.radius_m).sqrt());
+        // Full throttle climbs at MPC_Z_VEL_MAX_UP.
+        let down = o.down_m;
+        o.steer(
+            &Sticks {
+                throttle: 1.0,
+                ..centred
+            },
+            0.5,
+            &p,
+        );
+        assert!((o.down_m - (down - 0.5 * p.z_vel_max_up)).abs() < 1e-9);
     }
 
     #[test]
