@@ -14,6 +14,7 @@ import pytest
 from client_support import PlanItem, upload_plan
 from conftest import (
     NAN,
+    Streamer,
     arm_and_takeoff,
     assert_result,
     command_int,
@@ -161,3 +162,21 @@ def test_orbit_by_mode_number_circles_where_the_vehicle_is(sim, dialect):
     assert_result(ack, m.MAV_RESULT_DENIED)
     wait_text(conn, r"^Orbit denied: yaw behaviour 9 is unknown$")
     assert wait_msg(conn, "ORBIT_EXECUTION_STATUS", timeout=5).radius == pytest.approx(1.0)
+
+
+@pytest.mark.timeout(60)
+def test_the_sticks_steer_an_orbit_and_centred_sticks_leave_it(sim, dialect):
+    m = dialect
+    conn = sim(*SPEEDUP).connect()
+    arm_and_takeoff(conn, 5.0)
+    ack = command_long(conn, m.MAV_CMD_DO_ORBIT, 30.0, 2.0, NAN, NAN, NAN, NAN, NAN)
+    assert_result(ack, m.MAV_RESULT_ACCEPTED)
+    wait_msg(conn, "ORBIT_EXECUTION_STATUS", lambda s: s.radius == pytest.approx(30.0), timeout=5)
+    # MANUAL_CONTROL: x is the pitch stick (forward +), z the throttle (500 = centred).
+    with Streamer(conn, lambda: conn.mav.manual_control_send(1, 500, 0, 500, 0, 0), hz_sim=20.0):
+        shrunk = wait_msg(conn, "ORBIT_EXECUTION_STATUS", lambda s: s.radius < 20.0, timeout=20)
+    print(f"radius after the pitch stick: {shrunk.radius:.1f} m")
+    with Streamer(conn, lambda: conn.mav.manual_control_send(1, 0, 0, 500, 0, 0), hz_sim=20.0):
+        a = wait_msg(conn, "ORBIT_EXECUTION_STATUS", timeout=5)
+        b = wait_msg(conn, "ORBIT_EXECUTION_STATUS", lambda s: s.time_usec > a.time_usec + 2e6, timeout=10)
+    assert b.radius == pytest.approx(a.radius), "centred sticks change nothing"
