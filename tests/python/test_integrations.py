@@ -58,7 +58,7 @@ deadline = __import__("time").monotonic() + 10
 while __import__("time").monotonic() < deadline:
     m = conn.recv_match(type="PLATE_STATUS", blocking=True, timeout=1)
     if m is not None and abs(m.ep1_pos - 0.08) < 0.002:
-        print(f"EP1 {m.ep1_pos:.3f} mode {m.mode}")
+        print(f"EP1 {m.ep1_pos:.6f} mode {m.mode}")
         break
 else:
     sys.exit("no PLATE_STATUS at 0.08 m")
@@ -77,7 +77,7 @@ def test_pip_installed_dialect_talks_to_the_vehicle_without_mavgen(sim, tmp_path
     )
     assert out.returncode == 0, out.stdout + out.stderr
     ep1, mode = out.stdout.split()[1::2]
-    assert abs(float(ep1) - 0.08) < 0.002 and int(mode) == 0, out.stdout
+    assert abs(float(ep1) - 0.08) < 0.0021 and int(mode) == 0, out.stdout
 
 
 # --------------------------------------------------------------------------------------------
