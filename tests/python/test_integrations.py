@@ -77,7 +77,7 @@ def test_pip_installed_dialect_talks_to_the_vehicle_without_mavgen(sim, tmp_path
     )
     assert out.returncode == 0, out.stdout + out.stderr
     ep1, mode = out.stdout.split()[1::2]
-    assert abs(float(ep1) - 0.08) < 0.0021 and int(mode) == 0, out.stdout
+    assert abs(float(ep1) - 0.08) <= 0.002 and int(mode) == 0, out.stdout
 
 
 # --------------------------------------------------------------------------------------------
