@@ -66,6 +66,21 @@ pub struct RunConfig {
     pub mission: Option<(PathBuf, crate::mavlink::mission_files::PlanSet)>,
     /// The signing key of `--signing-key`.
     pub signing_key: Option<SecretKey>,
+    /// Where the live view is served.
+    pub web: WebChoice,
+    /// `--web-control`.
+    pub web_control: bool,
+}
+
+/// Where the live view is served.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum WebChoice {
+    /// Nowhere (`--web off`).
+    Off,
+    /// At the default address of the instance; a port in use only skips the view.
+    Default(SocketAddr),
+    /// At this address; a failure to listen there is an error.
+    At(SocketAddr),
 }
 
 /// Why the settings are not usable.
@@ -387,6 +402,14 @@ impl RunConfig {
                 )),
                 None => None,
             },
+            web: match link_choice("--web", a.web.as_deref())? {
+                LinkChoice::Off => WebChoice::Off,
+                LinkChoice::At(at) => WebChoice::At(at),
+                LinkChoice::Default => WebChoice::Default(loopback(
+                    crate::web::DEFAULT_PORT.saturating_add(u16::from(a.instance)),
+                )),
+            },
+            web_control: a.web_control,
             signing_key: match &a.signing_key {
                 Some(path) => Some(SecretKey::load(path)?),
                 None => None,
@@ -588,7 +611,27 @@ pub fn run(cfg: RunConfig) -> anyhow::Result<()> {
     let nodes = (0..cfg.count)
         .map(|i| cfg.node_of(i, unix_start_us, &log_writer))
         .collect::<anyhow::Result<Vec<Node>>>()?;
+    let mut view_line = None;
+    let mut camera = None;
     rt.block_on(async {
+        let web = match cfg.web {
+            WebChoice::Off => None,
+            WebChoice::At(at) => Some(
+                crate::web::bind(at)
+                    .await
+                    .map_err(|e| anyhow::anyhow!("--web {at}: cannot listen: {e}"))?,
+            ),
+            WebChoice::Default(at) => match crate::web::bind(at).await {
+                Ok(l) => Some(l),
+                Err(e) => {
+                    println!(
+                        "svquad: no live view: {at}: {e} (--web ADDR serves it elsewhere, --web off \
+                         says none)"
+                    );
+                    None
+                }
+            },
+        };
         for (i, mut node) in nodes.into_iter().enumerate() {
             let mut ids = Vec::new();
             if cfg.shared_links && i > 0 {
@@ -609,6 +652,30 @@ pub fn run(cfg: RunConfig) -> anyhow::Result<()> {
             }
             vehicles.push(Vehicle::new(node, ids));
         }
+        if let Some(listener) = web {
+            // The view's link is one more transport, shared by every vehicle, that streams
+            // nothing: the page's state comes from the camera's snapshots.
+            let index = transports.len();
+            let (sender, inbound, outbound) = links::local_link(index, sink.clone());
+            transports.push(sender);
+            for v in &mut vehicles {
+                v.node.add_quiet_link();
+                v.links.push(index);
+            }
+            let feed = crate::web::feed::Feed::new(vehicles.len());
+            let key = cfg.web_control.then(|| cfg.signing_key.clone()).flatten();
+            let hub = crate::web::start_hub(inbound, outbound, key, unix_start_us);
+            let addr = crate::web::spawn(
+                listener,
+                crate::web::Source::Live {
+                    feed: feed.clone(),
+                    hub,
+                    control_when_signed: cfg.web_control,
+                },
+            )?;
+            view_line = Some(crate::web::banner(addr));
+            camera = Some(crate::web::feed::Camera::new(feed));
+        }
         Ok::<(), anyhow::Error>(())
     })?;
     drop(sink);
@@ -620,7 +687,7 @@ pub fn run(cfg: RunConfig) -> anyhow::Result<()> {
         ),
         None => None,
     };
-    for l in &lines {
+    for l in lines.iter().chain(&view_line) {
         println!("{l}");
     }
     if let Some(notice) = cfg.id_space_notice() {
@@ -636,6 +703,9 @@ pub fn run(cfg: RunConfig) -> anyhow::Result<()> {
     use std::io::Write as _;
     let _ = std::io::stdout().flush();
     let mut runner = Runner::new(vehicles, transports, rx, cfg.pace);
+    if let Some(c) = camera {
+        runner = runner.with_observer(Box::new(c));
+    }
     if let Some(log) = tlog {
         runner = runner.with_tlog(log, unix_start_us);
     }

@@ -32,6 +32,21 @@ pub enum Command {
         /// Parameter file overlaid on the defaults before the scenario's own overrides.
         #[arg(long)]
         params: Option<PathBuf>,
+        /// Then serve the run's replay in the browser (as `svquad view OUT`) until Ctrl-C.
+        #[arg(long)]
+        view: bool,
+        /// With --view: where to serve it.
+        #[arg(long, value_name = "ADDR", default_value = "127.0.0.1:8080")]
+        web: String,
+    },
+    /// Watch a recorded run in the browser: a scenario's output folder or a trace.csv, with a
+    /// timeline (play, pause, speed, scrub).
+    View {
+        /// The scenario's output folder (holding trace.csv), or a trace.csv.
+        path: PathBuf,
+        /// Where to serve the view.
+        #[arg(long, value_name = "ADDR", default_value = "127.0.0.1:8080")]
+        web: String,
     },
     /// Print the default parameter file (the declaration, as `params/default.params` holds it).
     Params,
@@ -126,6 +141,14 @@ pub struct RunArgs {
     /// `QGC WPL 110` waypoint file.
     #[arg(long, value_name = "FILE")]
     pub mission: Option<PathBuf>,
+    /// The live view in the browser: serve it at this address (`off` for none); a default
+    /// port already in use only skips the view [default: 127.0.0.1:8080+N].
+    #[arg(long, value_name = "ADDR|off")]
+    pub web: Option<String>,
+    /// Let the page command the vehicle even when it requires signed MAVLink (the page's
+    /// frames are then signed with --signing-key); without it such a page is read-only.
+    #[arg(long)]
+    pub web_control: bool,
     /// MAVLink 2 signing key file (64 hexadecimal digits): every frame sent is signed and
     /// unsigned or wrongly signed frames are ignored. Without it, signing starts when a
     /// client sends SETUP_SIGNING.

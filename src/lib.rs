@@ -17,6 +17,7 @@
 //! | [`mavlink`] | one vehicle as a MAVLink node: codec, signing, one file per service, and mission files (QGC `.plan`, `QGC WPL 110`) |
 //! | [`server`] | the real-time side: socket links, the pacing thread, the telemetry log |
 //! | [`scenario`] | the headless runner: format, trace, output files |
+//! | [`web`] | the live view in the browser: HTTP and WebSocket server, snapshots, replays |
 //! | [`bench`], [`app`], [`cli`] | the benchmarks, `svquad run` put together, the flags |
 //!
 //! # How data flows in `svquad run`
@@ -47,3 +48,4 @@ pub mod server;
 pub mod textfile;
 pub mod ulog;
 pub mod vehicle;
+pub mod web;

@@ -46,7 +46,14 @@ fn run(
             print!("{}", svquad::params::defaults_file_text());
             Ok(())
         }
-        Some(Command::Scenario { file, out, params }) => {
+        Some(Command::View { path, web }) => svquad::web::serve_replay(&path, &web),
+        Some(Command::Scenario {
+            file,
+            out,
+            params,
+            view,
+            web,
+        }) => {
             let stop = Arc::new(AtomicBool::new(false));
             watch_stop_signals(Arc::clone(&stop), Arc::clone(signal))?;
             let opts = RunOptions {
@@ -57,6 +64,9 @@ fn run(
             println!("{summary}");
             if let Some(warning) = summary.warning() {
                 eprintln!("warning: {warning}");
+            }
+            if view {
+                return svquad::web::serve_replay(&out, &web);
             }
             Ok(())
         }

@@ -162,6 +162,16 @@ impl Node {
         self.links.len() - 1
     }
 
+    /// Adds a link that streams no telemetry (it hears replies and events only, until a
+    /// client asks for streams on it) and returns its id.
+    pub fn add_quiet_link(&mut self) -> LinkId {
+        self.links.push(Link {
+            schedule: Schedule::silent(),
+            ..Link::default()
+        });
+        self.links.len() - 1
+    }
+
     /// The system id.
     pub fn sysid(&self) -> u8 {
         self.sysid

@@ -135,6 +135,14 @@ impl Default for Schedule {
 }
 
 impl Schedule {
+    /// A schedule with every stream off: replies and events only (the web view's link).
+    pub fn silent() -> Schedule {
+        let mut s = Schedule::default();
+        s.interval_s.iter_mut().for_each(|iv| *iv = None);
+        s.find_earliest();
+        s
+    }
+
     /// Sets stream `index` to `interval_s` (None = off), due at once.
     pub fn set_interval(&mut self, index: usize, interval_s: Option<f64>, now_s: f64) {
         self.interval_s[index] = interval_s;

@@ -153,6 +153,44 @@ impl InboundSink {
     }
 }
 
+/// The process's own side of a link inside it (the web view's): it makes the frames the
+/// vehicles hear on the link ([`LocalInbound`]) and reads what they send ([`LocalOutbound`]).
+pub fn local_link(link: usize, sink: InboundSink) -> (LinkSender, LocalInbound, LocalOutbound) {
+    let (sender, out) = channels(&sink.stats);
+    (sender, LocalInbound { link, sink }, LocalOutbound { out })
+}
+
+/// Where a local link's frames go in.
+#[derive(Clone)]
+pub struct LocalInbound {
+    link: usize,
+    sink: InboundSink,
+}
+
+impl LocalInbound {
+    /// Queues the whole frames in `bytes` for the simulation, as one datagram.
+    pub fn deliver(&self, bytes: &[u8]) {
+        self.sink
+            .deliver(self.link, &mut Decoder::new(), bytes, true);
+    }
+}
+
+/// What the vehicles send on a local link.
+pub struct LocalOutbound {
+    out: Outbound,
+}
+
+impl LocalOutbound {
+    /// The next batch of frames (None: the simulation has ended).
+    pub async fn recv(&mut self) -> Option<Arc<[u8]>> {
+        tokio::select! {
+            biased;
+            b = self.out.replies.recv() => b,
+            b = self.out.telemetry.recv() => b,
+        }
+    }
+}
+
 /// What a UDP link does with peers.
 #[derive(Clone, Copy, Debug)]
 pub enum UdpRole {

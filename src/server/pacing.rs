@@ -84,6 +84,13 @@ impl Pacer {
     }
 }
 
+/// Something that looks at the vehicles between steps, told the wall time (the web view's
+/// camera): it must return at once, for the simulation never waits for it.
+pub trait Observer: Send {
+    /// Looks at `nodes` at wall time `now`.
+    fn look(&mut self, now: Instant, nodes: &mut dyn Iterator<Item = &Node>);
+}
+
 /// A vehicle and the transport links its own links are carried on.
 pub struct Vehicle {
     /// The vehicle.
@@ -154,6 +161,7 @@ pub struct Runner {
     frames_out: u64,
     /// Where [`Runner::run`]'s wall clock starts.
     wall_origin: Instant,
+    observer: Option<Box<dyn Observer>>,
 }
 
 /// What a run did, for the closing summary.
@@ -236,6 +244,19 @@ impl Runner {
             until_s: None,
             frames_out: 0,
             wall_origin: Instant::now(),
+            observer: None,
+        }
+    }
+
+    /// Shows the vehicles to `observer` between steps.
+    pub fn with_observer(mut self, observer: Box<dyn Observer>) -> Runner {
+        self.observer = Some(observer);
+        self
+    }
+
+    fn observe(&mut self) {
+        if let Some(o) = self.observer.as_mut() {
+            o.look(Instant::now(), &mut self.vehicles.iter().map(|v| &v.node));
         }
     }
 
@@ -361,9 +382,11 @@ impl Runner {
                 batch += 1;
                 if batch % 10 == 0 {
                     self.flush();
+                    self.observe();
                 }
             }
             self.flush();
+            self.observe();
             if let Some(t) = self.tlog.as_mut() {
                 t.flush();
             }

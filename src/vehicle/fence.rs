@@ -110,6 +110,26 @@ impl Fence {
         (without_home, before - self.zones.len())
     }
 
+    /// Each zone's outline in the local frame (north, east, m), with whether it is an
+    /// inclusion zone; a circle is drawn as a polygon of 64 sides.
+    pub fn outlines(&self) -> Vec<(bool, Vec<[f64; 2]>)> {
+        self.zones
+            .iter()
+            .map(|(zone, inclusion)| {
+                let ne = match zone {
+                    Local::Circle { center, radius_m } => (0..64)
+                        .map(|k| {
+                            let a = f64::from(k) * std::f64::consts::TAU / 64.0;
+                            [center.x + radius_m * a.cos(), center.y + radius_m * a.sin()]
+                        })
+                        .collect(),
+                    Local::Polygon { vertices } => vertices.iter().map(|v| [v.x, v.y]).collect(),
+                };
+                (*inclusion, ne)
+            })
+            .collect()
+    }
+
     /// True when the fence has no zones (nothing is enforced).
     pub fn is_empty(&self) -> bool {
         self.zones.is_empty()

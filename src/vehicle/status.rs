@@ -120,6 +120,11 @@ impl Autopilot {
         self.flight.plant.diverged()
     }
 
+    /// The geofence in force.
+    pub fn fence(&self) -> &super::fence::Fence {
+        &self.fence
+    }
+
     /// True when a failsafe is acting.
     pub fn in_failsafe(&self) -> bool {
         self.failsafe.data_link_active()

@@ -142,10 +142,13 @@ DEFAULT_ARGS = {
     "--tcp": "off",
     "--udp": "127.0.0.1:0",
     "--bind": "127.0.0.1:0",
+    # The live view only where a test asks for it (test_web_view.py), never on 8080.
+    "--web": "off",
 }
 
 _LISTENING = re.compile(r"^svquad: listening (udp|tcp) (\S+):(\d+)$")
 _READY = "svquad: ready"
+_VIEW = re.compile(r"^svquad: view at (http://\S+/)")
 
 
 def binary_path():
@@ -188,6 +191,8 @@ class Sim:
         self.cmd = [str(binary_path()), *self.args]
         self.udp_ports = []
         self.tcp_ports = []
+        # The live view's address, when the simulator serves one (--web).
+        self.web_url = None
         self.stdout_tail = collections.deque(maxlen=200)
         self.stderr_tail = collections.deque(maxlen=400)
         self._connections = []
@@ -234,6 +239,8 @@ class Sim:
                 if match and not self._ready:
                     ports = self.udp_ports if match.group(1) == "udp" else self.tcp_ports
                     ports.append(int(match.group(3)))
+                elif _VIEW.match(line) and not self._ready:
+                    self.web_url = _VIEW.match(line).group(1)
                 elif line == _READY:
                     self._ready = True
                     self._cond.notify_all()

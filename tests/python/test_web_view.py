@@ -1,0 +1,362 @@
+"""The live view in a real browser: Debian's Chromium, headless, driven by Playwright.
+
+Each test starts the real binary with ``--web 127.0.0.1:0`` (a free port) and opens the page
+it prints. The page must load with no console error and no request leaving 127.0.0.1, draw its
+3D canvas (WebGL through SwiftShader), command the vehicle through the same MAVLink path as a
+ground station (checked on another link with pymavlink), refuse what it must, and play back a
+recorded run.
+"""
+
+import json
+import os
+import re
+import shutil
+import socket
+import subprocess
+import time
+from pathlib import Path
+
+import pytest
+from playwright.sync_api import sync_playwright
+
+from conftest import REPO, binary_path, wait_msg
+
+CHROMIUM = shutil.which("chromium") or "/usr/bin/chromium"
+# Chromium as this machine runs it: no sandbox for root, WebGL in software (SwiftShader), and
+# none of its background connections to Google, which the closed network refuses.
+CHROMIUM_ARGS = [
+    "--no-sandbox",
+    "--use-angle=swiftshader",
+    "--enable-unsafe-swiftshader",
+    "--disable-background-networking",
+    "--disable-component-update",
+    "--disable-sync",
+    "--no-first-run",
+    "--disable-quic",
+]
+# Screenshots are kept here for a person to look at.
+ARTEFACTS = REPO / "target" / "test-artefacts"
+
+
+@pytest.fixture(scope="module")
+def browser():
+    if not Path(CHROMIUM).exists():
+        pytest.fail("Chromium is not installed: scripts/test installs Debian's chromium package")
+    with sync_playwright() as p:
+        b = p.chromium.launch(executable_path=CHROMIUM, headless=True, args=CHROMIUM_ARGS)
+        yield b
+        b.close()
+
+
+class Page:
+    """A browser page on the view, recording console errors and every request's host."""
+
+    def __init__(self, browser, url):
+        self.url = url
+        self.context = browser.new_context(viewport={"width": 1280, "height": 800})
+        self.page = self.context.new_page()
+        self.errors = []
+        self.hosts = set()
+        self.page.on(
+            "console", lambda m: self.errors.append(m.text) if m.type == "error" else None
+        )
+        self.page.on("pageerror", lambda e: self.errors.append(str(e)))
+        self.page.on("request", lambda r: self.hosts.add(r.url.split("/")[2]))
+        self.page.goto(url)
+        self.page.wait_for_function(
+            "() => window.svquad && window.svquad.state !== null", timeout=20000
+        )
+
+    def state(self):
+        return self.page.evaluate("window.svquad.state")
+
+    def wait(self, js, timeout_s=30.0):
+        # As a function, not a string: the page's CSP forbids eval, as it should.
+        self.page.wait_for_function(f"() => ({js})", timeout=timeout_s * 1000)
+
+    def answers(self):
+        return self.page.evaluate("window.svquad.answers")
+
+    def wait_answer(self, op, timeout_s=10.0):
+        """The page's answer to its last request of ``op``."""
+        self.wait(
+            f"window.svquad.answers.some(a => a.op === {json.dumps(op)} || a.type === 'error')",
+            timeout_s,
+        )
+        return [a for a in self.answers() if a.get("op") == op or a["type"] == "error"][-1]
+
+    def slide(self, slider, value):
+        """Moves a range input as a user lets go of it."""
+        self.page.locator(f"#{slider}").evaluate(
+            "(el, v) => { el.value = v; el.dispatchEvent(new Event('input')); "
+            "el.dispatchEvent(new Event('change')); }",
+            value,
+        )
+
+    def canvas_png(self):
+        return self.page.locator("#scene canvas").screenshot()
+
+    def close(self):
+        self.context.close()
+
+
+@pytest.fixture
+def view(browser):
+    opened = []
+
+    def open_page(url):
+        p = Page(browser, url)
+        opened.append(p)
+        return p
+
+    yield open_page
+    for p in opened:
+        p.close()
+
+
+def web_sim(sim, *args):
+    s = sim("--web", "127.0.0.1:0", *args)
+    assert s.web_url and s.web_url.startswith("http://127.0.0.1:"), s.describe()
+    return s
+
+
+def test_the_page_loads_clean_draws_and_the_ep1_slider_moves_the_plate(sim, view, dialect):
+    s = web_sim(sim)
+    conn = s.connect()
+    page = view(s.web_url)
+    time.sleep(1.0)
+    before = page.canvas_png()
+    page.slide("ep1", 0.1)
+    assert page.wait_answer("plates")["result"] == "SENT"
+    # Another link sees the plate go where the page put it.
+    status = wait_msg(conn, "PLATE_STATUS", lambda m: abs(m.ep1_pos - 0.1) < 0.002, timeout=15)
+    assert abs(status.ep1_setpoint - 0.1) < 1e-6
+    page.wait("Math.abs(window.svquad.state.ep1 - 0.1) < 0.002", 10)
+    time.sleep(0.5)
+    after = page.canvas_png()
+    ARTEFACTS.mkdir(parents=True, exist_ok=True)
+    page.page.screenshot(path=str(ARTEFACTS / "web-view.png"))
+    assert before != after, "the canvas did not change when EP1 moved"
+    state = page.state()
+    assert state["com_y"] > 0.005, state  # EP1 out to the right moves the COM right (+y)
+    assert page.errors == [], page.errors
+    port = s.web_url.split(":")[2].rstrip("/")
+    assert page.hosts == {f"127.0.0.1:{port}"}, page.hosts
+
+
+def test_arm_take_off_and_land_from_the_page_as_a_ground_station_sees_it(sim, view, dialect):
+    s = web_sim(sim, "--speedup", "4")
+    conn = s.connect()
+    page = view(s.web_url)
+    page.page.click("button[data-op=arm]")
+    assert page.wait_answer("arm")["result"] == "ACCEPTED"
+    wait_msg(conn, "HEARTBEAT", lambda m: m.base_mode & 128, timeout=10)
+    page.page.fill("#takeoff-alt", "4")
+    page.page.click("button[data-op=takeoff]")
+    assert page.wait_answer("takeoff")["result"] == "ACCEPTED"
+    wait_msg(conn, "LOCAL_POSITION_NED", lambda m: abs(-m.z - 4.0) < 0.3, timeout=30)
+    page.wait("Math.abs(window.svquad.state.alt - 4) < 0.3", 10)
+    page.page.click("button[data-op=land]")
+    assert page.wait_answer("land")["result"] == "ACCEPTED"
+    wait_msg(conn, "HEARTBEAT", lambda m: not (m.base_mode & 128), timeout=60)
+    page.wait("window.svquad.state.armed === false && window.svquad.state.landed === 'on_ground'")
+    texts = [t["text"] for t in page.page.evaluate("window.svquad.texts")]
+    assert any("Takeoff" in t for t in texts), texts
+    assert page.errors == [], page.errors
+
+
+def test_a_refused_command_shows_its_reason_in_the_page(sim, view, dialect):
+    s = web_sim(sim)
+    page = view(s.web_url)
+    page.page.select_option("#mode", "OFFBOARD")
+    a = page.wait_answer("mode")
+    # As PX4: no offboard setpoint yet, so the switch is rejected, and the vehicle says why.
+    assert a["result"] not in ("ACCEPTED", "IN_PROGRESS"), a
+    assert "offboard" in a.get("reason", "").lower(), a
+    shown = page.page.inner_text("#answer")
+    assert a["result"] in shown and a["reason"] in shown, shown
+    assert page.state()["mode"] == "POSCTL"
+
+
+def test_a_malformed_or_hostile_message_gets_a_clear_error_and_moves_nothing(sim, view, dialect):
+    s = web_sim(sim)
+    conn = s.connect()
+    page = view(s.web_url)
+    replies = page.page.evaluate(
+        """async () => {
+        const ws = new WebSocket(`ws://${location.host}/ws`);
+        const got = [];
+        ws.onmessage = (e) => { const m = JSON.parse(e.data); if (m.type === 'error') got.push(m.error); };
+        await new Promise((r) => { ws.onopen = r; });
+        for (const bad of ['not json', '{"op":"plates","ep1_m":"far"}', '{"op":"plates","ep1_m":1e999}',
+                           '{"op":"arm","force":true}', '{"op":"launch"}', '[1,2,3]',
+                           '{"op":"plates","ep1_m":5}', '{"op":"select","vehicle":7}']) ws.send(bad);
+        ws.send(new Uint8Array([0xfd, 9, 0, 0]));
+        await new Promise((r) => setTimeout(r, 1500));
+        ws.close();
+        return got;
+    }"""
+    )
+    assert any(r.startswith("malformed request") for r in replies), replies
+    assert any("number out of range" in r for r in replies), replies
+    assert any("unknown op 'launch'" in r for r in replies), replies
+    assert any("vehicle 7 does not exist" in r for r in replies), replies
+    assert any("binary messages" in r for r in replies), replies
+    # An out-of-travel plate setpoint reaches the vehicle, which refuses it as it would any
+    # client's and says why.
+    wait_msg(conn, "STATUSTEXT", lambda m: "Setpoint ignored" in m.text, timeout=10)
+    status = wait_msg(conn, "PLATE_STATUS", timeout=5)
+    assert status.ep1_pos == 0.0 and status.ep1_setpoint == 0.0
+    hb = wait_msg(conn, "HEARTBEAT", timeout=5)
+    assert not hb.base_mode & 128
+    assert s.proc.poll() is None
+
+
+def raw_http(port, path, headers):
+    """The status line of a GET with exactly these headers."""
+    with socket.create_connection(("127.0.0.1", port), timeout=5) as c:
+        lines = [f"GET {path} HTTP/1.1"] + [f"{k}: {v}" for k, v in headers.items()]
+        c.sendall(("\r\n".join(lines) + "\r\n\r\n").encode())
+        return c.recv(4096).decode(errors="replace")
+
+
+def test_requests_for_another_host_or_origin_are_refused(sim):
+    s = web_sim(sim)
+    port = int(s.web_url.split(":")[2].rstrip("/"))
+    ok = raw_http(port, "/", {"Host": f"127.0.0.1:{port}", "Connection": "close"})
+    assert ok.startswith("HTTP/1.1 200"), ok
+    rebound = raw_http(port, "/", {"Host": f"attacker.example:{port}", "Connection": "close"})
+    assert rebound.startswith("HTTP/1.1 403") and "DNS rebinding" in rebound, rebound
+    upgrade = {
+        "Host": f"127.0.0.1:{port}",
+        "Origin": "http://attacker.example",
+        "Connection": "Upgrade",
+        "Upgrade": "websocket",
+        "Sec-WebSocket-Version": "13",
+        "Sec-WebSocket-Key": "dGhlIHNhbXBsZSBub25jZQ==",
+    }
+    cross = raw_http(port, "/ws", upgrade)
+    assert cross.startswith("HTTP/1.1 403") and "Origin" in cross, cross
+    upgrade["Origin"] = f"http://127.0.0.1:{port}"
+    same = raw_http(port, "/ws", upgrade)
+    assert same.startswith("HTTP/1.1 101"), same
+    missing = raw_http(port, "/nothing.js", {"Host": f"127.0.0.1:{port}", "Connection": "close"})
+    assert missing.startswith("HTTP/1.1 404"), missing
+
+
+def test_with_signing_the_page_is_read_only_unless_web_control(sim, view, tmp_path, dialect):
+    key = tmp_path / "key"
+    key.write_text("ab" * 32 + "\n")
+    s = web_sim(sim, "--signing-key", key)
+    page = view(s.web_url)
+    page.wait("document.querySelector('button[data-op=arm]').disabled === true", 10)
+    reply = page.page.evaluate(
+        """() => new Promise((done) => {
+        const ws = new WebSocket(`ws://${location.host}/ws`);
+        ws.onmessage = (e) => { const m = JSON.parse(e.data); if (m.type === 'error') done(m.error); };
+        ws.onopen = () => ws.send('{"op":"arm"}');
+    })"""
+    )
+    assert reply.startswith("read-only") and "--web-control" in reply, reply
+    time.sleep(0.5)
+    assert page.state()["armed"] is False
+
+    s2 = web_sim(sim, "--signing-key", key, "--web-control")
+    page2 = view(s2.web_url)
+    page2.page.click("button[data-op=arm]")
+    assert page2.wait_answer("arm")["result"] == "ACCEPTED"
+    page2.wait("window.svquad.state.armed === true", 10)
+
+
+def test_a_fleet_is_drawn_whole_and_the_selected_vehicle_is_the_one_commanded(sim, view, dialect):
+    s = web_sim(sim, "--count", "3", "--shared-links")
+    conn = s.connect()
+    page = view(s.web_url)
+    page.wait("window.svquad.vehicles === 3")
+    page.page.select_option("#vehicle", "2")
+    page.wait("window.svquad.state && window.svquad.state.sysid === 3", 10)
+    page.page.click("button[data-op=arm]")
+    assert page.wait_answer("arm")["result"] == "ACCEPTED"
+    wait_msg(conn, "HEARTBEAT", lambda m: m.base_mode & 128, timeout=10, src=(3, 1))
+    hb1 = wait_msg(conn, "HEARTBEAT", timeout=5, src=(1, 1))
+    assert not hb1.base_mode & 128, "vehicle 1 was not the one selected"
+    assert page.errors == [], page.errors
+
+
+def test_a_replay_of_the_papers_ep1_step_reads_its_roll_at_5_s(view, tmp_path):
+    out = tmp_path / "ep1"
+    subprocess.run(
+        [
+            str(binary_path()),
+            "scenario",
+            str(REPO / "scenarios" / "paper" / "ep1_step_15cm.toml"),
+            "--out",
+            str(out),
+        ],
+        check=True,
+        capture_output=True,
+        timeout=120,
+    )
+    proc = subprocess.Popen(
+        [str(binary_path()), "view", str(out), "--web", "127.0.0.1:0"],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    try:
+        line = proc.stdout.readline()
+        m = re.match(r"^svquad: view at (http://127\.0\.0\.1:\d+/) \(replay of ", line)
+        assert m, line + proc.stderr.read() if proc.poll() is not None else line
+        page = view(m.group(1))
+        page.wait("window.svquad.mode === 'replay' && window.svquad.replay !== null")
+        state = page.page.evaluate("window.svquad.seek(5.0)")
+        assert abs(state["t"] - 5.0) < 1e-9, state
+        assert abs(state["roll"] - 0.160) <= 0.02 * 0.160, state
+        assert abs(state["ep1"] - 0.15) < 0.005, state
+        # The page plays on from there.
+        page.page.evaluate("window.svquad.play()")
+        page.wait("window.svquad.state.t > 5.5", 10)
+        assert page.errors == [], page.errors
+    finally:
+        proc.terminate()
+        proc.wait(timeout=5)
+
+
+def test_view_refuses_what_is_not_a_trace(tmp_path):
+    r = subprocess.run(
+        [str(binary_path()), "view", str(tmp_path), "--web", "127.0.0.1:0"],
+        capture_output=True,
+        text=True,
+        timeout=20,
+        env={**os.environ},
+    )
+    assert r.returncode == 1
+    assert "not a trace.csv, nor a folder holding one" in r.stderr, r.stderr
+
+
+def test_the_default_view_port_in_use_only_skips_the_view_and_a_given_one_is_an_error(tmp_path):
+    base = [str(binary_path()), "--gcs", "off", "--api", "off", "--tcp", "off"]
+    base += ["--state-dir", str(tmp_path), "--speedup", "max", "--duration", "1"]
+    busy = None
+    for instance in range(200, 254):
+        busy = socket.socket()
+        try:
+            busy.bind(("127.0.0.1", 8080 + instance))
+            break
+        except OSError:
+            busy.close()
+            busy = None
+    assert busy is not None, "no free port in 8280…8333 to occupy"
+    with busy:
+        busy.listen()
+        port = 8080 + instance
+        r = subprocess.run(
+            base + ["--instance", str(instance)], capture_output=True, text=True, timeout=30
+        )
+        assert r.returncode == 0, r.stderr
+        assert f"svquad: no live view: 127.0.0.1:{port}" in r.stdout, r.stdout
+        r = subprocess.run(
+            base + ["--web", f"127.0.0.1:{port}"], capture_output=True, text=True, timeout=30
+        )
+        assert r.returncode == 1
+        assert f"--web 127.0.0.1:{port}: cannot listen" in r.stderr, r.stderr
