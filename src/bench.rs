@@ -2,8 +2,8 @@
 //!
 //! Measures, without sockets: one vehicle's plant + controller step for each model variant
 //! (steps per second and real-time factor at the configured rate), one complete vehicle
-//! flown through its autopilot by MAVLink commands, a headless scenario with its CSV written
-//! at 50 Hz, and fleets of complete vehicles (autopilot, telemetry built and encoded as it
+//! flown through its autopilot by MAVLink commands (and the same watched by the live view), a
+//! headless scenario with its CSV written at 50 Hz, and fleets of complete vehicles (autopilot, telemetry built and encoded as it
 //! would go on the wire). The wall clock is read here to time the runs.
 
 use crate::control::{PlateMode, PlateSetpoint, Setpoint};
@@ -59,6 +59,9 @@ pub enum Workload {
     Headless,
     /// The fleets.
     Fleets,
+    /// One vehicle as `vehicle`, without and then with the live view's camera taking snapshots
+    /// at 60 Hz of wall time and a reader turning each into the page's JSON.
+    View,
 }
 
 fn rtf_line(name: &str, steps: u64, sim_s: f64, wall_s: f64) -> String {
@@ -123,6 +126,15 @@ fn encode_outbox(node: &mut Node, bytes: &mut Vec<u8>) -> u64 {
 /// link arms it, takes off and sends it to a new point every 5 s (DO_REPOSITION), beating
 /// its heartbeat at 1 Hz; the default telemetry streams are built and encoded.
 fn vehicle(seconds: f64) -> Result<String, BenchError> {
+    vehicle_with(seconds, None).map(|(line, _)| line)
+}
+
+/// One vehicle as [`vehicle`], and the wall time it took; `camera`, if given, looks at it
+/// every 10 steps as the simulation thread's observer does.
+fn vehicle_with(
+    seconds: f64,
+    mut camera: Option<&mut dyn crate::server::pacing::Observer>,
+) -> Result<(String, f64), BenchError> {
     let mut node = Node::new(NodeConfig::default());
     let link = node.add_link();
     let dt = node.autopilot().flight().dt_s();
@@ -154,6 +166,11 @@ fn vehicle(seconds: f64) -> Result<String, BenchError> {
         }
         node.step();
         frames += encode_outbox(&mut node, &mut bytes);
+        if k % 10 == 0
+            && let Some(c) = camera.as_deref_mut()
+        {
+            c.look(Instant::now(), &mut std::iter::once(&node));
+        }
     }
     let wall = started.elapsed().as_secs_f64();
     // A vehicle that never flew would make a flattering figure. Within 5 s it has taken off
@@ -165,10 +182,54 @@ fn vehicle(seconds: f64) -> Result<String, BenchError> {
             alt_m: ap.alt_above_home_m(),
         });
     }
+    Ok((
+        format!(
+            "{}, {:.0} frames/s of simulation",
+            rtf_line("one vehicle, autopilot + telemetry", steps, seconds, wall),
+            frames as f64 / seconds
+        ),
+        wall,
+    ))
+}
+
+/// What the live view costs the simulation: the vehicle run without it, then watched (a page's
+/// subscription open, so the camera takes its 60 snapshots a wall second, and a reader thread
+/// serialising each as the page's connection does).
+fn view(seconds: f64) -> Result<String, BenchError> {
+    use crate::web::feed::{Camera, Feed};
+    use std::sync::atomic::{AtomicBool, Ordering};
+    let (_, plain_s) = vehicle_with(seconds, None)?;
+    let feed = Feed::new(1);
+    let mut viewer = feed.subscribe();
+    let stop = std::sync::Arc::new(AtomicBool::new(false));
+    let reader = {
+        let stop = stop.clone();
+        std::thread::spawn(move || {
+            let (mut n, mut bytes) = (0u64, 0usize);
+            while !stop.load(Ordering::Relaxed) {
+                if viewer.rx.has_changed().unwrap_or(false) {
+                    let snap = viewer.rx.borrow_and_update().clone();
+                    bytes += serde_json::to_string(&*snap).map_or(0, |j| j.len());
+                    n += 1;
+                } else {
+                    std::thread::sleep(std::time::Duration::from_millis(1));
+                }
+            }
+            (n, bytes)
+        })
+    };
+    let mut camera = Camera::new(feed);
+    let (_, watched_s) = vehicle_with(seconds, Some(&mut camera))?;
+    stop.store(true, Ordering::Relaxed);
+    let (snapshots, bytes) = reader.join().unwrap_or((0, 0));
     Ok(format!(
-        "{}, {:.0} frames/s of simulation",
-        rtf_line("one vehicle, autopilot + telemetry", steps, seconds, wall),
-        frames as f64 / seconds
+        "{:<34} {:>9.0}x real time unwatched, {:.0}x watched: the view costs {:+.1} % \
+         ({snapshots} snapshots of {} bytes in {watched_s:.2} s)",
+        "one vehicle, live view at 60 Hz",
+        seconds / plain_s,
+        seconds / watched_s,
+        100.0 * (watched_s / plain_s - 1.0),
+        bytes / snapshots.max(1) as usize,
     ))
 }
 
@@ -251,6 +312,9 @@ pub fn run(cfg: &BenchConfig) -> Result<String, BenchError> {
     }
     if wanted(Workload::Vehicle) {
         let _ = writeln!(out, "{}", vehicle(cfg.seconds)?);
+    }
+    if wanted(Workload::View) {
+        let _ = writeln!(out, "{}", view(cfg.seconds)?);
     }
     if wanted(Workload::Headless) {
         let _ = writeln!(out, "{}", headless(cfg.seconds)?);

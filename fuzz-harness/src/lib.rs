@@ -24,6 +24,7 @@
 //! `regressions/` as part of the ordinary test run.
 
 pub mod seeds;
+pub mod web;
 
 use svquad::mavlink::codec::Decoder;
 use svquad::mavlink::{FrameSink, LinkId, Node, NodeConfig};

@@ -16,6 +16,13 @@ fn every_seed_keeps_the_invariants() {
 }
 
 #[test]
+fn every_web_request_seed_keeps_the_invariants() {
+    for s in svquad_fuzz_harness::web::SEEDS {
+        svquad_fuzz_harness::web::run(s.as_bytes());
+    }
+}
+
+#[test]
 fn every_past_crash_keeps_the_invariants() {
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("regressions");
     let mut inputs: Vec<_> = std::fs::read_dir(&dir)

@@ -360,3 +360,39 @@ def test_the_default_view_port_in_use_only_skips_the_view_and_a_given_one_is_an_
         )
         assert r.returncode == 1
         assert f"--web 127.0.0.1:{port}: cannot listen" in r.stderr, r.stderr
+
+
+def test_a_flood_of_page_messages_costs_the_flight_nothing(sim, view, dialect):
+    """20,000 messages down the WebSocket as fast as the browser sends them, malformed and
+    valid ones mixed, while the vehicle hovers: heartbeats keep coming, the vehicle holds its
+    altitude, and the view answers every malformed one."""
+    s = web_sim(sim)
+    conn = s.connect()
+    from conftest import arm_and_takeoff
+
+    arm_and_takeoff(conn, 3.0)
+    page = view(s.web_url)
+    result = page.page.evaluate(
+        """async () => {
+        const ws = new WebSocket(`ws://${location.host}/ws`);
+        let errors = 0;
+        ws.onmessage = (e) => { if (JSON.parse(e.data).type === 'error') errors += 1; };
+        await new Promise((r) => { ws.onopen = r; });
+        const t0 = performance.now();
+        for (let i = 0; i < 20000; i++) {
+            ws.send(i % 2 ? '{"op":' : `{"op":"plates","ep1_m":${(i % 100) / 1000}}`);
+        }
+        while (errors < 10000 && performance.now() - t0 < 60000) {
+            await new Promise((r) => setTimeout(r, 100));
+        }
+        const seconds = (performance.now() - t0) / 1000;
+        ws.close();
+        return { errors, seconds };
+    }"""
+    )
+    assert result["errors"] == 10000, result
+    for _ in range(3):
+        wait_msg(conn, "HEARTBEAT", timeout=2.5)
+    lpn = wait_msg(conn, "LOCAL_POSITION_NED", timeout=5)
+    assert abs(-lpn.z - 3.0) < 0.5, lpn
+    assert s.proc.poll() is None
