@@ -192,13 +192,27 @@ fn vehicle_with(
     ))
 }
 
-/// What the live view costs the simulation: the vehicle run without it, then watched (a page's
-/// subscription open, so the camera takes its 60 snapshots a wall second, and a reader thread
-/// serialising each as the page's connection does).
+/// A camera whose looks are timed: what the simulation thread spends on the view.
+struct TimedCamera {
+    camera: crate::web::feed::Camera,
+    spent_s: f64,
+}
+
+impl crate::server::pacing::Observer for TimedCamera {
+    fn look(&mut self, now: Instant, nodes: &mut dyn Iterator<Item = &Node>) {
+        crate::server::pacing::Observer::look(&mut self.camera, now, nodes);
+        self.spent_s += now.elapsed().as_secs_f64();
+    }
+}
+
+/// What the live view costs the simulation: the vehicle flown as `vehicle` with a page's
+/// subscription open, so that the camera takes its 60 snapshots a wall second, and a reader
+/// thread serialising each as the page's connection does. The time the simulation thread
+/// spends in the camera (every 10 steps, due or not) is the cost; the host's noise does not
+/// enter it as it would a difference of two runs.
 fn view(seconds: f64) -> Result<String, BenchError> {
     use crate::web::feed::{Camera, Feed};
     use std::sync::atomic::{AtomicBool, Ordering};
-    let (_, plain_s) = vehicle_with(seconds, None)?;
     let feed = Feed::new(1);
     let mut viewer = feed.subscribe();
     let stop = std::sync::Arc::new(AtomicBool::new(false));
@@ -218,17 +232,19 @@ fn view(seconds: f64) -> Result<String, BenchError> {
             (n, bytes)
         })
     };
-    let mut camera = Camera::new(feed);
-    let (_, watched_s) = vehicle_with(seconds, Some(&mut camera))?;
+    let mut camera = TimedCamera {
+        camera: Camera::new(feed),
+        spent_s: 0.0,
+    };
+    let (_, wall_s) = vehicle_with(seconds, Some(&mut camera))?;
     stop.store(true, Ordering::Relaxed);
     let (snapshots, bytes) = reader.join().unwrap_or((0, 0));
     Ok(format!(
-        "{:<34} {:>9.0}x real time unwatched, {:.0}x watched: the view costs {:+.1} % \
-         ({snapshots} snapshots of {} bytes in {watched_s:.2} s)",
+        "{:<34} {:>9.0}x real time, {:.2} % of the simulation thread's time in the view's \
+         camera ({snapshots} snapshots of {} bytes in {wall_s:.2} s)",
         "one vehicle, live view at 60 Hz",
-        seconds / plain_s,
-        seconds / watched_s,
-        100.0 * (watched_s / plain_s - 1.0),
+        seconds / wall_s,
+        100.0 * camera.spent_s / wall_s,
         bytes / snapshots.max(1) as usize,
     ))
 }

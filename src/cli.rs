@@ -5,7 +5,13 @@ use std::path::PathBuf;
 
 /// svquad: a structure-varying quadrotor SITL that presents itself as a MAVLink autopilot.
 #[derive(Debug, Parser)]
-#[command(version, about, long_about = None, args_conflicts_with_subcommands = true)]
+#[command(
+    version,
+    about,
+    long_about = None,
+    args_conflicts_with_subcommands = true,
+    after_help = "The reference is in docs/ (README.md lists its pages): running.md for these flags."
+)]
 pub struct Cli {
     /// What to do; without a subcommand svquad starts the vehicle (`svquad run`).
     #[command(subcommand)]
@@ -20,7 +26,7 @@ pub struct Cli {
 #[allow(clippy::large_enum_variant)]
 #[derive(Debug, Subcommand)]
 pub enum Command {
-    /// Start the simulated vehicle and its MAVLink links (the default).
+    /// Start the simulated vehicle, its MAVLink links and the live view (the default).
     Run(RunArgs),
     /// Run a scenario file headless, as fast as the machine allows.
     Scenario {
@@ -50,7 +56,8 @@ pub enum Command {
     },
     /// Print the default parameter file (the declaration, as `params/default.params` holds it).
     Params,
-    /// Measure speed: one vehicle per model variant, a headless scenario, fleets of vehicles.
+    /// Measure speed: the flight loop per model variant, a complete vehicle (also watched by
+    /// the live view), a headless scenario, fleets of vehicles.
     Bench {
         /// Simulated seconds for each single-vehicle figure.
         #[arg(long, default_value_t = 600.0)]

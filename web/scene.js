@@ -49,7 +49,7 @@ export class Scene {
     this.fleet = null;
     this.fleetSize = 0;
     this.trail = this.makeTrail();
-    this.target = new THREE.Mesh(new THREE.TorusGeometry(0.3, 0.03, 8, 32),
+    this.target = new THREE.Mesh(new THREE.TorusGeometry(0.15, 0.015, 8, 32),
       new THREE.MeshBasicMaterial({ color: 0xffcc33 }));
     this.target.rotation.x = Math.PI / 2;
     this.target.visible = false;

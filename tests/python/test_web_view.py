@@ -135,7 +135,7 @@ def test_the_page_loads_clean_draws_and_the_ep1_slider_moves_the_plate(sim, view
     time.sleep(0.5)
     after = page.canvas_png()
     ARTEFACTS.mkdir(parents=True, exist_ok=True)
-    page.page.screenshot(path=str(ARTEFACTS / "web-view.png"))
+    page.page.screenshot(path=str(ARTEFACTS / "web-view-ep1.png"))
     assert before != after, "the canvas did not change when EP1 moved"
     state = page.state()
     assert state["com_y"] > 0.005, state  # EP1 out to the right moves the COM right (+y)
@@ -156,6 +156,14 @@ def test_arm_take_off_and_land_from_the_page_as_a_ground_station_sees_it(sim, vi
     assert page.wait_answer("takeoff")["result"] == "ACCEPTED"
     wait_msg(conn, "LOCAL_POSITION_NED", lambda m: abs(-m.z - 4.0) < 0.3, timeout=30)
     page.wait("Math.abs(window.svquad.state.alt - 4) < 0.3", 10)
+    # The README's picture: in the air, both plates out.
+    page.slide("ep1", 0.12)
+    page.slide("ep2", -0.08)
+    page.wait("Math.abs(window.svquad.state.ep1 - 0.12) < 0.003", 10)
+    page.wait("Math.abs(window.svquad.state.ep2 + 0.08) < 0.003", 10)
+    time.sleep(2.0)
+    ARTEFACTS.mkdir(parents=True, exist_ok=True)
+    page.page.screenshot(path=str(ARTEFACTS / "web-view.png"))
     page.page.click("button[data-op=land]")
     assert page.wait_answer("land")["result"] == "ACCEPTED"
     wait_msg(conn, "HEARTBEAT", lambda m: not (m.base_mode & 128), timeout=60)
