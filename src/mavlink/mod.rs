@@ -79,6 +79,19 @@ struct Link {
     params: param::ListStream,
     /// The sequence number of the next frame sent on the link.
     seq: u8,
+    /// Streams nothing by default (the live view's link).
+    quiet: bool,
+}
+
+impl Link {
+    /// The link's streams as at start: the defaults, or none for a quiet link.
+    fn default_schedule(&self) -> Schedule {
+        if self.quiet {
+            Schedule::silent()
+        } else {
+            Schedule::default()
+        }
+    }
 }
 
 /// Where [`Node::write_frames`] puts finished frames: one byte buffer per link and kind (a
@@ -167,6 +180,7 @@ impl Node {
     pub fn add_quiet_link(&mut self) -> LinkId {
         self.links.push(Link {
             schedule: Schedule::silent(),
+            quiet: true,
             ..Link::default()
         });
         self.links.len() - 1
@@ -582,7 +596,7 @@ impl Node {
             // A real autopilot's reboot starts its MAVLink streams again at their defaults,
             // on every link, whatever rates clients had set.
             for l in &mut self.links {
-                l.schedule = Schedule::default();
+                l.schedule = l.default_schedule();
             }
         }
         let ack = MavMessage::COMMAND_ACK(COMMAND_ACK_DATA {

@@ -313,6 +313,22 @@ fn a_reboot_starts_every_links_streams_again_at_their_default_rates() {
     assert_eq!(attitudes_per_link(&mut n, 999), [1, 50]);
 }
 
+#[test]
+fn a_quiet_link_streams_nothing_and_stays_quiet_after_a_reboot() {
+    let mut n = test_node(ParamSet::default(), 1);
+    n.add_quiet_link();
+    assert_eq!(attitudes_per_link(&mut n, 999), [50, 0]);
+    let reboot = command(
+        MavCmd::MAV_CMD_PREFLIGHT_REBOOT_SHUTDOWN,
+        [1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+        (1, 1),
+    );
+    n.handle(1, ground::frame(reboot));
+    let ack = acks(&mut n);
+    assert_eq!(ack[0].result, MavResult::MAV_RESULT_ACCEPTED, "{ack:?}");
+    assert_eq!(attitudes_per_link(&mut n, 999), [50, 0]);
+}
+
 /// `msg` from the ground station as bytes signed by `signer` (on link 0), then decoded
 /// again, as the transport hands it over.
 fn signed(signer: &mut signing::Signing, msg: &MavMessage) -> (Frame, Option<Signature>) {

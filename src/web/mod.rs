@@ -349,6 +349,22 @@ fn request(
             format!("no state of vehicle {index} has reached the view yet; try again"),
         ));
     };
+    if let Some(twin) = snap
+        .poses
+        .iter()
+        .enumerate()
+        .find(|&(i, p)| i != index && p.sysid == d.sysid)
+    {
+        return Some(error(
+            r.id,
+            format!(
+                "vehicle {index} shares system id {} with vehicle {} (past 254 the ids start again \
+                 at 1), so a command to it would reach both; --count 254 or fewer gives each \
+                 vehicle its own",
+                d.sysid, twin.0
+            ),
+        ));
+    }
     if d.signing_required && !control_when_signed {
         return Some(error(
             r.id,

@@ -404,3 +404,17 @@ def test_a_flood_of_page_messages_costs_the_flight_nothing(sim, view, dialect):
     lpn = wait_msg(conn, "LOCAL_POSITION_NED", timeout=5)
     assert abs(-lpn.z - 3.0) < 0.5, lpn
     assert s.proc.poll() is None
+
+
+def test_a_vehicle_whose_system_id_is_shared_is_not_commanded_from_the_page(sim, view, dialect):
+    # Past 254 the ids start again at 1: vehicle 254 is system 1, as vehicle 0 is.
+    s = web_sim(sim, "--count", "256")
+    page = view(s.web_url)
+    page.wait("window.svquad.vehicles === 256")
+    page.page.select_option("#vehicle", "254")
+    page.wait("window.svquad.selected === 254 && window.svquad.state.sysid === 1", 10)
+    page.page.click("button[data-op=arm]")
+    a = page.wait_answer("arm")
+    assert a["type"] == "error" and "shares system id 1 with vehicle 0" in a["error"], a
+    time.sleep(0.5)
+    assert page.page.evaluate("window.svquad.state.armed") is False
