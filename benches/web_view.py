@@ -31,7 +31,7 @@ from playwright.sync_api import sync_playwright  # noqa: E402
 from pymavlink import mavutil  # noqa: E402
 
 import conftest  # noqa: E402  (dialect generation, shared with the tests)
-from test_web_view import CHROMIUM, CHROMIUM_ARGS  # noqa: E402
+from test_web_view import launch  # noqa: E402
 
 STATS = re.compile(r"simulated ([\d.]+) s for (\d+) vehicle\(s\) in ([\d.]+) s wall")
 VIEW = re.compile(r"^svquad: view at (http://\S+/)")
@@ -157,7 +157,7 @@ def main():
         # Long enough that loading the page (its scripts, the shaders) is a small part of it.
         seconds = 2 if args.quick else 20
         with sync_playwright() as p:
-            browser = p.chromium.launch(executable_path=CHROMIUM, headless=True, args=CHROMIUM_ARGS)
+            browser = launch(p)
             cost = page_cost(args.bin, seconds, browser)
             without, with_page = cost[False][0], cost[True][0]
             print(f"orbiting vehicle at --speedup max, {seconds} s of wall time each:")

@@ -129,6 +129,44 @@ fn vehicle(seconds: f64) -> Result<String, BenchError> {
     vehicle_with(seconds, None).map(|(line, _)| line)
 }
 
+/// What the benchmarks' ground station sends at step `k`: a heartbeat every second; at the
+/// start AUTO.LOITER, arm and take off; then every 5 s a DO_REPOSITION to the next of a ring
+/// of points 10 m out and 10 m up.
+fn fly(node: &mut Node, link: usize, k: u64, per_second: u64) {
+    let per_leg = 5 * per_second;
+    if k.is_multiple_of(per_second) {
+        node.handle(link, ground::frame(ground::heartbeat()));
+    }
+    if k == 0 {
+        let loiter = ground::flight_mode(FlightMode::Auto(AutoMode::Loiter));
+        for msg in [loiter, ground::arm(true), ground::takeoff()] {
+            node.handle(link, ground::frame(msg));
+        }
+    } else if k.is_multiple_of(per_leg) {
+        let a = (k / per_leg) as f64;
+        let to = node.autopilot().local_frame().to_geo(&Vector3::new(
+            10.0 * a.sin(),
+            10.0 * a.cos(),
+            -10.0,
+        ));
+        let msg = ground::reposition(to.lat_deg, to.lon_deg, to.alt_amsl_m);
+        node.handle(link, ground::frame(msg));
+    }
+}
+
+/// A vehicle that never flew would make a flattering figure. Within 5 s it has taken off (to
+/// MIS_TAKEOFF_ALT, 2.5 m by default), and from then on it flies between 10 m points.
+fn check_flew(node: &Node, steps: u64, per_second: u64) -> Result<(), BenchError> {
+    let ap = node.autopilot();
+    if steps >= 5 * per_second && (!ap.armed() || ap.alt_above_home_m() < 1.0) {
+        return Err(BenchError::DidNotFly {
+            armed: ap.armed(),
+            alt_m: ap.alt_above_home_m(),
+        });
+    }
+    Ok(())
+}
+
 /// One vehicle as [`vehicle`], and the wall time it took; `camera`, if given, looks at it
 /// every 10 steps as the simulation thread's observer does.
 fn vehicle_with(
@@ -140,30 +178,11 @@ fn vehicle_with(
     let dt = node.autopilot().flight().dt_s();
     let steps = (seconds / dt).round() as u64;
     let per_second = (1.0 / dt).round() as u64;
-    let per_leg = 5 * per_second;
     let mut bytes = Vec::with_capacity(1 << 20);
     let mut frames = 0u64;
     let started = Instant::now();
     for k in 0..steps {
-        if k % per_second == 0 {
-            node.handle(link, ground::frame(ground::heartbeat()));
-        }
-        if k == 0 {
-            // AUTO.LOITER, arm, take off to MIS_TAKEOFF_ALT.
-            let loiter = ground::flight_mode(FlightMode::Auto(AutoMode::Loiter));
-            for msg in [loiter, ground::arm(true), ground::takeoff()] {
-                node.handle(link, ground::frame(msg));
-            }
-        } else if k % per_leg == 0 {
-            let a = (k / per_leg) as f64;
-            let to = node.autopilot().local_frame().to_geo(&Vector3::new(
-                10.0 * a.sin(),
-                10.0 * a.cos(),
-                -10.0,
-            ));
-            let msg = ground::reposition(to.lat_deg, to.lon_deg, to.alt_amsl_m);
-            node.handle(link, ground::frame(msg));
-        }
+        fly(&mut node, link, k, per_second);
         node.step();
         frames += encode_outbox(&mut node, &mut bytes);
         if k % 10 == 0
@@ -173,15 +192,7 @@ fn vehicle_with(
         }
     }
     let wall = started.elapsed().as_secs_f64();
-    // A vehicle that never flew would make a flattering figure. Within 5 s it has taken off
-    // (to MIS_TAKEOFF_ALT, 2.5 m by default), and from then on it flies between 10 m points.
-    let ap = node.autopilot();
-    if steps >= per_leg && (!ap.armed() || ap.alt_above_home_m() < 1.0) {
-        return Err(BenchError::DidNotFly {
-            armed: ap.armed(),
-            alt_m: ap.alt_above_home_m(),
-        });
-    }
+    check_flew(&node, steps, per_second)?;
     Ok((
         format!(
             "{}, {:.0} frames/s of simulation",
@@ -281,39 +292,54 @@ fn headless(seconds: f64) -> Result<String, scenario::ScenarioError> {
     ))
 }
 
-/// `n` complete vehicles stepped together, every telemetry message built and encoded.
-fn fleet(n: usize, seconds: f64) -> String {
-    let mut nodes: Vec<Node> = (0..n)
+/// `n` complete vehicles flying together, each flown as [`vehicle`] and its telemetry built
+/// and encoded, the fleet shared among the cores as `svquad run --count` shares it.
+fn fleet(n: usize, seconds: f64) -> Result<String, BenchError> {
+    struct Member {
+        node: Node,
+        bytes: Vec<u8>,
+        frames: u64,
+    }
+    let mut fleet: Vec<Member> = (0..n)
         .map(|i| {
             let mut node = Node::new(NodeConfig {
                 sysid: (i % 254 + 1) as u8,
                 ..NodeConfig::default()
             });
             node.add_link();
-            node
+            Member {
+                node,
+                bytes: Vec::with_capacity(1 << 16),
+                frames: 0,
+            }
         })
         .collect();
-    let dt = nodes
+    let dt = fleet
         .first()
-        .map_or(1e-3, |v| v.autopilot().flight().dt_s());
+        .map_or(1e-3, |m| m.node.autopilot().flight().dt_s());
     let steps = (seconds / dt).round() as u64;
-    let mut bytes = Vec::with_capacity(1 << 20);
-    let mut frames = 0u64;
+    let per_second = (1.0 / dt).round() as u64;
     let started = Instant::now();
-    for _ in 0..steps {
-        for node in &mut nodes {
-            node.step();
-            frames += encode_outbox(node, &mut bytes);
-        }
+    for k in 0..steps {
+        crate::server::pacing::step_all_of(&mut fleet, |m| {
+            fly(&mut m.node, 0, k, per_second);
+            m.node.step();
+            m.frames += encode_outbox(&mut m.node, &mut m.bytes);
+        });
     }
     let wall = started.elapsed().as_secs_f64();
-    format!(
-        "{:<34} {:>9.2}x real time, {:.0} frames/s of simulation ({:.1} µs per vehicle-step)",
-        format!("{n} vehicles with telemetry"),
+    for m in &fleet {
+        check_flew(&m.node, steps, per_second)?;
+    }
+    let frames: u64 = fleet.iter().map(|m| m.frames).sum();
+    Ok(format!(
+        "{:<34} {:>9.2}x real time, {:.0} frames/s of simulation ({:.2} µs per vehicle-step on {} threads)",
+        format!("{n} vehicles flying, with telemetry"),
         seconds / wall,
         frames as f64 / seconds,
-        wall * 1e6 / (steps as f64 * n as f64)
-    )
+        wall * 1e6 / (steps as f64 * n as f64),
+        rayon::current_num_threads(),
+    ))
 }
 
 /// Runs every measurement and returns the report, one figure per line.
@@ -337,7 +363,7 @@ pub fn run(cfg: &BenchConfig) -> Result<String, BenchError> {
     }
     if wanted(Workload::Fleets) {
         for &n in &cfg.fleets {
-            let _ = writeln!(out, "{}", fleet(n, cfg.fleet_seconds));
+            let _ = writeln!(out, "{}", fleet(n, cfg.fleet_seconds)?);
         }
     }
     Ok(out)

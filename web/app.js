@@ -18,10 +18,12 @@ const page = {
   answers: [],
   fps: 0,
   replay: null,
+  readOnly: null,
 };
 window.svquad = page;
 
 const scene = new Scene($('scene'));
+page.scene = scene;
 let socket = null;
 let nextId = 1;
 
@@ -131,6 +133,7 @@ function onSnapshot(snap) {
   page.snapshots += 1;
   page.selected = snap.selected;
   const d = snap.details.find((x) => x.index === page.selected);
+  page.lastDetail = d || null;
   if (d && airframeOf !== d.index) {
     airframeOf = d.index;
     scene.setAirframe({ arm_length_m: d.arm_length_m, plate_travel_m: d.plate_travel_m });
@@ -144,16 +147,24 @@ function onSnapshot(snap) {
   const s = flatten(snap);
   if (!s) return;
   page.state = s;
-  hud(s);
   chartPush(s);
   const readOnly = s.signing_required && !page.controlWhenSigned;
-  document.querySelectorAll('#controls button, #controls input, #mode, #plate-mode')
-    .forEach((el) => { el.disabled = readOnly; });
-  $('vehicle').disabled = false;
-  if (readOnly) answer('read-only: the vehicle requires signed MAVLink (start svquad with --web-control to command it from here)', true);
+  if (readOnly !== page.readOnly) {
+    page.readOnly = readOnly;
+    document.querySelectorAll('#controls button, #controls input, #mode, #plate-mode')
+      .forEach((el) => { el.disabled = readOnly; });
+    $('vehicle').disabled = false;
+    if (readOnly) answer('read-only: the vehicle requires signed MAVLink (start svquad with --web-control to command it from here)', true);
+  }
+  // The page's text changes ten times a second: each change makes the browser paint it anew.
+  const now = performance.now();
+  if (now - hudAt < 100) return;
+  hudAt = now;
+  hud(s);
   if (document.activeElement !== $('mode')) $('mode').value = s.mode;
   if (document.activeElement !== $('plate-mode')) $('plate-mode').value = s.plate_mode;
 }
+let hudAt = 0;
 
 function send(req) {
   if (!socket || socket.readyState !== WebSocket.OPEN) {

@@ -1,5 +1,6 @@
 //! The simulation thread: steps every vehicle at the fixed rate, paced to real time × speed-up
-//! (or as fast as possible), feeding inbound frames in and outbound frames out.
+//! (or as fast as possible), feeding inbound frames in and outbound frames out. A large fleet's
+//! step is shared among the cores (rayon); everything else stays on this thread.
 //!
 //! The wall clock is read here, for pacing and to tell the vehicles the wall time for the
 //! timers that wait for a client (the rule of the two clocks is [`crate::vehicle::inputs`]'s).
@@ -32,6 +33,24 @@ const MAX_LAG_S: f64 = 0.5;
 const MANY_VEHICLES_BATCH_S: f64 = 0.01;
 /// From this many vehicles on, telemetry is batched.
 const MANY_VEHICLES: usize = 10;
+/// From this many vehicles on, a step is shared among the cores: a step of fewer takes less
+/// time than handing it out.
+const SHARDED_FROM: usize = 32;
+
+/// Runs `step` on every item, shared among the cores (rayon's pool) from [`SHARDED_FROM`]
+/// items on, one contiguous shard per core. Each item is stepped alone, so the result is the
+/// same whatever the number of cores or the order they finish in.
+pub fn step_all_of<T: Send>(items: &mut [T], step: impl Fn(&mut T) + Sync) {
+    if items.len() < SHARDED_FROM {
+        items.iter_mut().for_each(step);
+        return;
+    }
+    use rayon::prelude::*;
+    let shard = items.len().div_ceil(rayon::current_num_threads().max(1));
+    items
+        .par_chunks_mut(shard)
+        .for_each(|chunk| chunk.iter_mut().for_each(&step));
+}
 
 /// Where simulation time should be at each wall-clock moment: real time × the speed-up from
 /// an origin, or as far as the machine gets. Reads no clock: the pacing thread passes the
@@ -345,9 +364,7 @@ impl Runner {
     }
 
     fn step_all(&mut self) {
-        for v in &mut self.vehicles {
-            v.node.step();
-        }
+        step_all_of(&mut self.vehicles, |v| v.node.step());
         self.steps += 1;
     }
 
@@ -458,6 +475,34 @@ mod tests {
 
     fn secs(s: f64) -> Duration {
         Duration::from_secs_f64(s)
+    }
+
+    #[test]
+    fn a_fleet_shared_among_the_cores_steps_as_it_does_on_one() {
+        use crate::mavlink::ground;
+        let fleet = || -> Vec<Node> {
+            (0..SHARDED_FROM + 8)
+                .map(|i| {
+                    let mut n = crate::mavlink::test_node(Default::default(), 1);
+                    // Every other vehicle takes off, so that they differ.
+                    if i % 2 == 0 {
+                        for m in [ground::heartbeat(), ground::arm(true), ground::takeoff()] {
+                            n.handle(0, ground::frame(m));
+                        }
+                    }
+                    n
+                })
+                .collect()
+        };
+        let (mut one, mut shared) = (fleet(), fleet());
+        for _ in 0..2000 {
+            one.iter_mut().for_each(Node::step);
+            step_all_of(&mut shared, Node::step);
+        }
+        for (a, b) in one.iter().zip(&shared) {
+            assert_eq!(a.autopilot().state(), b.autopilot().state());
+        }
+        assert!(shared[0].autopilot().alt_above_home_m() > 1.0);
     }
 
     #[test]

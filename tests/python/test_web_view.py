@@ -43,9 +43,20 @@ def browser():
     if not Path(CHROMIUM).exists():
         pytest.fail("Chromium is not installed: scripts/test installs Debian's chromium package")
     with sync_playwright() as p:
-        b = p.chromium.launch(executable_path=CHROMIUM, headless=True, args=CHROMIUM_ARGS)
-        yield b
-        b.close()
+        yield launch(p)
+
+
+def launch(p, attempts=3):
+    """Headless Chromium, started again if it dies while starting (seen once, on a loaded
+    machine, as TargetClosedError from launch itself)."""
+    for attempt in range(attempts):
+        try:
+            return p.chromium.launch(executable_path=CHROMIUM, headless=True, args=CHROMIUM_ARGS)
+        except Exception:  # noqa: BLE001 — Playwright's errors have no common base to name
+            if attempt == attempts - 1:
+                raise
+            time.sleep(1.0)
+    raise AssertionError("unreachable")
 
 
 class Page:
@@ -418,3 +429,37 @@ def test_a_vehicle_whose_system_id_is_shared_is_not_commanded_from_the_page(sim,
     assert a["type"] == "error" and "shares system id 1 with vehicle 0" in a["error"], a
     time.sleep(0.5)
     assert page.page.evaluate("window.svquad.state.armed") is False
+
+
+def test_the_mission_fence_and_home_reach_the_page_and_a_click_on_the_ground_is_a_goto(
+    sim, view, dialect
+):
+    s = web_sim(sim, "--mission", REPO / "missions" / "rtl.plan")
+    conn = s.connect()
+    from conftest import arm_and_takeoff
+
+    page = view(s.web_url)
+    page.wait("window.svquad.snapshots > 2")
+    detail = page.page.evaluate(
+        "(() => { const d = window.svquad.lastDetail; return d && "
+        "{ mission: d.mission.length, fence: d.fence.map(z => [z.inclusion, z.ne.length]), "
+        "home: d.home_ned }; })()"
+    )
+    # rtl.plan: its waypoints, an inclusion circle of 150 m and an exclusion square.
+    assert detail["mission"] >= 3, detail
+    assert sorted(detail["fence"]) == [[False, 4], [True, 64]], detail
+    assert detail["home"] == [0.0, 0.0, 0.0], detail
+    arm_and_takeoff(conn, 5.0)
+    page.page.check("#goto-click")
+    box = page.page.locator("#scene canvas").bounding_box()
+    # Below the middle of the view the camera looks at the ground.
+    page.page.mouse.click(box["x"] + box["width"] * 0.5, box["y"] + box["height"] * 0.62)
+    a = page.wait_answer("goto")
+    assert a["result"] == "ACCEPTED", a
+    page.wait(
+        "window.svquad.lastDetail.target_ned && "
+        "Math.hypot(window.svquad.lastDetail.target_ned[0], window.svquad.lastDetail.target_ned[1]) > 0.5",
+        10,
+    )
+    target = page.page.evaluate("window.svquad.lastDetail.target_ned")
+    assert abs(-target[2] - 5.0) < 0.5, target  # at the altitude it flew
