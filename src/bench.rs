@@ -134,13 +134,21 @@ fn vehicle(seconds: f64) -> Result<String, BenchError> {
 /// of points 10 m out and 10 m up.
 fn fly(node: &mut Node, link: usize, k: u64, per_second: u64) {
     let per_leg = 5 * per_second;
+    // The helpers address vehicle 1; a fleet's vehicles have ids of their own.
+    let sysid = node.sysid();
+    let to_it = |mut msg: crate::mavlink::dialect::MavMessage| {
+        if let crate::mavlink::dialect::MavMessage::COMMAND_LONG(c) = &mut msg {
+            c.target_system = sysid;
+        }
+        ground::frame(msg)
+    };
     if k.is_multiple_of(per_second) {
         node.handle(link, ground::frame(ground::heartbeat()));
     }
     if k == 0 {
         let loiter = ground::flight_mode(FlightMode::Auto(AutoMode::Loiter));
         for msg in [loiter, ground::arm(true), ground::takeoff()] {
-            node.handle(link, ground::frame(msg));
+            node.handle(link, to_it(msg));
         }
     } else if k.is_multiple_of(per_leg) {
         let a = (k / per_leg) as f64;
@@ -150,7 +158,7 @@ fn fly(node: &mut Node, link: usize, k: u64, per_second: u64) {
             -10.0,
         ));
         let msg = ground::reposition(to.lat_deg, to.lon_deg, to.alt_amsl_m);
-        node.handle(link, ground::frame(msg));
+        node.handle(link, to_it(msg));
     }
 }
 
