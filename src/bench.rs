@@ -341,12 +341,12 @@ fn fleet(n: usize, seconds: f64) -> Result<String, BenchError> {
     }
     let frames: u64 = fleet.iter().map(|m| m.frames).sum();
     Ok(format!(
-        "{:<34} {:>9.2}x real time, {:.0} frames/s of simulation ({:.2} µs per vehicle-step on {} threads)",
+        "{:<34} {:>9.2}x real time, {:.0} frames/s of simulation ({:.2} µs per vehicle-step, {} thread(s))",
         format!("{n} vehicles flying, with telemetry"),
         seconds / wall,
         frames as f64 / seconds,
         wall * 1e6 / (steps as f64 * n as f64),
-        rayon::current_num_threads(),
+        crate::server::pacing::threads_for(n),
     ))
 }
 

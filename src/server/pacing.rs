@@ -37,16 +37,26 @@ const MANY_VEHICLES: usize = 10;
 /// time than handing it out.
 const SHARDED_FROM: usize = 32;
 
+/// The threads [`step_all_of`] uses for `n` items.
+pub fn threads_for(n: usize) -> usize {
+    if n < SHARDED_FROM {
+        1
+    } else {
+        rayon::current_num_threads().clamp(1, n)
+    }
+}
+
 /// Runs `step` on every item, shared among the cores (rayon's pool) from [`SHARDED_FROM`]
 /// items on, one contiguous shard per core. Each item is stepped alone, so the result is the
 /// same whatever the number of cores or the order they finish in.
 pub fn step_all_of<T: Send>(items: &mut [T], step: impl Fn(&mut T) + Sync) {
-    if items.len() < SHARDED_FROM {
+    let threads = threads_for(items.len());
+    if threads == 1 {
         items.iter_mut().for_each(step);
         return;
     }
     use rayon::prelude::*;
-    let shard = items.len().div_ceil(rayon::current_num_threads().max(1));
+    let shard = items.len().div_ceil(threads);
     items
         .par_chunks_mut(shard)
         .for_each(|chunk| chunk.iter_mut().for_each(&step));
