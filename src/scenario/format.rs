@@ -75,6 +75,34 @@ pub struct Start {
     pub plates_at: [Location; 2],
 }
 
+impl Start {
+    /// A start given in code rather than in a file (its locations name `origin`).
+    pub fn new(
+        north_m: f64,
+        east_m: f64,
+        altitude_m: f64,
+        yaw_rad: f64,
+        plates_m: [f64; 2],
+        origin: &str,
+    ) -> Start {
+        Start {
+            altitude_m,
+            north_m,
+            east_m,
+            yaw_rad,
+            plates_m,
+            plates_at: [Location::file(origin), Location::file(origin)],
+        }
+    }
+}
+
+impl Default for Start {
+    /// On the ground at home, heading north, the plates centred.
+    fn default() -> Start {
+        Start::new(0.0, 0.0, 0.0, 0.0, [0.0; 2], "start")
+    }
+}
+
 /// Something that happens to the vehicle at a given time.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Event {
@@ -98,6 +126,14 @@ pub enum Action {
         /// Pitch setpoint, rad (positive = nose up).
         pitch_rad: f64,
     },
+    /// Fly roll and pitch body rates, rad/s (the attitude target integrates them); not
+    /// written in scenario files, flown from the Python package.
+    Rates {
+        /// Roll rate, rad/s.
+        roll_radps: f64,
+        /// Pitch rate, rad/s.
+        pitch_radps: f64,
+    },
     /// Go to and hold a horizontal position; a missing axis keeps its last target, m.
     Position {
         /// North target, m.
@@ -116,6 +152,9 @@ pub enum Action {
     Altitude(f64),
     /// Fly a climb rate, m/s (positive up).
     ClimbRate(f64),
+    /// Command each motor's collective thrust directly, N (no tilt compensation); not
+    /// written in scenario files, flown from the Python package.
+    Collective(f64),
     /// Hold a heading, rad.
     Yaw(f64),
     /// Turn at a yaw rate, rad/s.
@@ -250,14 +289,7 @@ impl Scenario {
         }
 
         let start = match &raw.start {
-            None => Start {
-                altitude_m: 0.0,
-                north_m: 0.0,
-                east_m: 0.0,
-                yaw_rad: 0.0,
-                plates_m: [0.0; 2],
-                plates_at: [Location::file(origin), Location::file(origin)],
-            },
+            None => Start::new(0.0, 0.0, 0.0, 0.0, [0.0; 2], origin),
             Some(s) => start(&src, s)?,
         };
 

@@ -1,17 +1,14 @@
-//! The scenario runner: flies a [`Scenario`] on a [`FlightLoop`] and emits trace rows.
+//! The scenario runner: flies a [`Scenario`]'s events on a [`Craft`] and emits trace rows.
 //!
 //! Deterministic and file-free: simulated time only, no clock, no I/O. The inner loop does
 //! no allocation or formatting; rows are handed to a caller-supplied sink at the output rate.
 
 use super::ScenarioError;
-use super::format::{Action, Scenario};
+use super::craft::Craft;
+use super::format::Scenario;
 use super::trace::{Row, step_at_or_after, steps_per_row};
-use crate::control::{Heading, Horizontal, PlateMode, PlateSetpoint, Setpoint, Vertical};
-use crate::flight::{FlightLoop, asks_to_leave_ground, down};
 use crate::model::{Divergence, Touchdown};
 use crate::params::ParamSet;
-use nalgebra::{Vector2, Vector3};
-use std::f64::consts::TAU;
 
 /// A whole run kept in memory (for tests and small scenarios).
 #[derive(Clone, Debug)]
@@ -87,20 +84,6 @@ pub fn plan(scenario: &Scenario, params: &ParamSet) -> Plan {
     Plan { steps, rows }
 }
 
-/// Who drives the motors.
-#[derive(Clone, Copy, Debug)]
-enum Drive {
-    Closed,
-    Constant([f64; 4]),
-    Sine {
-        start_step: u64,
-        mean_n: [f64; 4],
-        amplitude_n: [f64; 4],
-        omega_radps: f64,
-        phase_rad: [f64; 4],
-    },
-}
-
 /// Runs `scenario` on `params` (the scenario's own overrides applied on top), keeping every
 /// row in memory.
 pub fn run(scenario: &Scenario, params: &ParamSet) -> Result<Trace, ScenarioError> {
@@ -140,23 +123,7 @@ pub fn simulate<E: From<Divergence>>(
 ) -> Result<Flown, E> {
     let rate = f64::from(params.rate_hz);
     let steps = step_at_or_after(scenario.duration_s, rate);
-    let st = &scenario.start;
-
-    let mut fl = FlightLoop::new(params);
-    let start_pos = Vector3::new(st.north_m, st.east_m, -st.altitude_m);
-    fl.plant.place(start_pos, st.yaw_rad);
-    if st.plates_m != [0.0; 2] {
-        fl.plant.set_plates(Vector2::from(st.plates_m));
-    }
-
-    let mut sp = Setpoint::hold(start_pos, st.yaw_rad);
-    let mut target_ne = start_pos.xy();
-    let mut plates = PlateSetpoint {
-        mode: PlateMode::from_index(params.plate_mode),
-        pos_m: st.plates_m,
-    };
-    let mut drive = Drive::Closed;
-
+    let mut craft = Craft::new(params, &scenario.start);
     let event_steps: Vec<u64> = scenario
         .events
         .iter()
@@ -165,241 +132,35 @@ pub fn simulate<E: From<Divergence>>(
     let mut next_event = 0;
     let every = steps_per_row(rate, scenario.output_rate_hz);
     let mut steps_to_row = 0;
-    let mut last_open = false;
-    // The setpoint the last step flew, for its row.
-    let mut last_sp = sp;
-    let hover_n = fl.plant.airframe().hover_thrust_n();
-    let (mut touchdowns_seen, mut hard_touchdowns) = (0, Vec::new());
+    let mut hard_touchdowns = Vec::new();
 
     for k in 0..steps {
         while next_event < scenario.events.len() && event_steps[next_event] <= k {
-            let action = &scenario.events[next_event].action;
-            apply(
-                action,
-                k,
-                &mut sp,
-                &mut target_ne,
-                &mut plates,
-                &mut drive,
-                &mut fl,
-            );
+            craft.apply(&scenario.events[next_event].action);
             next_event += 1;
         }
-        // Down on the ground with nothing asking it to climb, the vehicle idles there as an
-        // armed autopilot's does, and the ground carries it.
-        let idle = matches!(drive, Drive::Closed)
-            && down(fl.state())
-            && !asks_to_leave_ground(&sp, hover_n);
-        let open_now = idle || is_open(&drive);
         if steps_to_row == 0 {
             steps_to_row = every;
-            let out = if k == 0 {
-                // Nothing has been flown yet: show what the first step will fly.
-                let mut c = fl.controller.clone();
-                let m = crate::control::Measured::from(fl.state());
-                c.update(&sp, &plates, &m, fl.dt_s())
-            } else {
-                *fl.last_output()
-            };
-            let open = if k == 0 { open_now } else { last_open };
-            let flown = if k == 0 { &sp } else { &last_sp };
-            sink(&row(&fl, &out, flown, open))?;
+            sink(&craft.row())?;
         }
         steps_to_row -= 1;
-        match drive {
-            Drive::Closed if idle => {
-                fl.step_idle(&plates);
-            }
-            Drive::Closed => {
-                fl.step(&sp, &plates);
-            }
-            Drive::Constant(t) => {
-                fl.step_open_loop(t, &sp, &plates);
-            }
-            Drive::Sine {
-                start_step,
-                mean_n,
-                amplitude_n,
-                omega_radps,
-                phase_rad,
-            } => {
-                let tau = (k - start_step) as f64 / rate;
-                let mut t = [0.0; 4];
-                for i in 0..4 {
-                    t[i] = mean_n[i] + amplitude_n[i] * (omega_radps * tau + phase_rad[i]).sin();
-                }
-                fl.step_open_loop(t, &sp, &plates);
-            }
+        match craft.step() {
+            Err(d) => return Err(E::from(d)),
+            Ok(Some(t)) if is_hard(&t) => hard_touchdowns.push(t),
+            Ok(_) => {}
         }
-        if let Some(d) = fl.plant.diverged() {
-            return Err(E::from(*d));
-        }
-        if let (n, Some(t)) = fl.plant.touchdowns()
-            && n != touchdowns_seen
-        {
-            touchdowns_seen = n;
-            if is_hard(t) {
-                hard_touchdowns.push(*t);
-            }
-        }
-        last_open = open_now;
-        last_sp = sp;
         if (k + 1) % PROGRESS_EVERY_STEPS == 0 {
             progress(k + 1)?;
         }
     }
     // The final state is always written, whether or not the schedule lands on it; events
     // at the very end change nothing a row could show.
-    let open = if steps == 0 {
-        is_open(&drive)
-    } else {
-        last_open
-    };
-    let flown = if steps == 0 { &sp } else { &last_sp };
-    sink(&row(&fl, fl.last_output(), flown, open))?;
+    sink(&craft.row())?;
     progress(steps)?;
     Ok(Flown {
         steps,
         hard_touchdowns,
     })
-}
-
-fn apply(
-    action: &Action,
-    k: u64,
-    sp: &mut Setpoint,
-    target_ne: &mut Vector2<f64>,
-    plates: &mut PlateSetpoint,
-    drive: &mut Drive,
-    fl: &mut FlightLoop,
-) {
-    match *action {
-        Action::Attitude {
-            roll_rad,
-            pitch_rad,
-        } => {
-            sp.horizontal = Horizontal::Attitude {
-                roll_rad,
-                pitch_rad,
-            };
-        }
-        Action::Position { north_m, east_m } => {
-            if let Some(n) = north_m {
-                target_ne.x = n;
-            }
-            if let Some(e) = east_m {
-                target_ne.y = e;
-            }
-            sp.horizontal = Horizontal::Position {
-                ne_m: *target_ne,
-                vel_ff_mps: Vector2::zeros(),
-            };
-        }
-        Action::Velocity {
-            north_mps,
-            east_mps,
-        } => {
-            sp.horizontal = Horizontal::Velocity {
-                ne_mps: Vector2::new(north_mps, east_mps),
-                accel_ff_mps2: Vector2::zeros(),
-            };
-        }
-        Action::Altitude(alt_m) => {
-            sp.vertical = Vertical::Altitude {
-                alt_m,
-                climb_ff_mps: 0.0,
-            };
-        }
-        Action::ClimbRate(rate) => sp.vertical = Vertical::ClimbRate(rate),
-        Action::Yaw(yaw) => sp.heading = Heading::Angle(yaw),
-        Action::YawRate(rate) => sp.heading = Heading::Rate(rate),
-        Action::Plates { ep1_m, ep2_m } => {
-            plates.mode = PlateMode::Manual;
-            if let Some(r) = ep1_m {
-                plates.pos_m[0] = r;
-            }
-            if let Some(r) = ep2_m {
-                plates.pos_m[1] = r;
-            }
-        }
-        Action::PlateMode(mode) => plates.mode = mode,
-        Action::Thrusts(t) => *drive = Drive::Constant(t),
-        Action::ThrustsSine {
-            mean_n,
-            amplitude_n,
-            freq_hz,
-            phase_rad,
-        } => {
-            *drive = Drive::Sine {
-                start_step: k,
-                mean_n,
-                amplitude_n,
-                omega_radps: TAU * freq_hz,
-                phase_rad,
-            };
-        }
-        Action::ClosedLoop => {
-            if !matches!(drive, Drive::Closed) {
-                // The integrators ran on errors the controller had no say over.
-                fl.controller.reset();
-            }
-            *drive = Drive::Closed;
-        }
-    }
-}
-
-fn is_open(drive: &Drive) -> bool {
-    !matches!(drive, Drive::Closed)
-}
-
-fn row(
-    fl: &FlightLoop,
-    out: &crate::control::ControlOutput,
-    sp: &Setpoint,
-    open_loop: bool,
-) -> Row {
-    let s = fl.state();
-    let [roll, pitch, yaw]: [f64; 3] = s.angles.rad.into();
-    let nan2 = [f64::NAN; 2];
-    let (pos_sp, vel_sp) = match sp.horizontal {
-        _ if open_loop => (nan2, nan2),
-        Horizontal::Position { ne_m, .. } => (ne_m.into(), nan2),
-        Horizontal::Velocity { ne_mps, .. } => (nan2, ne_mps.into()),
-        _ => (nan2, nan2),
-    };
-    let (alt_sp, climb_sp) = match sp.vertical {
-        _ if open_loop => (f64::NAN, f64::NAN),
-        Vertical::Altitude { alt_m, .. } => (alt_m, f64::NAN),
-        Vertical::ClimbRate(rate) => (f64::NAN, rate),
-        _ => (f64::NAN, f64::NAN),
-    };
-    Row {
-        t_s: s.time_s,
-        pos_ned_m: s.pos_ned.into(),
-        vel_ned_mps: s.vel_ned.into(),
-        roll_rad: roll,
-        pitch_rad: pitch,
-        yaw_rad: yaw,
-        omega_frd_radps: s.omega_frd.into(),
-        plates_m: s.plate_pos_m.into(),
-        thrust_n: s.thrust_n,
-        com_xy_m: [s.com_frd.x, s.com_frd.y],
-        alt_m: -s.pos_ned.z,
-        attitude_sp_rad: if open_loop {
-            [f64::NAN; 3]
-        } else {
-            out.attitude_sp_rad
-        },
-        plates_sp_m: out.plate_sp_m,
-        plate_force_n: out.plate_force_n,
-        plates_vel_mps: s.plate_vel_mps.into(),
-        wind_ned_mps: s.wind_ned.into(),
-        pos_sp_ne_m: pos_sp,
-        vel_sp_ne_mps: vel_sp,
-        alt_sp_m: alt_sp,
-        climb_sp_mps: climb_sp,
-        open_loop,
-    }
 }
 
 #[cfg(test)]

@@ -6,12 +6,14 @@
 //! is deterministic and file-free; only [`run_file`] touches the disk and the wall clock.
 //! The file format is documented in the README ("Headless scenarios").
 
+mod craft;
 mod format;
 mod headless;
 mod output;
 mod raw;
 mod trace;
 
+pub use craft::Craft;
 pub use format::{Action, DEFAULT_OUTPUT_RATE_HZ, Event, ParamOverride, Scenario, Start};
 pub use headless::{
     Flown, HARD_TOUCHDOWN_MPS, HARD_TOUCHDOWN_TILT_RAD, PROGRESS_EVERY_STEPS, Plan, Trace, is_hard,

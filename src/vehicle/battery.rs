@@ -15,6 +15,21 @@ const EFFICIENCY: f64 = 0.6;
 /// Electronics draw, A.
 const AVIONICS_A: f64 = 0.5;
 
+/// Electrical power the four rotors draw at thrusts `thrust_n`, W (momentum theory over the
+/// drive's efficiency; a reverse or zero thrust draws nothing).
+pub fn rotor_power_w(thrust_n: &[f64; 4]) -> f64 {
+    // T^1.5 as T·√T: a square root instead of a call to pow, every step and rotor.
+    let per_rotor = (2.0 * AIR_DENSITY * DISC_AREA_M2).sqrt() * EFFICIENCY;
+    thrust_n
+        .iter()
+        .map(|t| {
+            let t = t.max(0.0);
+            t * t.sqrt()
+        })
+        .sum::<f64>()
+        / per_rotor
+}
+
 /// Battery state.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Battery {
@@ -54,16 +69,7 @@ impl Battery {
             self.current_a = 0.0;
             return;
         }
-        // T^1.5 as T·√T: a square root instead of a call to pow, every step and rotor.
-        let per_rotor = (2.0 * AIR_DENSITY * DISC_AREA_M2).sqrt() * EFFICIENCY;
-        let power_w = thrust_n
-            .iter()
-            .map(|t| {
-                let t = t.max(0.0);
-                t * t.sqrt()
-            })
-            .sum::<f64>()
-            / per_rotor;
+        let power_w = rotor_power_w(thrust_n);
         self.current_a = AVIONICS_A + power_w / self.voltage_v().max(1.0);
         self.consumed_mah =
             (self.consumed_mah + self.current_a * dt_s / 3.6).min(self.capacity_mah);

@@ -33,7 +33,7 @@ mod setpoint;
 mod status;
 mod types;
 
-pub use battery::Battery;
+pub use battery::{Battery, rotor_power_w};
 pub use commander::{PlateError, PrearmFailure, Refusal};
 pub use failure::{FailureKind, FailureUnit, Failures};
 pub use inputs::{Moment, SetpointError};
