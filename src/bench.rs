@@ -20,6 +20,9 @@ use std::time::Instant;
 /// Why a measurement could not be made.
 #[derive(Debug, thiserror::Error)]
 pub enum BenchError {
+    /// The batch could not be made.
+    #[error(transparent)]
+    Batch(#[from] crate::lab::BatchError),
     /// The headless scenario failed.
     #[error(transparent)]
     Scenario(#[from] scenario::ScenarioError),
@@ -42,6 +45,8 @@ pub struct BenchConfig {
     pub fleets: Vec<usize>,
     /// Simulated seconds per fleet figure.
     pub fleet_seconds: f64,
+    /// Batch sizes to measure ([`crate::lab::Batch`], the Python package's).
+    pub batches: Vec<usize>,
     /// The measurements to run; empty for all.
     pub only: Vec<Workload>,
 }
@@ -59,6 +64,9 @@ pub enum Workload {
     Headless,
     /// The fleets.
     Fleets,
+    /// Batches of paper-model vehicles flying targets, stepped together on one thread and
+    /// then on every core (`svquad.Batch`'s engine).
+    Batch,
     /// One vehicle as `vehicle`, without and then with the live view's camera taking snapshots
     /// at 60 Hz of wall time and a reader turning each into the page's JSON.
     View,
@@ -104,6 +112,62 @@ fn flight_loop(model: i32, seconds: f64) -> String {
     let wall = started.elapsed().as_secs_f64();
     let name = if model == 1 { "multibody" } else { "paper" };
     rtf_line(&format!("plant + controller, {name}"), steps, seconds, wall)
+}
+
+/// `n` paper-model vehicles flown together for `seconds` on `threads` threads, each flying a
+/// target of its own that moves every 5 s, with EP1 moving: the line, and vehicle-steps/s.
+fn batch(n: usize, seconds: f64, threads: usize) -> Result<(String, f64), BenchError> {
+    use crate::lab::Batch;
+    use crate::scenario::{Action, Start};
+    let params = ParamSet::default();
+    let start = Start::new(0.0, 0.0, 10.0, 0.0, [0.0; 2], "bench");
+    let mut b = Batch::new(n.max(1), &params, &start, Some(threads))?;
+    let per_leg = (5.0 * f64::from(params.rate_hz)).round() as u64;
+    let steps = (seconds * f64::from(params.rate_hz)).round() as u64;
+    let started = Instant::now();
+    let mut done = 0;
+    let mut leg = 1.0_f64;
+    while done < steps {
+        b.apply_each(|i| {
+            let a = leg + i as f64 * 0.01;
+            Action::Position {
+                north_m: Some(10.0 * a.sin()),
+                east_m: Some(10.0 * a.cos()),
+            }
+        });
+        let ep1 = 0.1 * leg.cos();
+        b.apply_each(|_| Action::Plates {
+            ep1_m: Some(ep1),
+            ep2_m: Some(-0.05),
+        });
+        let k = per_leg.min(steps - done);
+        b.step(k);
+        done += k;
+        leg += 1.0;
+    }
+    let wall = started.elapsed().as_secs_f64();
+    // The figure means something only if they flew.
+    let mut states = vec![0.0; b.len() * crate::lab::STATE_COLUMNS];
+    b.states_into(&mut states);
+    let moved = states
+        .chunks(crate::lab::STATE_COLUMNS)
+        .filter(|s| s[1].hypot(s[2]) > 1.0)
+        .count();
+    if moved < b.len() && seconds >= 1.0 {
+        return Err(BenchError::DidNotFly {
+            armed: true,
+            alt_m: states[21],
+        });
+    }
+    let vsteps = (b.len() as u64 * steps) as f64 / wall;
+    let line = format!(
+        "batch of {} flying, paper, {threads} thread(s) {:>12.0} vehicle-steps/s {:>8.2}x real time ({:.0} ns per vehicle-step)",
+        b.len(),
+        vsteps,
+        seconds / wall,
+        1e9 / vsteps
+    );
+    Ok((line, vsteps))
 }
 
 /// Sends what `node` queued through the encoder, as a link would; returns the frame count.
@@ -368,6 +432,17 @@ pub fn run(cfg: &BenchConfig) -> Result<String, BenchError> {
     }
     if wanted(Workload::Headless) {
         let _ = writeln!(out, "{}", headless(cfg.seconds)?);
+    }
+    if wanted(Workload::Batch) {
+        let cores = std::thread::available_parallelism().map_or(1, usize::from);
+        for &n in &cfg.batches {
+            let one = batch(n, cfg.fleet_seconds, 1)?;
+            let _ = writeln!(out, "{}", one.0);
+            if cores > 1 {
+                let all = batch(n, cfg.fleet_seconds, cores)?;
+                let _ = writeln!(out, "{} ({:.2}x one thread)", all.0, all.1 / one.1);
+            }
+        }
     }
     if wanted(Workload::Fleets) {
         for &n in &cfg.fleets {

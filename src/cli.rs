@@ -45,6 +45,21 @@ pub enum Command {
         #[arg(long, value_name = "ADDR", default_value = "127.0.0.1:8080")]
         web: String,
     },
+    /// Fly a sweep: one scenario over a grid or seeded random draws of its values, on every
+    /// core, summed up in one table (summary.csv) with its plots.
+    Sweep {
+        /// The sweep file (TOML; docs/python.md describes it).
+        file: PathBuf,
+        /// Output folder for summary.csv, the plots and the runs' traces.
+        #[arg(long, default_value = "sweep-out")]
+        out: PathBuf,
+        /// Threads that fly the runs [default: one per core]; the table is the same for any.
+        #[arg(long, value_parser = clap::value_parser!(u16).range(1..))]
+        jobs: Option<u16>,
+        /// Also write each run's scenario, trace.csv and plot.svg under OUT/runs/NNNN/.
+        #[arg(long)]
+        traces: bool,
+    },
     /// Watch a recorded run in the browser: a scenario's output folder or a trace.csv, with a
     /// timeline (play, pause, speed, scrub).
     View {
@@ -65,9 +80,12 @@ pub enum Command {
         /// Fleet sizes to measure (complete vehicles with telemetry, no sockets).
         #[arg(long, value_delimiter = ',', default_value = "10,100,1000")]
         fleets: Vec<usize>,
-        /// Simulated seconds for each fleet figure.
+        /// Simulated seconds for each fleet and batch figure.
         #[arg(long, default_value_t = 10.0)]
         fleet_seconds: f64,
+        /// Batch sizes to measure (paper-model vehicles stepped together, as `svquad.Batch`).
+        #[arg(long, value_delimiter = ',', default_value = "1000,10000")]
+        batches: Vec<usize>,
         /// Only these measurements (all by default); one alone is what a profiler such as
         /// `valgrind --tool=callgrind` should be pointed at.
         #[arg(long, value_enum, value_delimiter = ',')]

@@ -16,7 +16,8 @@
 //! | [`ulog`] | flight logs: PX4's ULog format, one file per flight, written off the step |
 //! | [`mavlink`] | one vehicle as a MAVLink node: codec, signing, one file per service, and mission files (QGC `.plan`, `QGC WPL 110`) |
 //! | [`server`] | the real-time side: socket links, the pacing thread, the telemetry log |
-//! | [`scenario`] | the headless runner: format, trace, output files |
+//! | [`scenario`] | the headless runner: format, trace, output files, the [`scenario::Craft`] it flies |
+//! | [`lab`] | the research interface: batches of vehicles and parameter sweeps on every core |
 //! | [`web`] | the live view in the browser: HTTP and WebSocket server, snapshots, replays |
 //! | [`bench`], [`app`], [`cli`] | the benchmarks, `svquad run` put together, the flags |
 //!
@@ -40,6 +41,7 @@ pub mod bench;
 pub mod cli;
 pub mod control;
 pub mod flight;
+pub mod lab;
 pub mod mavlink;
 pub mod model;
 pub mod params;

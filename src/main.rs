@@ -70,16 +70,28 @@ fn run(
             }
             Ok(())
         }
+        Some(Command::Sweep {
+            file,
+            out,
+            jobs,
+            traces,
+        }) => {
+            let summary = svquad::lab::run(&file, &out, jobs.map(usize::from), traces)?;
+            println!("{summary}");
+            Ok(())
+        }
         Some(Command::Bench {
             seconds,
             fleets,
             fleet_seconds,
+            batches,
             only,
         }) => {
             let cfg = svquad::bench::BenchConfig {
                 seconds,
                 fleets,
                 fleet_seconds,
+                batches,
                 only,
             };
             print!("{}", svquad::bench::run(&cfg)?);

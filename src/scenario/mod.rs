@@ -225,28 +225,7 @@ pub fn run_file(
     opts: &RunOptions,
 ) -> Result<RunSummary, ScenarioError> {
     let wall = Instant::now();
-    let read = |p: &Path| {
-        crate::textfile::read(p).map_err(|source| ScenarioError::Read {
-            path: p.to_path_buf(),
-            source,
-        })
-    };
-    let text = read(path)?;
-    let scenario = Scenario::from_toml_str(&text, &path.display().to_string())?;
-    let base = match params_overlay {
-        None => ParamSet::default(),
-        Some(p) => {
-            let text = read(p)?;
-            let in_file = |source| ScenarioError::ParamFile {
-                path: p.to_path_buf(),
-                source,
-            };
-            let base = parse_overlay(&text, &ParamSet::default()).map_err(in_file)?;
-            scenario.check_overlay(&text).map_err(in_file)?;
-            base
-        }
-    };
-    let params = scenario.resolve_params(&base)?;
+    let (scenario, params) = read_scenario(path, params_overlay)?;
     let plan = plan(&scenario, &params);
 
     if out_dir.exists() && !out_dir.is_dir() {
@@ -311,6 +290,45 @@ pub fn run_file(
         plot_svg: plot_path,
         hard_touchdowns,
     })
+}
+
+/// Reads the scenario at `path` and resolves its parameters: the defaults, the
+/// `params_overlay` file (`NAME VALUE` lines) if given, then the scenario's own overrides.
+pub fn read_scenario(
+    path: &Path,
+    params_overlay: Option<&Path>,
+) -> Result<(Scenario, ParamSet), ScenarioError> {
+    let read = |p: &Path| {
+        crate::textfile::read(p).map_err(|source| ScenarioError::Read {
+            path: p.to_path_buf(),
+            source,
+        })
+    };
+    let text = read(path)?;
+    let scenario = Scenario::from_toml_str(&text, &path.display().to_string())?;
+    let base = match params_overlay {
+        None => ParamSet::default(),
+        Some(p) => {
+            let text = read(p)?;
+            let in_file = |source| ScenarioError::ParamFile {
+                path: p.to_path_buf(),
+                source,
+            };
+            let base = parse_overlay(&text, &ParamSet::default()).map_err(in_file)?;
+            scenario.check_overlay(&text).map_err(in_file)?;
+            base
+        }
+    };
+    let params = scenario.resolve_params(&base)?;
+    Ok((scenario, params))
+}
+
+/// Reads and runs the scenario at `path` as [`run_file`] does, keeping its rows in memory
+/// instead of writing them.
+pub fn run_path(path: &Path, params_overlay: Option<&Path>) -> Result<Trace, ScenarioError> {
+    let (scenario, params) = read_scenario(path, params_overlay)?;
+    // The overrides are already in `params`; applying them again changes nothing.
+    run(&scenario, &params)
 }
 
 /// The name a run with process id `pid` writes `file` under until it renames it.
