@@ -72,7 +72,7 @@ def test_each_runnable_block_in_the_docs_runs_as_shown(lang, code, expected, tmp
     (bin_dir / "svquad").symlink_to(binary_path().resolve())
     work = tmp_path / "work"
     work.mkdir()
-    for name in ("scenarios", "missions", "params", "svquad.xml", "benches"):
+    for name in ("scenarios", "missions", "params", "svquad.xml", "benches", "sweeps"):
         (work / name).symlink_to(REPO / name)
     env = {
         **os.environ,
