@@ -3,8 +3,10 @@
 //! Measures, without sockets: one vehicle's plant + controller step for each model variant
 //! (steps per second and real-time factor at the configured rate), one complete vehicle
 //! flown through its autopilot by MAVLink commands (and the same watched by the live view), a
-//! headless scenario with its CSV written at 50 Hz, and fleets of complete vehicles (autopilot, telemetry built and encoded as it
-//! would go on the wire). The wall clock is read here to time the runs.
+//! headless scenario with its CSV written at 50 Hz, batches of vehicles stepped together as
+//! `svquad.Batch` steps them ([`crate::lab::Batch`]), and fleets of complete vehicles
+//! (autopilot, telemetry built and encoded as it would go on the wire). The wall clock is read
+//! here to time the runs.
 
 use crate::control::{PlateMode, PlateSetpoint, Setpoint};
 use crate::flight::FlightLoop;

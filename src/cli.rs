@@ -72,7 +72,7 @@ pub enum Command {
     /// Print the default parameter file (the declaration, as `params/default.params` holds it).
     Params,
     /// Measure speed: the flight loop per model variant, a complete vehicle (also watched by
-    /// the live view), a headless scenario, fleets of vehicles.
+    /// the live view), a headless scenario, batches (as `svquad.Batch`) and fleets of vehicles.
     Bench {
         /// Simulated seconds for each single-vehicle figure.
         #[arg(long, default_value_t = 600.0)]

@@ -473,15 +473,18 @@ impl Batch {
         let shape = targets.as_array().shape().to_vec();
         if shape == [n, 3] {
             let rows = rows_of::<3>("position", &targets, n)?;
-            self.command(rows.iter().map(|r| Action::Altitude(r[2])).collect())?;
-            return self.command(
-                rows.iter()
-                    .map(|r| Action::Position {
-                        north_m: Some(r[0]),
-                        east_m: Some(r[1]),
-                    })
-                    .collect(),
-            );
+            let altitudes: Vec<Action> = rows.iter().map(|r| Action::Altitude(r[2])).collect();
+            let positions: Vec<Action> = rows
+                .iter()
+                .map(|r| Action::Position {
+                    north_m: Some(r[0]),
+                    east_m: Some(r[1]),
+                })
+                .collect();
+            return self
+                .inner
+                .command_all(&[&altitudes, &positions])
+                .map_err(value_error);
         }
         let rows = rows_of::<2>("position", &targets, n)?;
         self.command(

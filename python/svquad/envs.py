@@ -1,7 +1,8 @@
 """Gymnasium environments of the structure-varying quadrotor, stepped in Rust.
 
 Two tasks, each a single environment (``gymnasium.make``) and a vector environment backed by
-one :class:`svquad.Batch` (``gymnasium.make_vec(..., vectorization_mode="vector_entry_point")``):
+one :class:`svquad.Batch` (``gymnasium.make_vec(..., vectorization_mode="vector_entry_point")``),
+or by several on Ray actors (:class:`RayVectorEnv`):
 
 ``svquad/Hover-v0``
     Hold a point 10 m up under gusts (``SIM_GUST_STD`` 2 m/s acting through a linear drag
@@ -277,3 +278,72 @@ class RepositionVectorEnv(_BatchVectorEnv):
     """``svquad/Reposition-v0`` as a vector environment on one Batch."""
 
     _task_class = _Reposition
+
+
+class RayVectorEnv(VectorEnv):
+    """A vector environment whose episodes are stepped by Ray actors, each holding a vector
+    environment of its own on one :class:`svquad.Batch` (``num_envs`` shared among
+    ``num_workers``). Each step scatters the actions and gathers the results in one round trip
+    per worker; the episodes of worker ``k`` are those of a local vector environment of its
+    size reset with ``seed + k``.
+
+    ``ray.init`` must have been called (or ``address`` given: ``"auto"`` for the running
+    cluster). Needs svquad installed on every node.
+    """
+
+    metadata = {"render_modes": [], "autoreset_mode": AutoresetMode.NEXT_STEP}
+
+    def __init__(self, env_id="svquad/Hover-v0", num_envs=64, num_workers=2, address=None, **kwargs):
+        import ray
+
+        if not ray.is_initialized():
+            ray.init(address=address, log_to_driver=False)
+        task = {"svquad/Hover-v0": "HoverVectorEnv", "svquad/Reposition-v0": "RepositionVectorEnv"}.get(env_id)
+        if task is None:
+            raise ValueError(f"{env_id} is not an svquad environment (svquad/Hover-v0, svquad/Reposition-v0)")
+        if not 1 <= num_workers <= num_envs:
+            raise ValueError(f"num_workers = {num_workers}: give 1 to num_envs ({num_envs}) workers")
+        self.num_envs = num_envs
+        sizes = [num_envs * (k + 1) // num_workers - num_envs * k // num_workers for k in range(num_workers)]
+        self._cuts = np.cumsum([0] + sizes)
+        worker = ray.remote(num_cpus=1)(_RayEnvWorker)
+        self._workers = [worker.remote(task, n, kwargs) for n in sizes]
+        self._ray = ray
+        local = globals()[task](num_envs=1)
+        self.single_observation_space = local.single_observation_space
+        self.single_action_space = local.single_action_space
+        self.observation_space = gym.vector.utils.batch_space(self.single_observation_space, num_envs)
+        self.action_space = gym.vector.utils.batch_space(self.single_action_space, num_envs)
+
+    def reset(self, *, seed=None, options=None):
+        super().reset(seed=seed)
+        seeds = [None if seed is None else seed + k for k in range(len(self._workers))]
+        parts = self._ray.get([w.reset.remote(s) for w, s in zip(self._workers, seeds)])
+        return np.concatenate(parts), {}
+
+    def step(self, actions):
+        actions = np.asarray(actions)
+        parts = self._ray.get(
+            [w.step.remote(actions[a:b]) for w, a, b in zip(self._workers, self._cuts[:-1], self._cuts[1:])]
+        )
+        obs, reward, terminated, truncated = (np.concatenate(x) for x in zip(*parts))
+        return obs, reward, terminated, truncated, {}
+
+    def close_extras(self, **kwargs):
+        for w in self._workers:
+            self._ray.kill(w)
+
+
+class _RayEnvWorker:
+    """One Ray actor of :class:`RayVectorEnv`: a local vector environment on one Batch."""
+
+    def __init__(self, task, n, kwargs):
+        # One core per actor: Ray places as many actors on a node as it has CPUs.
+        self.env = globals()[task](num_envs=n, threads=1, **kwargs)
+
+    def reset(self, seed):
+        return self.env.reset(seed=seed)[0]
+
+    def step(self, actions):
+        obs, reward, terminated, truncated, _ = self.env.step(actions)
+        return obs, reward, terminated, truncated

@@ -146,17 +146,27 @@ impl Batch {
     /// Vehicle `i` holds `actions[i]` from its next step on, once every action is checked
     /// ([`super::check_action`]): one refused changes nothing for any vehicle.
     pub fn command(&mut self, actions: &[Action]) -> Result<(), String> {
-        if actions.len() != self.len() {
-            return Err(format!(
-                "{} actions for {} vehicles: give one per vehicle",
-                actions.len(),
-                self.len()
-            ));
+        self.command_all(&[actions])
+    }
+
+    /// [`Batch::command`] with several actions per vehicle (`sets[k][i]` for vehicle `i`, in
+    /// the order of `sets`), all checked before any is held.
+    pub fn command_all(&mut self, sets: &[&[Action]]) -> Result<(), String> {
+        for actions in sets {
+            if actions.len() != self.len() {
+                return Err(format!(
+                    "{} actions for {} vehicles: give one per vehicle",
+                    actions.len(),
+                    self.len()
+                ));
+            }
+            for (i, a) in actions.iter().enumerate() {
+                super::check_action(&self.params, a).map_err(|e| format!("vehicle {i}: {e}"))?;
+            }
         }
-        for (i, a) in actions.iter().enumerate() {
-            super::check_action(&self.params, a).map_err(|e| format!("vehicle {i}: {e}"))?;
+        for actions in sets {
+            self.apply_each(|i| actions[i].clone());
         }
-        self.apply_each(|i| actions[i].clone());
         Ok(())
     }
 

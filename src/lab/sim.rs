@@ -245,9 +245,9 @@ impl Sim {
         Ok(())
     }
 
-    /// The fixed step, s.
+    /// The fixed step, s (the vehicle's own: a new `SIM_RATE_HZ` waits for the next reset).
     pub fn dt_s(&self) -> f64 {
-        1.0 / f64::from(self.params.rate_hz)
+        self.craft.flight_loop().dt_s()
     }
 
     /// Steps in `seconds` of simulated time (rounded to the nearest step).

@@ -181,9 +181,13 @@ def test_a_batch_refuses_a_bad_action_for_every_vehicle():
         b.plates([[0, 0], [0, 0], [0.5, 0], [0, 0]])
     with pytest.raises(ValueError, match=r"expected an array of shape \(4, 2\)"):
         b.attitude(np.zeros((3, 2)))
+    # A position with its altitude is two commands: a bad north refuses the altitudes too.
+    with pytest.raises(ValueError, match="vehicle 3: north_m = NaN is not a finite number"):
+        b.position([[0, 0, 12], [0, 0, 12], [0, 0, 12], [float("nan"), 0, 12]])
     b.step(100)
     after = b.state()
     assert np.array_equal(after[:, 13:15], before[:, 13:15])  # no plate moved
+    assert np.all(after[:, svquad.COLUMNS.index("alt_sp_m")] == 10.0)
     b.reset([1], positions=[[1.0, 2.0, 5.0]], seeds=[9])
     s = b.state()
     assert list(s[1, 1:3]) == [1.0, 2.0] and s[1, 21] == 5.0 and s[1, 0] == 0.0

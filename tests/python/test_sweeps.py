@@ -123,7 +123,7 @@ def test_a_bad_sweep_is_refused_with_where_and_why(tmp_path):
 
 
 @pytest.mark.timeout(240)
-def test_a_sweep_on_a_ray_cluster_gives_the_local_table(tmp_path):
+def test_a_sweep_and_a_vector_env_on_a_ray_cluster_give_the_local_results(tmp_path):
     """A real Ray cluster, a head and a second node started here, inside a network namespace
     of their own (``unshare``, as root): its only interface is the loopback, so every socket of
     the cluster is on 127.0.0.1, and leaving the namespace ends every process started in it."""
@@ -134,7 +134,7 @@ def test_a_sweep_on_a_ray_cluster_gives_the_local_table(tmp_path):
     out, temp = tmp_path / "ray", Path(os.environ.get("RAY_TEST_TMP", "/tmp")) / f"svq-ray-{os.getpid()}"
     temp.mkdir(parents=True, exist_ok=True)
     helper = Path(__file__).with_name("ray_cluster_sweep.py")
-    script = f'ip link set lo up && exec "{sys.executable}" "{helper}" "{REPOSITION}" "{out}" "{temp}"'
+    script = f'ip link set lo up && exec "{sys.executable}" "{helper}" "{REPOSITION}" "{out}" "{temp}" --vector-env'
     try:
         run = subprocess.run(
             ["unshare", "--net", "--pid", "--fork", "--mount-proc", "sh", "-c", script],
@@ -148,3 +148,5 @@ def test_a_sweep_on_a_ray_cluster_gives_the_local_table(tmp_path):
     assert (out / "nodes.txt").read_text().split() == ["127.0.0.1", "127.0.0.1"]
     assert (out / "summary.csv").read_text() == (local / "summary.csv").read_text()
     assert len(table(out / "summary.csv")) == 12
+    # The vector env's workers on the cluster step the same episodes as local vector envs.
+    assert (out / "vector_env.txt").read_text() == "equal True\n"
