@@ -35,7 +35,7 @@ const MANY_VEHICLES_BATCH_S: f64 = 0.01;
 const MANY_VEHICLES: usize = 10;
 /// From this many vehicles on, a step is shared among the cores: a step of fewer takes less
 /// time than handing it out.
-const SHARDED_FROM: usize = 32;
+const SHARDED_FROM: usize = 256;
 
 /// The threads [`step_all_of`] uses for `n` items.
 pub fn threads_for(n: usize) -> usize {
