@@ -32,13 +32,13 @@ def sweep(spec, out=None, jobs=None, ray=None, chunks=None):
     if ray is None:
         results = plan.run_chunk(0, n, jobs)
     else:
-        results = _on_ray(plan, texts, n, ray, chunks)
+        results = _on_ray(texts, n, ray, chunks)
     if out is not None:
         plan.write(results, str(out))
     return _columns(plan.table_csv(results))
 
 
-def _on_ray(plan, texts, n, address, chunks):
+def _on_ray(texts, n, address, chunks):
     import ray
 
     if not ray.is_initialized():
