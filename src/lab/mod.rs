@@ -1,9 +1,11 @@
-//! The research interface: one vehicle for a program to fly ([`Sim`]), many stepped together ([`Batch`]) and parameter sweeps
-//! ([`Sweep`]) on every core, what the Python package and `svquad sweep` are made of.
+//! The research interface: one vehicle for a program to fly ([`Sim`]), many stepped together
+//! ([`Batch`]) and parameter sweeps ([`Sweep`]) on every core: what the Python package and
+//! `svquad sweep` are made of.
 //!
-//! Built on the scenario room's [`crate::scenario::Craft`] and its file format; knows nothing
-//! of MAVLink, sockets or the autopilot. Deterministic: a batch's states and a sweep's table
-//! are the same on any number of threads.
+//! Built on the scenario room's [`crate::scenario::Craft`] and its file format, and on the
+//! battery's power model for a sweep's energy; knows nothing of MAVLink, sockets or the
+//! autopilot. Deterministic: a batch's states and a sweep's table are the same on any number
+//! of threads.
 
 mod batch;
 mod metrics;
