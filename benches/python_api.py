@@ -24,6 +24,7 @@ that it runs.
 
 import argparse
 import os
+import shutil
 import subprocess
 import sys
 import tempfile
@@ -110,8 +111,12 @@ def ray_sweep(spec):
     temp = Path(tempfile.mkdtemp(prefix="svq-ray-"))
     helper = REPO / "tests" / "python" / "ray_cluster_sweep.py"
     script = f'ip link set lo up && exec "{sys.executable}" "{helper}" "{spec}" "{out}" "{temp}"'
-    subprocess.run(["unshare", "--net", "--pid", "--fork", "--mount-proc", "sh", "-c", script], check=True)
-    return float((out / "sweep_wall_s.txt").read_text())
+    try:
+        subprocess.run(["unshare", "--net", "--pid", "--fork", "--mount-proc", "sh", "-c", script], check=True)
+        return float((out / "sweep_wall_s.txt").read_text())
+    finally:
+        shutil.rmtree(out, ignore_errors=True)
+        shutil.rmtree(temp, ignore_errors=True)
 
 
 def main():
@@ -150,14 +155,17 @@ def main():
         dt = theirs.unwrapped.t_step if hasattr(theirs.unwrapped, "t_step") else float("nan")
         print(f"Gymnasium step, RotorPy Quadrotor-v0 ({1e3 * dt:.0f} ms of flight): {1e6 * r:9.1f} µs")
     spec = big_sweep(1 if args.quick else 20)
-    t = time.perf_counter()
-    table = svquad.sweep(spec)
-    wall = time.perf_counter() - t
-    sim = float(np.nansum(table["sim_s"]))
-    print(f"sweep {spec.name} here: {len(table['run'])} runs, {sim / wall:.0f} simulated s per wall s")
-    if args.ray:
-        wall = ray_sweep(spec)
-        print(f"sweep {spec.name} on a local Ray cluster (2 nodes, 1 CPU each): {sim / wall:.0f} simulated s per wall s")
+    try:
+        t = time.perf_counter()
+        table = svquad.sweep(spec)
+        wall = time.perf_counter() - t
+        sim = float(np.nansum(table["sim_s"]))
+        print(f"sweep {spec.name} here: {len(table['run'])} runs, {sim / wall:.0f} simulated s per wall s")
+        if args.ray:
+            wall = ray_sweep(spec)
+            print(f"sweep {spec.name} on a local Ray cluster (2 nodes, 1 CPU each): {sim / wall:.0f} simulated s per wall s")
+    finally:
+        shutil.rmtree(spec.parent, ignore_errors=True)
 
 
 if __name__ == "__main__":

@@ -115,7 +115,7 @@ fn diverged(d: svquad::model::Divergence) -> PyErr {
     DivergedError::new_err(d.to_string())
 }
 
-/// The names of a state's columns (the trace's, `open_loop` as 0 or 1 last).
+/// The names of a state's values: the trace's columns but `open_loop`, in its order.
 #[pyfunction]
 fn columns() -> Vec<&'static str> {
     COLUMNS[..STATE_COLUMNS].to_vec()
