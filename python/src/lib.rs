@@ -486,103 +486,72 @@ impl Batch {
                 .command_all(&[&altitudes, &positions])
                 .map_err(value_error);
         }
-        let rows = rows_of::<2>("position", &targets, n)?;
-        self.command(
-            rows.iter()
-                .map(|r| Action::Position {
-                    north_m: Some(r[0]),
-                    east_m: Some(r[1]),
-                })
-                .collect(),
-        )
+        self.each_row("position", &targets, |[north, east]| Action::Position {
+            north_m: Some(north),
+            east_m: Some(east),
+        })
     }
 
     /// Horizontal velocities, an (n, 2) array of north and east, m/s.
     fn velocity(&mut self, v: PyArrayLike2<'_, f64, AllowTypeChange>) -> PyResult<()> {
-        let rows = rows_of::<2>("velocity", &v, self.inner.len())?;
-        self.command(
-            rows.iter()
-                .map(|r| Action::Velocity {
-                    north_mps: r[0],
-                    east_mps: r[1],
-                })
-                .collect(),
-        )
+        self.each_row("velocity", &v, |[north_mps, east_mps]| Action::Velocity {
+            north_mps,
+            east_mps,
+        })
     }
 
     /// Roll and pitch, an (n, 2) array, rad.
     fn attitude(&mut self, a: PyArrayLike2<'_, f64, AllowTypeChange>) -> PyResult<()> {
-        let rows = rows_of::<2>("attitude", &a, self.inner.len())?;
-        self.command(
-            rows.iter()
-                .map(|r| Action::Attitude {
-                    roll_rad: r[0],
-                    pitch_rad: r[1],
-                })
-                .collect(),
-        )
+        self.each_row("attitude", &a, |[roll_rad, pitch_rad]| Action::Attitude {
+            roll_rad,
+            pitch_rad,
+        })
     }
 
     /// Roll and pitch rates, an (n, 2) array, rad/s.
     fn rates(&mut self, a: PyArrayLike2<'_, f64, AllowTypeChange>) -> PyResult<()> {
-        let rows = rows_of::<2>("rates", &a, self.inner.len())?;
-        self.command(
-            rows.iter()
-                .map(|r| Action::Rates {
-                    roll_radps: r[0],
-                    pitch_radps: r[1],
-                })
-                .collect(),
-        )
+        self.each_row("rates", &a, |[roll_radps, pitch_radps]| Action::Rates {
+            roll_radps,
+            pitch_radps,
+        })
     }
 
     /// Altitudes, one per vehicle, m.
     fn altitude(&mut self, a: PyArrayLike1<'_, f64, AllowTypeChange>) -> PyResult<()> {
-        let v = column_of("altitude", &a, self.inner.len())?;
-        self.command(v.into_iter().map(Action::Altitude).collect())
+        self.each_value("altitude", &a, Action::Altitude)
     }
 
     /// Climb rates, one per vehicle, m/s up.
     fn climb_rate(&mut self, a: PyArrayLike1<'_, f64, AllowTypeChange>) -> PyResult<()> {
-        let v = column_of("climb_rate", &a, self.inner.len())?;
-        self.command(v.into_iter().map(Action::ClimbRate).collect())
+        self.each_value("climb_rate", &a, Action::ClimbRate)
     }
 
     /// Collective thrust per motor, one per vehicle, N.
     fn collective(&mut self, a: PyArrayLike1<'_, f64, AllowTypeChange>) -> PyResult<()> {
-        let v = column_of("collective", &a, self.inner.len())?;
-        self.command(v.into_iter().map(Action::Collective).collect())
+        self.each_value("collective", &a, Action::Collective)
     }
 
     /// Headings, one per vehicle, rad.
     fn yaw(&mut self, a: PyArrayLike1<'_, f64, AllowTypeChange>) -> PyResult<()> {
-        let v = column_of("yaw", &a, self.inner.len())?;
-        self.command(v.into_iter().map(Action::Yaw).collect())
+        self.each_value("yaw", &a, Action::Yaw)
     }
 
     /// Yaw rates, one per vehicle, rad/s.
     fn yaw_rate(&mut self, a: PyArrayLike1<'_, f64, AllowTypeChange>) -> PyResult<()> {
-        let v = column_of("yaw_rate", &a, self.inner.len())?;
-        self.command(v.into_iter().map(Action::YawRate).collect())
+        self.each_value("yaw_rate", &a, Action::YawRate)
     }
 
     /// Plate setpoints, an (n, 2) array of EP1 and EP2, m (manual plate mode).
     fn plates(&mut self, a: PyArrayLike2<'_, f64, AllowTypeChange>) -> PyResult<()> {
-        let rows = rows_of::<2>("plates", &a, self.inner.len())?;
-        self.command(
-            rows.iter()
-                .map(|r| Action::Plates {
-                    ep1_m: Some(r[0]),
-                    ep2_m: Some(r[1]),
-                })
-                .collect(),
-        )
+        self.each_row("plates", &a, |[ep1, ep2]| Action::Plates {
+            ep1_m: Some(ep1),
+            ep2_m: Some(ep2),
+        })
     }
 
     /// Open-loop motor thrusts, an (n, 4) array, N.
     fn thrusts(&mut self, a: PyArrayLike2<'_, f64, AllowTypeChange>) -> PyResult<()> {
-        let rows = rows_of::<4>("thrusts", &a, self.inner.len())?;
-        self.command(rows.into_iter().map(Action::Thrusts).collect())
+        self.each_row("thrusts", &a, Action::Thrusts)
     }
 
     /// Give every vehicle's motors back to its controller.
@@ -618,6 +587,28 @@ impl Batch {
 impl Batch {
     fn command(&mut self, actions: Vec<Action>) -> PyResult<()> {
         self.inner.command(&actions).map_err(value_error)
+    }
+
+    /// Each vehicle holds the action its row of the (n, K) array `a` makes.
+    fn each_row<const K: usize>(
+        &mut self,
+        what: &str,
+        a: &PyArrayLike2<'_, f64, AllowTypeChange>,
+        action: impl Fn([f64; K]) -> Action,
+    ) -> PyResult<()> {
+        let rows = rows_of::<K>(what, a, self.inner.len())?;
+        self.command(rows.into_iter().map(action).collect())
+    }
+
+    /// Each vehicle holds the action its value of the (n,) array `a` makes.
+    fn each_value(
+        &mut self,
+        what: &str,
+        a: &PyArrayLike1<'_, f64, AllowTypeChange>,
+        action: impl Fn(f64) -> Action,
+    ) -> PyResult<()> {
+        let values = column_of(what, a, self.inner.len())?;
+        self.command(values.into_iter().map(action).collect())
     }
 }
 

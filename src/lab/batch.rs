@@ -126,16 +126,11 @@ impl Batch {
 
     /// Sets a parameter on every vehicle (a new `SIM_RATE_HZ` takes effect at a reset).
     pub fn set_param(&mut self, name: &str, value: ParamValue) -> Result<ParamValue, String> {
-        let mut next = self.params.clone();
-        let typed = next.set_by_name(name, value).map_err(|e| e.to_string())?;
-        if let Some(c) = next.conflict() {
-            return Err(c.to_string());
-        }
-        self.params = next;
+        self.params = super::with_param(&self.params, name, value)?;
         for (i, craft) in self.crafts.iter_mut().enumerate() {
             craft.reconfigure(&seeded(&self.params, i));
         }
-        Ok(typed)
+        Ok(self.params.get_by_name(name).expect("a parameter just set"))
     }
 
     /// Vehicle `i` holds `action` from its next step on.

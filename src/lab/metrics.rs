@@ -3,7 +3,7 @@
 //! Computed from the rows at the scenario's output rate (`output_rate_hz`), as a user would
 //! compute them from its `trace.csv`. Depends on the trace rows and the battery's power model.
 
-use crate::scenario::{COLUMNS, Row};
+use crate::scenario::{COLUMNS, Row, nearest_row};
 use crate::vehicle::rotor_power_w;
 use serde::Deserialize;
 use std::fmt;
@@ -113,7 +113,7 @@ impl Metric {
             if any { out } else { f64::NAN }
         };
         match self.kind {
-            MetricKind::At => nearest(rows, self.t_s.unwrap_or(0.0)).map_or(f64::NAN, column),
+            MetricKind::At => nearest_row(rows, self.t_s.unwrap_or(0.0)).map_or(f64::NAN, column),
             MetricKind::Mean => {
                 let (sum, n) = window().fold((0.0, 0u64), |(s, n), r| (s + column(r), n + 1));
                 if n == 0 { f64::NAN } else { sum / n as f64 }
@@ -189,15 +189,6 @@ impl Metric {
                     .fold(0.0, f64::max)
             }
         }
-    }
-}
-
-/// The row nearest to `t_s`.
-fn nearest(rows: &[Row], t_s: f64) -> Option<&Row> {
-    let i = rows.partition_point(|r| r.t_s < t_s);
-    match (i.checked_sub(1).and_then(|j| rows.get(j)), rows.get(i)) {
-        (Some(a), Some(b)) => Some(if t_s - a.t_s <= b.t_s - t_s { a } else { b }),
-        (a, b) => a.or(b),
     }
 }
 

@@ -15,7 +15,7 @@ mod sweep;
 
 pub use batch::{Batch, BatchError, STATE_COLUMNS};
 pub use metrics::{Metric, MetricKind};
-pub use sim::{Sim, check_action, check_start, params_from, plate_mode};
+pub use sim::{Sim, check_action, check_start, params_from, plate_mode, with_param, with_seed};
 pub use spec::{MAX_RUNS, PlotSpec, Shown, SpecError, Sweep};
 pub use sweep::{
     RunResult, SweepSummary, TABLE_FILE, header, run, run_one, run_range, table_csv, write_files,

@@ -1,15 +1,33 @@
 //! One vehicle for a program to fly (what Python's `svquad.Sim` is), and the checks every
 //! command from a program meets before a vehicle holds it.
 //!
-//! The checks and their messages are the scenario format's: a plate beyond its travel, a
-//! parameter out of range, a yaw rate beyond the controller's limit are refused with the same
-//! words as in a scenario file, and nothing changes.
+//! The checks and their words are the scenario format's ([`crate::scenario::rules`]): a plate
+//! beyond its travel, a parameter out of range, a yaw rate beyond the limit are refused as in a
+//! scenario file, and nothing changes.
 
 use super::batch::STATE_COLUMNS;
-use crate::control::{PlateMode, YAW_RATE_LIMIT_RADPS};
+use crate::control::PlateMode;
 use crate::model::Divergence;
-use crate::params::{ParamSet, ParamValue, index_of};
+use crate::params::{ParamSet, ParamValue};
+use crate::scenario::rules::{self, MODELS, PLATE_MODES};
 use crate::scenario::{Action, Craft, Start};
+
+/// `params` with `name` set to `value`, checked against its range and the rules between
+/// parameters.
+pub fn with_param(params: &ParamSet, name: &str, value: ParamValue) -> Result<ParamSet, String> {
+    let mut next = params.clone();
+    next.set_by_name(name, value).map_err(|e| e.to_string())?;
+    match next.conflict() {
+        Some(c) => Err(c.to_string()),
+        None => Ok(next),
+    }
+}
+
+/// `params` with `seed` as `SIM_SEED`.
+pub fn with_seed(params: &ParamSet, seed: i64) -> Result<ParamSet, String> {
+    let s = i32::try_from(seed).map_err(|_| format!("seed {seed} is outside 0 … 2147483647"))?;
+    with_param(params, "SIM_SEED", ParamValue::Int(s))
+}
 
 /// The parameters of a vehicle: the defaults, then `model` (`paper` or `multibody`, as a
 /// scenario's `model`), then `overrides` by name, then `seed` as `SIM_SEED`.
@@ -19,151 +37,102 @@ pub fn params_from(
     seed: Option<i64>,
 ) -> Result<ParamSet, String> {
     let mut p = ParamSet::default();
-    if let Some(m) = model {
-        let index = match m {
-            "paper" => 0,
-            "multibody" => 1,
-            other => {
-                return Err(format!(
-                    "model = \"{other}\" is not a model; expected \"paper\" or \"multibody\""
-                ));
-            }
-        };
-        p.set_by_name("SIM_MODEL", ParamValue::Int(index))
-            .map_err(|e| e.to_string())?;
+    let variant = model
+        .map(|m| rules::one_of("model", Some(m), &format!("\"{m}\""), &MODELS))
+        .transpose()?;
+    if let Some(v) = variant {
+        p = with_param(&p, "SIM_MODEL", ParamValue::Int(rules::model_index(v)))?;
     }
     for (name, value) in overrides {
-        if model.is_some() && name == "SIM_MODEL" {
-            return Err(format!(
-                "SIM_MODEL = {value} contradicts model = \"{}\"; give only one of them",
-                model.unwrap_or_default()
-            ));
+        if let Some(v) = variant
+            && name == "SIM_MODEL"
+            && value.as_f64() != f64::from(rules::model_index(v))
+        {
+            return Err(rules::model_contradiction(&value.to_string(), v));
         }
-        p.set_by_name(name, *value).map_err(|e| e.to_string())?;
+        p = with_param(&p, name, *value)?;
     }
-    if let Some(s) = seed {
-        let s = i32::try_from(s).map_err(|_| format!("seed {s} is outside 0 … 2147483647"))?;
-        p.set_by_name("SIM_SEED", ParamValue::Int(s))
-            .map_err(|e| e.to_string())?;
+    match seed {
+        Some(s) => with_seed(&p, s),
+        None => Ok(p),
     }
-    if let Some(c) = p.conflict() {
-        return Err(c.to_string());
-    }
-    Ok(p)
 }
 
-/// Whether `start` suits `params` (its plates within their travel, its values finite).
+/// Whether `start` suits `params` (its values finite, above the ground, its plates within
+/// their travel).
 pub fn check_start(params: &ParamSet, start: &Start) -> Result<(), String> {
-    let values = [
-        ("north_m", start.north_m),
-        ("east_m", start.east_m),
-        ("altitude_m", start.altitude_m),
-        ("yaw_rad", start.yaw_rad),
-    ];
-    for (name, v) in values {
-        finite(name, v)?;
-    }
-    if start.altitude_m < 0.0 {
-        return Err(format!(
-            "altitude_m = {} is below the ground (0 m)",
-            start.altitude_m
-        ));
-    }
+    rules::finite("start.north_m", start.north_m)?;
+    rules::finite("start.east_m", start.east_m)?;
+    rules::altitude(rules::finite("start.altitude_m", start.altitude_m)?)?;
+    rules::finite("start.yaw_rad", start.yaw_rad)?;
+    rules::all_finite("start plates", &start.plates_m)?;
     for r in start.plates_m {
-        plate(params, r)?;
+        rules::plate(r, params.plate_travel)?;
     }
     Ok(())
 }
 
 /// Whether a vehicle flying `params` may be told `action`.
 pub fn check_action(params: &ParamSet, action: &Action) -> Result<(), String> {
-    let all = |pairs: &[(&str, f64)]| pairs.iter().try_for_each(|(n, v)| finite(n, *v));
+    let motors = (params.thrust_min, params.thrust_max);
+    let thrusts = |what: &str, t: &[f64; 4]| {
+        rules::all_finite(what, t)?;
+        t.iter()
+            .enumerate()
+            .try_for_each(|(i, &t)| rules::thrust(what, i, t, motors))
+    };
     match *action {
         Action::Attitude {
             roll_rad,
             pitch_rad,
-        } => all(&[("roll_rad", roll_rad), ("pitch_rad", pitch_rad)]),
+        } => rules::all_finite("attitude", &[roll_rad, pitch_rad]),
         Action::Rates {
             roll_radps,
             pitch_radps,
-        } => all(&[("roll_radps", roll_radps), ("pitch_radps", pitch_radps)]),
-        Action::Position { north_m, east_m } => all(&[
-            ("north_m", north_m.unwrap_or(0.0)),
-            ("east_m", east_m.unwrap_or(0.0)),
-        ]),
+        } => rules::all_finite("rates", &[roll_radps, pitch_radps]),
+        Action::Position { north_m, east_m } => {
+            let given: Vec<f64> = [north_m, east_m].into_iter().flatten().collect();
+            rules::all_finite("position", &given)
+        }
         Action::Velocity {
             north_mps,
             east_mps,
-        } => all(&[("north_mps", north_mps), ("east_mps", east_mps)]),
-        Action::Altitude(a) => finite("altitude_m", a),
-        Action::ClimbRate(c) => finite("climb_rate_mps", c),
-        Action::Collective(t) => {
-            finite("thrust_n", t)?;
-            if t < 0.0 {
-                return Err(format!(
-                    "thrust_n = {t} is negative: rotors push, they do not pull"
-                ));
-            }
-            Ok(())
-        }
-        Action::Yaw(y) => finite("yaw_rad", y),
-        Action::YawRate(r) => {
-            finite("yaw_rate_radps", r)?;
-            if r.abs() > YAW_RATE_LIMIT_RADPS {
-                return Err(format!(
-                    "yaw_rate_radps = {r} is beyond ±{YAW_RATE_LIMIT_RADPS} rad/s, the \
-                     controller's yaw rate limit"
-                ));
-            }
-            Ok(())
-        }
+        } => rules::all_finite("velocity", &[north_mps, east_mps]),
+        Action::Altitude(a) => rules::altitude(rules::finite("altitude_m", a)?).map(drop),
+        Action::ClimbRate(c) => rules::finite("climb_rate_mps", c).map(drop),
+        Action::Collective(t) => thrusts("collective", &[t; 4]),
+        Action::Yaw(y) => rules::finite("yaw_rad", y).map(drop),
+        Action::YawRate(r) => rules::yaw_rate(rules::finite("yaw_rate_radps", r)?).map(drop),
         Action::Plates { ep1_m, ep2_m } => {
-            for r in [ep1_m, ep2_m].into_iter().flatten() {
-                finite("plate position", r)?;
-                plate(params, r)?;
-            }
-            Ok(())
+            let given: Vec<f64> = [ep1_m, ep2_m].into_iter().flatten().collect();
+            rules::all_finite("plates", &given)?;
+            given
+                .iter()
+                .try_for_each(|&r| rules::plate(r, params.plate_travel))
         }
         Action::PlateMode(_) | Action::ClosedLoop => Ok(()),
-        Action::Thrusts(t) => {
-            for v in t {
-                finite("motor thrust", v)?;
-            }
-            Ok(())
+        Action::Thrusts(t) => thrusts("thrusts_n", &t),
+        Action::ThrustsSine {
+            mean_n,
+            amplitude_n,
+            ..
+        } => {
+            let low = std::array::from_fn(|i| mean_n[i] - amplitude_n[i].abs());
+            let high = std::array::from_fn(|i| mean_n[i] + amplitude_n[i].abs());
+            thrusts("thrusts_sine", &low)?;
+            thrusts("thrusts_sine", &high)
         }
-        Action::ThrustsSine { .. } => Ok(()),
     }
 }
 
 /// The plate mode a name gives (`manual`, `assist`, `locked`).
 pub fn plate_mode(name: &str) -> Result<PlateMode, String> {
-    match name {
-        "manual" => Ok(PlateMode::Manual),
-        "assist" => Ok(PlateMode::Assist),
-        "locked" => Ok(PlateMode::Locked),
-        other => Err(format!(
-            "plate_mode = \"{other}\" is not a plate mode; expected \"manual\", \"assist\" or \"locked\""
-        )),
-    }
-}
-
-fn finite(name: &str, v: f64) -> Result<(), String> {
-    if v.is_finite() {
-        Ok(())
-    } else {
-        Err(format!("{name} = {v} is not a finite number"))
-    }
-}
-
-fn plate(params: &ParamSet, r: f64) -> Result<(), String> {
-    let travel = params.plate_travel;
-    if r.abs() > travel {
-        Err(format!(
-            "plate position {r} m is beyond the travel of ±{travel} m (SV_PLATE_TRAVEL)"
-        ))
-    } else {
-        Ok(())
-    }
+    rules::one_of(
+        "plate_mode",
+        Some(name),
+        &format!("\"{name}\""),
+        &PLATE_MODES,
+    )
 }
 
 /// One vehicle and its parameters.
@@ -190,13 +159,10 @@ impl Sim {
 
     /// Starts over from `start` (or the last start), with `seed` as `SIM_SEED` if given.
     pub fn reset(&mut self, start: Option<Start>, seed: Option<i64>) -> Result<(), String> {
-        let mut params = self.params.clone();
-        if let Some(s) = seed {
-            let s = i32::try_from(s).map_err(|_| format!("seed {s} is outside 0 … 2147483647"))?;
-            params
-                .set_by_name("SIM_SEED", ParamValue::Int(s))
-                .map_err(|e| e.to_string())?;
-        }
+        let params = match seed {
+            Some(s) => with_seed(&self.params, s)?,
+            None => self.params.clone(),
+        };
         let start = start.unwrap_or_else(|| self.start.clone());
         check_start(&params, &start)?;
         self.craft = Craft::new(&params, &start);
@@ -227,15 +193,9 @@ impl Sim {
     /// Sets a parameter (`SIM_RATE_HZ` and the start-up ones such as `SV_PLATE_MODE` take
     /// effect at the next reset); nothing changes on error.
     pub fn set_param(&mut self, name: &str, value: ParamValue) -> Result<f64, String> {
-        index_of(name).ok_or_else(|| format!("unknown parameter '{name}'"))?;
-        let mut next = self.params.clone();
-        let typed = next.set_by_name(name, value).map_err(|e| e.to_string())?;
-        if let Some(c) = next.conflict() {
-            return Err(c.to_string());
-        }
-        self.params = next;
+        self.params = with_param(&self.params, name, value)?;
         self.craft.reconfigure(&self.params);
-        Ok(typed.as_f64())
+        self.param(name)
     }
 
     /// Holds `action` from the next step on, once checked.
@@ -299,7 +259,7 @@ mod tests {
             "plate position 0.2 m is beyond the travel of ±0.15 m (SV_PLATE_TRAVEL)"
         );
         let e = params_from(Some("toy"), &[], None).unwrap_err();
-        assert!(e.contains("expected \"paper\" or \"multibody\""), "{e}");
+        assert_eq!(e, "model must be \"paper\" or \"multibody\", got \"toy\"");
         let e = params_from(
             None,
             &[("SV_PLATE_TRAVEL".into(), ParamValue::Real(9.0))],

@@ -7,7 +7,7 @@
 
 use super::metrics::{Metric, MetricKind};
 use crate::params::{ParamSet, index_of};
-use crate::scenario::{COLUMNS, Scenario, ScenarioError};
+use crate::scenario::{COLUMNS, Location, Scenario, ScenarioError, Source};
 use rand::{RngExt, SeedableRng};
 use serde::Deserialize;
 use std::collections::BTreeMap;
@@ -303,20 +303,13 @@ impl Sweep {
 
     /// Run `run`'s scenario and its parameters (the defaults with its overrides).
     pub fn scenario(&self, run: usize) -> Result<(Scenario, ParamSet), SpecError> {
-        let mut doc = self.document.clone();
         let run_error = |source| SpecError::Run {
             origin: self.origin.clone(),
             run,
             values: self.describe(run),
             source: Box::new(source),
         };
-        for (key, value) in self.keys.iter().zip(&self.runs[run]) {
-            set_path(&mut doc, key, value.clone()).map_err(|message| SpecError::Invalid {
-                origin: self.origin.clone(),
-                message,
-            })?;
-        }
-        let text = toml::to_string(&doc).expect("a TOML table always serialises");
+        let text = self.scenario_text(run)?;
         let origin = format!("{} (run {run})", self.scenario_origin);
         let scenario = Scenario::from_toml_str(&text, &origin).map_err(run_error)?;
         let params = scenario
@@ -326,13 +319,15 @@ impl Sweep {
     }
 
     /// Run `run`'s scenario as a TOML document (what its trace folder keeps).
-    pub fn scenario_text(&self, run: usize) -> String {
+    pub fn scenario_text(&self, run: usize) -> Result<String, SpecError> {
         let mut doc = self.document.clone();
         for (key, value) in self.keys.iter().zip(&self.runs[run]) {
-            // Checked when the sweep was read.
-            let _ = set_path(&mut doc, key, value.clone());
+            set_path(&mut doc, key, value.clone()).map_err(|message| SpecError::Invalid {
+                origin: self.origin.clone(),
+                message,
+            })?;
         }
-        toml::to_string(&doc).expect("a TOML table always serialises")
+        Ok(toml::to_string(&doc).expect("a TOML table always serialises"))
     }
 
     /// `key = value, …` of run `run`.
@@ -373,17 +368,12 @@ fn scenario_of(text: &str, origin: &str) -> Result<String, SpecError> {
 }
 
 fn invalid_at(text: &str, origin: &str, e: &toml::de::Error) -> SpecError {
-    let origin = match e.span() {
-        Some(span) => {
-            let before = &text[..span.start.min(text.len())];
-            let line = before.matches('\n').count() + 1;
-            let col = before.rsplit('\n').next().map_or(0, |l| l.chars().count()) + 1;
-            format!("{origin}:{line}:{col}")
-        }
-        None => origin.to_string(),
+    let at = match e.span() {
+        Some(span) => Source::new(origin, text).at(span.start),
+        None => Location::file(origin),
     };
     SpecError::Invalid {
-        origin,
+        origin: at.to_string(),
         message: e.message().trim_end().to_string(),
     }
 }

@@ -268,7 +268,7 @@ pub fn write_files(
         let dir = out_dir.join("runs").join(format!("{:04}", r.run));
         fs::create_dir_all(&dir).with_context(|| ctx(&dir))?;
         let scenario = dir.join("scenario.toml");
-        fs::write(&scenario, sweep.scenario_text(r.run)).with_context(|| ctx(&scenario))?;
+        fs::write(&scenario, sweep.scenario_text(r.run)?).with_context(|| ctx(&scenario))?;
         let (s, _) = sweep.scenario(r.run)?;
         let trace = dir.join(crate::scenario::TRACE_FILE);
         let mut csv = CsvSink::new(Vec::new(), s.output_decimals)?;

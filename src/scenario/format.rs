@@ -5,9 +5,10 @@
 //! setpoint types only; knows nothing of the runner or of output files.
 
 use super::raw::*;
+use super::rules;
 use super::trace::{DECIMALS, MAX_DECIMALS, step_at_or_after};
 use super::{Location, ScenarioError};
-use crate::control::{PlateMode, YAW_RATE_LIMIT_RADPS};
+use crate::control::PlateMode;
 use crate::model::Variant;
 use crate::params::{ParamFileError, ParamSet, ParamValue, index_of, parse_lines};
 use std::ops::Range;
@@ -267,12 +268,7 @@ impl Scenario {
 
         let model = match &raw.model {
             None => None,
-            Some(m) => Some(one_of(
-                &src,
-                m,
-                "model",
-                &[("paper", Variant::Paper), ("multibody", Variant::Multibody)],
-            )?),
+            Some(m) => Some(one_of(&src, m, "model", &rules::MODELS)?),
         };
         if let (Some(model), Some(p)) = (model, params.iter().find(|p| p.name == "SIM_MODEL"))
             && p.value.as_f64() != model_index(model)
@@ -280,9 +276,8 @@ impl Scenario {
             return Err(ScenarioError::Invalid {
                 at: p.at.clone(),
                 message: format!(
-                    "SIM_MODEL = {} contradicts model = \"{}\"; give only one of them{}",
-                    p.value,
-                    model_name(model),
+                    "{}{}",
+                    rules::model_contradiction(&p.value.to_string(), model),
                     snippet_at(text, &p.at)
                 ),
             });
@@ -391,34 +386,20 @@ impl Scenario {
         self.check_timing(rate)?;
         let travel = p.plate_travel;
         let plate_check = |at: &Location, r: f64| {
-            if r.abs() > travel {
-                Err(ScenarioError::Invalid {
-                    at: at.clone(),
-                    message: format!(
-                        "plate position {r} m is beyond the travel of ±{travel} m (SV_PLATE_TRAVEL)"
-                    ),
-                })
-            } else {
-                Ok(())
-            }
+            rules::plate(r, travel).map_err(|message| ScenarioError::Invalid {
+                at: at.clone(),
+                message,
+            })
         };
         for (r, at) in self.start.plates_m.iter().zip(&self.start.plates_at) {
             plate_check(at, *r)?;
         }
         let (lo, hi) = (p.thrust_min, p.thrust_max);
         let thrust_check = |at: &Location, what: &str, motor: usize, t: f64| {
-            if t < lo || t > hi {
-                Err(ScenarioError::Invalid {
-                    at: at.clone(),
-                    message: format!(
-                        "{what} reaches {t} N on motor {} but a motor gives {lo} … {hi} N \
-                         (SV_THR_MIN … SV_THR_MAX; the plant would clamp it; widen the range in [params] to command it)",
-                        motor + 1
-                    ),
-                })
-            } else {
-                Ok(())
-            }
+            rules::thrust(what, motor, t, (lo, hi)).map_err(|message| ScenarioError::Invalid {
+                at: at.clone(),
+                message,
+            })
         };
         for ev in &self.events {
             match &ev.action {
@@ -524,7 +505,7 @@ impl Scenario {
                     line,
                     reason: format!(
                         "SIM_MODEL {value} contradicts model = \"{}\" in {}; give only one of them",
-                        model_name(model),
+                        rules::model_name(model),
                         self.origin
                     ),
                 });
@@ -536,17 +517,7 @@ impl Scenario {
 
 /// SIM_MODEL's value for a variant.
 fn model_index(v: Variant) -> f64 {
-    match v {
-        Variant::Paper => 0.0,
-        Variant::Multibody => 1.0,
-    }
-}
-
-fn model_name(v: Variant) -> &'static str {
-    match v {
-        Variant::Paper => "paper",
-        Variant::Multibody => "multibody",
-    }
+    f64::from(rules::model_index(v))
 }
 
 fn param_override(
@@ -710,29 +681,14 @@ fn event(src: &Source, ev: &Spanned<RawEvent>, t_s: f64) -> Result<Event, Scenar
             east_mps: r.east_mps,
         }
     } else if let Some(v) = &e.altitude_m {
-        let alt = f(v, "altitude_m")?;
-        if alt < 0.0 {
-            return Err(src.error(
-                v.span(),
-                format!("altitude_m (above home) must not be below the ground, got {alt}"),
-            ));
-        }
+        let alt = rules::altitude(f(v, "altitude_m")?).map_err(|m| src.error(v.span(), m))?;
         Action::Altitude(alt)
     } else if let Some(v) = &e.climb_rate_mps {
         Action::ClimbRate(f(v, "climb_rate_mps")?)
     } else if let Some(v) = &e.yaw_rad {
         Action::Yaw(f(v, "yaw_rad")?)
     } else if let Some(v) = &e.yaw_rate_radps {
-        let rate = f(v, "yaw_rate_radps")?;
-        if rate.abs() > YAW_RATE_LIMIT_RADPS {
-            return Err(src.error(
-                v.span(),
-                format!(
-                    "yaw_rate_radps = {rate} is beyond ±{YAW_RATE_LIMIT_RADPS} rad/s, \
-                     the most any setpoint may ask"
-                ),
-            ));
-        }
+        let rate = rules::yaw_rate(f(v, "yaw_rate_radps")?).map_err(|m| src.error(v.span(), m))?;
         Action::YawRate(rate)
     } else if let Some(p) = &e.plates {
         let r = p.get_ref();
@@ -746,16 +702,7 @@ fn event(src: &Source, ev: &Spanned<RawEvent>, t_s: f64) -> Result<Event, Scenar
             ep2_m: r.ep2_m,
         }
     } else if let Some(m) = &e.plate_mode {
-        Action::PlateMode(one_of(
-            src,
-            m,
-            "plate_mode",
-            &[
-                ("manual", PlateMode::Manual),
-                ("assist", PlateMode::Assist),
-                ("locked", PlateMode::Locked),
-            ],
-        )?)
+        Action::PlateMode(one_of(src, m, "plate_mode", &rules::PLATE_MODES)?)
     } else if let Some(t) = &e.thrusts_n {
         all_finite(src, t.span(), "thrusts_n", t.get_ref())?;
         Action::Thrusts(*t.get_ref())

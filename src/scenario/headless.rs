@@ -54,14 +54,16 @@ impl Trace {
 
     /// The row nearest to time `t_s`.
     pub fn at(&self, t_s: f64) -> Option<&Row> {
-        let i = self.rows.partition_point(|r| r.t_s < t_s);
-        match (
-            i.checked_sub(1).and_then(|j| self.rows.get(j)),
-            self.rows.get(i),
-        ) {
-            (Some(a), Some(b)) => Some(if t_s - a.t_s <= b.t_s - t_s { a } else { b }),
-            (a, b) => a.or(b),
-        }
+        nearest_row(&self.rows, t_s)
+    }
+}
+
+/// The row of `rows` (in time order) nearest to time `t_s`, the earlier of two as near.
+pub fn nearest_row(rows: &[Row], t_s: f64) -> Option<&Row> {
+    let i = rows.partition_point(|r| r.t_s < t_s);
+    match (i.checked_sub(1).and_then(|j| rows.get(j)), rows.get(i)) {
+        (Some(a), Some(b)) => Some(if t_s - a.t_s <= b.t_s - t_s { a } else { b }),
+        (a, b) => a.or(b),
     }
 }
 

@@ -11,13 +11,16 @@ mod format;
 mod headless;
 mod output;
 mod raw;
+pub mod rules;
+
+pub(crate) use raw::Source;
 mod trace;
 
 pub use craft::Craft;
 pub use format::{Action, DEFAULT_OUTPUT_RATE_HZ, Event, ParamOverride, Scenario, Start};
 pub use headless::{
     Flown, HARD_TOUCHDOWN_MPS, HARD_TOUCHDOWN_TILT_RAD, PROGRESS_EVERY_STEPS, Plan, Trace, is_hard,
-    plan, run, simulate,
+    nearest_row, plan, run, simulate,
 };
 pub use output::{CsvSink, PlotData, csv_header, push_fixed, push_row, render_svg};
 pub use trace::{COLUMNS, DECIMALS, Row};

@@ -2,6 +2,7 @@
 //! source locations and snippets that errors point at; the format module turns these into
 //! a checked scenario.
 
+use super::rules;
 use super::{Location, ScenarioError};
 use serde::Deserialize;
 use std::collections::BTreeMap;
@@ -182,12 +183,7 @@ pub(super) fn plain_types(message: &str) -> String {
 }
 
 pub(super) fn finite(src: &Source, v: &Spanned<f64>, what: &str) -> Result<f64, ScenarioError> {
-    let x = *v.get_ref();
-    if x.is_finite() {
-        Ok(x)
-    } else {
-        Err(src.error(v.span(), format!("{what} must be a finite number, got {x}")))
-    }
+    rules::finite(what, *v.get_ref()).map_err(|m| src.error(v.span(), m))
 }
 
 pub(super) fn all_finite(
@@ -196,10 +192,7 @@ pub(super) fn all_finite(
     what: &str,
     xs: &[f64],
 ) -> Result<(), ScenarioError> {
-    match xs.iter().find(|x| !x.is_finite()) {
-        Some(x) => Err(src.error(span, format!("{what} must be finite numbers, got {x}"))),
-        None => Ok(()),
-    }
+    rules::all_finite(what, xs).map_err(|m| src.error(span, m))
 }
 
 /// The value named by the string in `v`, one of `choices`, or an error listing them.
@@ -210,16 +203,9 @@ pub(super) fn one_of<T: Copy>(
     choices: &[(&str, T)],
 ) -> Result<T, ScenarioError> {
     let name = v.get_ref().as_str();
-    if let Some((_, value)) = choices.iter().find(|(n, _)| Some(*n) == name) {
-        return Ok(*value);
-    }
-    let names: Vec<String> = choices.iter().map(|(n, _)| format!("\"{n}\"")).collect();
     let got = match name {
         Some(n) => format!("\"{n}\""),
         None => v.get_ref().to_string(),
     };
-    Err(src.error(
-        v.span(),
-        format!("{what} must be {}, got {got}", names.join(" or ")),
-    ))
+    rules::one_of(what, name, &got, choices).map_err(|m| src.error(v.span(), m))
 }

@@ -53,19 +53,18 @@ def main():
     ray_cli = str(Path(sys.executable).with_name("ray"))
     token = temp / "auth_token"
     token.write_text(secrets.token_hex(32))
-    env = dict(os.environ, RAY_USAGE_STATS_ENABLED="0", RAY_AUTH_TOKEN_PATH=str(token))
-    os.environ.update(env)
+    # For the `ray start` commands and for this driver alike.
+    os.environ.update(RAY_USAGE_STATS_ENABLED="0", RAY_AUTH_TOKEN_PATH=str(token))
     port = free_port()
     address = f"127.0.0.1:{port}"
     common = ["--num-cpus=1", "--disable-usage-stats", "--node-ip-address=127.0.0.1"]
     subprocess.run(
         [ray_cli, "start", "--head", f"--port={port}", "--include-dashboard=false", f"--temp-dir={temp}", *common],
         check=True,
-        env=env,
         capture_output=True,
     )
     try:
-        subprocess.run([ray_cli, "start", f"--address={address}", *common], check=True, env=env, capture_output=True)
+        subprocess.run([ray_cli, "start", f"--address={address}", *common], check=True, capture_output=True)
         import ray
 
         import svquad
@@ -81,7 +80,7 @@ def main():
             (out / "vector_env.txt").write_text(vector_env_check())
         ray.shutdown()
     finally:
-        subprocess.run([ray_cli, "stop", "--force"], env=env, capture_output=True)
+        subprocess.run([ray_cli, "stop", "--force"], capture_output=True)
 
 
 if __name__ == "__main__":

@@ -57,7 +57,7 @@ def test_the_hover_task_has_gusts_a_controller_rejects():
     held, steps, crashed, held_info = episode("svquad/Hover-v0", lambda o: pd(o, 0.35))
     drifted, _, _, drift_info = episode("svquad/Hover-v0", lambda o: np.zeros(5, np.float32))
     assert steps == 500 and not crashed
-    assert held > 2 * drifted  # rewards are negative: less is lost holding the point
+    assert held > drifted / 2  # rewards are negative: holding the point loses under half
     assert drift_info["distance_m"] > 2.0 > held_info["distance_m"]
 
 

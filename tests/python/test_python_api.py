@@ -83,8 +83,10 @@ def test_errors_are_python_exceptions_with_the_clis_words(tmp_path):
 
     with pytest.raises(ValueError, match="unknown parameter 'NO_SUCH'"):
         sim.set_param("NO_SUCH", 1)
-    with pytest.raises(ValueError, match="expected \"paper\" or \"multibody\""):
+    with pytest.raises(ValueError) as e:
         svquad.Sim(model="toy")
+    stderr = cli_error(tmp_path, 'duration_s = 1\nmodel = "toy"\n')
+    assert str(e.value) == 'model must be "paper" or "multibody", got "toy"' and str(e.value) in stderr
     with pytest.raises(FileNotFoundError, match="cannot read"):
         svquad.run_scenario(str(tmp_path / "missing.toml"))
     # A refused command changes nothing: the vehicle still holds what it held.
@@ -131,7 +133,7 @@ def test_every_kind_of_setpoint_flies():
     s.attitude(0.3, 0.0)
     s.run_for(2.0)
     assert s.state_dict()["ep1_m"] > 0.05  # assist moves EP1 toward the side it rolls to
-    with pytest.raises(ValueError, match="is not a plate mode"):
+    with pytest.raises(ValueError, match='plate_mode must be "manual" or "assist" or "locked", got "sideways"'):
         s.plate_mode("sideways")
 
 
@@ -182,7 +184,7 @@ def test_a_batch_refuses_a_bad_action_for_every_vehicle():
     with pytest.raises(ValueError, match=r"expected an array of shape \(4, 2\)"):
         b.attitude(np.zeros((3, 2)))
     # A position with its altitude is two commands: a bad north refuses the altitudes too.
-    with pytest.raises(ValueError, match="vehicle 3: north_m = NaN is not a finite number"):
+    with pytest.raises(ValueError, match="vehicle 3: position must be finite numbers, got NaN"):
         b.position([[0, 0, 12], [0, 0, 12], [0, 0, 12], [float("nan"), 0, 12]])
     b.step(100)
     after = b.state()
