@@ -46,10 +46,12 @@ pub struct RunConfig {
     pub shared_links: bool,
     /// Pacing.
     pub pace: Pace,
-    /// Home.
+    /// Home of instance 0 (`--home`).
     pub home: GeoPoint,
     /// Heading at start, rad.
     pub home_yaw_rad: f64,
+    /// Metres north from one instance's boot point to the next one's.
+    pub spacing_m: f64,
     /// Parameters.
     pub params: ParamSet,
     /// Telemetry log to write.
@@ -116,6 +118,9 @@ pub enum ConfigError {
     /// A bad duration.
     #[error("--duration: {0} is not a positive number of seconds")]
     Duration(f64),
+    /// A bad spacing.
+    #[error("--spacing: {0} is not a distance of zero metres or more")]
+    Spacing(f64),
     /// Too many vehicles for the links.
     #[error("--count {count}: {why}")]
     Count {
@@ -390,6 +395,10 @@ impl RunConfig {
             pace: parse_pace(&a.speedup)?,
             home,
             home_yaw_rad: yaw,
+            spacing_m: match a.spacing {
+                d if d.is_finite() && d >= 0.0 => d,
+                d => return Err(ConfigError::Spacing(d)),
+            },
             params: load_params(a.params.as_ref())?,
             tlog: a.tlog.clone(),
             state_dir: a.state_dir.clone(),
@@ -488,7 +497,7 @@ impl RunConfig {
         let mut node = Node::new(NodeConfig {
             sysid: self.sysid_of(i),
             params,
-            home: self.home,
+            home: self.home_of(i),
             home_yaw_rad: self.home_yaw_rad,
             unix_start_us,
         });
@@ -543,6 +552,17 @@ impl RunConfig {
 
     /// System id of vehicle `i`: 1+N+i, wrapping within 1…254 when links are not shared
     /// (each vehicle then has links of its own, so ids need only be unique per link).
+    /// Where vehicle `i` boots: its instance's place in the row north of `--home`.
+    pub fn home_of(&self, i: usize) -> GeoPoint {
+        let north_m = self.spacing_m * (usize::from(self.sysid) - 1 + i) as f64;
+        if north_m == 0.0 {
+            // Exactly --home: the round trip through radians would move it by 1e-14°.
+            return self.home;
+        }
+        crate::vehicle::geo::LocalFrame { origin: self.home }
+            .to_geo(&nalgebra::Vector3::new(north_m, 0.0, 0.0))
+    }
+
     fn sysid_of(&self, i: usize) -> u8 {
         (((usize::from(self.sysid) - 1 + i) % 254) + 1) as u8
     }
@@ -771,11 +791,35 @@ mod tests {
         for args in [
             ["svquad", "--speedup", "-3"],
             ["svquad", "--duration", "-1"],
+            ["svquad", "--spacing", "-3"],
+            ["svquad", "--spacing", "inf"],
         ] {
             let cli = crate::cli::Cli::try_parse_from(args).unwrap_or_else(|e| panic!("{e}"));
             let e = RunConfig::from_args(&cli.run).unwrap_err().to_string();
             assert!(e.starts_with(&format!("{}: ", args[1])), "{e}");
         }
+    }
+
+    #[test]
+    fn each_instance_boots_its_spacing_north_of_the_one_before() {
+        let frame = crate::vehicle::geo::LocalFrame {
+            origin: crate::vehicle::geo::DEFAULT_HOME,
+        };
+        let north_of_home = |c: &RunConfig, i| frame.to_ned(&c.home_of(i));
+        let fleet = run_config(&["--instance", "2", "--count", "3"]);
+        for i in 0..3 {
+            let d = north_of_home(&fleet, i);
+            // Instance 2 + i, 3 m apart by default, at the altitude of home.
+            assert!((d.x - 3.0 * (2 + i) as f64).abs() < 1e-6, "{d}");
+            assert!(d.y.abs() < 1e-6 && d.z.abs() < 1e-9, "{d}");
+        }
+        let stacked = run_config(&["--count", "2", "--spacing", "0"]);
+        assert_eq!(stacked.home_of(1), crate::vehicle::geo::DEFAULT_HOME);
+        assert_eq!(fleet.home_of(0).alt_amsl_m, 488.0);
+        assert_eq!(
+            run_config(&[]).home_of(0),
+            crate::vehicle::geo::DEFAULT_HOME
+        );
     }
 
     fn run_config(args: &[&str]) -> RunConfig {

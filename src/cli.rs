@@ -125,13 +125,23 @@ pub struct RunArgs {
     /// Simulation speed: a factor of real time (e.g. 20), or `max` for as fast as possible.
     #[arg(long, default_value = "1", allow_hyphen_values = true)]
     pub speedup: String,
-    /// Home (and start) position: latitude°, longitude°, altitude AMSL m, heading°.
+    /// Where instance 0 boots, its first home: latitude°, longitude°, altitude AMSL m, heading°
+    /// (instance N boots --spacing × N north of it).
     #[arg(
         long,
         default_value = "47.397742,8.545594,488.0,0",
         value_name = "LAT,LON,ALT,YAW"
     )]
     pub home: String,
+    /// Metres between instances on the ground: instance N boots N × this far north of --home,
+    /// as PX4's Gazebo multi-vehicle script spaces its vehicles (0: all at --home).
+    #[arg(
+        long,
+        default_value_t = 3.0,
+        value_name = "METRES",
+        allow_negative_numbers = true
+    )]
+    pub spacing: f64,
     /// Parameter file (NAME VALUE lines) overlaid on the defaults.
     #[arg(long)]
     pub params: Option<PathBuf>,

@@ -269,7 +269,9 @@ $('follow').addEventListener('change', () => { scene.follow = $('follow').checke
 scene.renderer.domElement.addEventListener('click', (ev) => {
   if (!$('goto-click').checked || page.mode !== 'live') return;
   const g = scene.groundAt(ev.clientX, ev.clientY);
-  if (g) send({ op: 'goto', n_m: g.n, e_m: g.e });
+  // The scene is in the view's frame; a goto is in the vehicle's own local frame.
+  const o = page.lastDetail ? page.lastDetail.origin_ned : [0, 0, 0];
+  if (g) send({ op: 'goto', n_m: g.n - o[0], e_m: g.e - o[1] });
 });
 
 // ----- Replay -----

@@ -23,7 +23,7 @@ pub const VIEW_HZ: f64 = 60.0;
 pub struct Pose {
     /// System id.
     pub sysid: u8,
-    /// Shell-centre position north, east, down of the local origin, m.
+    /// Shell-centre position north, east, down in the view's frame, m.
     pub ned: [f32; 3],
     /// Attitude, body FRD to NED, as w, x, y, z.
     pub q: [f32; 4],
@@ -35,7 +35,7 @@ pub struct Pose {
     pub armed: bool,
 }
 
-/// One geofence zone's outline in the local frame (north, east), m.
+/// One geofence zone's outline in the view's frame (north, east), m.
 #[derive(Clone, Debug, Serialize, PartialEq)]
 pub struct ZoneOutline {
     /// True for an inclusion zone.
@@ -87,15 +87,20 @@ pub struct Detail {
     pub battery_v: f64,
     /// A failsafe is acting.
     pub failsafe: bool,
-    /// The position the vehicle is flying to, NED m (null when it holds no position).
+    /// The position the vehicle is flying to, NED m in the view's frame (null when it holds
+    /// no position).
     pub target_ned: Option<[f64; 3]>,
-    /// Home, NED m.
+    /// Home, NED m in the view's frame.
     pub home_ned: [f64; 3],
     /// Home latitude°, longitude°, altitude AMSL m.
     pub home_geo: [f64; 3],
     /// The local frame's origin: latitude°, longitude°, altitude AMSL m.
     pub origin_geo: [f64; 3],
-    /// The mission's positions, NED m, in order (items without a position left out).
+    /// The local frame's origin in the view's frame, NED m (a `goto` from the page is in the
+    /// local frame).
+    pub origin_ned: [f64; 3],
+    /// The mission's positions, NED m in the view's frame, in order (items without a position
+    /// left out).
     pub mission: Vec<[f64; 3]>,
     /// The current mission item.
     pub mission_current: u16,
@@ -105,7 +110,8 @@ pub struct Detail {
     pub signing_required: bool,
 }
 
-/// One moment of the fleet.
+/// One moment of the fleet, drawn in the view's frame: the first vehicle's local frame, in
+/// which every other vehicle's local frame sits where that vehicle booted (see `--spacing`).
 #[derive(Clone, Debug, Default, Serialize, PartialEq)]
 pub struct Snapshot {
     /// Simulation time, s.
@@ -250,12 +256,15 @@ impl Camera {
         self.last = Some(now);
         let selected = self.feed.selected();
         let mut s = Snapshot::default();
+        let mut view = None;
         for (i, node) in nodes.enumerate() {
             let ap = node.autopilot();
+            let frame = ap.local_frame();
+            let origin = view.get_or_insert(frame).to_ned(&frame.origin);
             s.t_s = ap.time_s();
-            s.poses.push(pose(node.sysid(), ap));
+            s.poses.push(pose(node.sysid(), ap, origin));
             if selected.binary_search(&i).is_ok() {
-                s.details.push(detail(i, node));
+                s.details.push(detail(i, node, origin));
             }
         }
         self.feed.publish(s);
@@ -272,12 +281,13 @@ fn f32s<const N: usize>(v: [f64; N]) -> [f32; N] {
     v.map(|x| x as f32)
 }
 
-fn pose(sysid: u8, ap: &Autopilot) -> Pose {
+/// Vehicle `ap`'s pose, its local frame's origin at `origin` in the view's frame.
+fn pose(sysid: u8, ap: &Autopilot, origin: Vector3<f64>) -> Pose {
     let s = ap.state();
     let q = s.attitude.quaternion();
     Pose {
         sysid,
-        ned: f32s(s.pos_ned.into()),
+        ned: f32s((s.pos_ned + origin).into()),
         q: f32s([q.w, q.i, q.j, q.k]),
         plates: f32s(s.plate_pos_m.into()),
         thrust: f32s(s.thrust_n),
@@ -285,7 +295,8 @@ fn pose(sysid: u8, ap: &Autopilot) -> Pose {
     }
 }
 
-fn detail(index: usize, node: &Node) -> Detail {
+/// The detail of vehicle `index`, its local frame's origin at `origin` in the view's frame.
+fn detail(index: usize, node: &Node, origin: Vector3<f64>) -> Detail {
     use crate::control::{Horizontal, PlateMode, Vertical};
     let ap = node.autopilot();
     let s = ap.state();
@@ -293,14 +304,14 @@ fn detail(index: usize, node: &Node) -> Detail {
     let sp = ap.controller_setpoint();
     let p = ap.params();
     let home = ap.home();
-    let home_ned: [f64; 3] = ap.home_ned().into();
+    let home_ned: [f64; 3] = (ap.home_ned() + origin).into();
     let target_ne = match sp.horizontal {
         Horizontal::Position { ne_m, .. } => Some(ne_m),
         _ => None,
     };
     let target_d = match sp.vertical {
         Vertical::Altitude { alt_m, .. } => home_ned[2] - alt_m,
-        _ => s.pos_ned.z,
+        _ => s.pos_ned.z + origin.z,
     };
     Detail {
         index,
@@ -336,20 +347,30 @@ fn detail(index: usize, node: &Node) -> Detail {
         battery: ap.battery().remaining(),
         battery_v: ap.battery().voltage_v(),
         failsafe: ap.in_failsafe(),
-        target_ned: target_ne.map(|ne| [ne.x, ne.y, target_d]),
+        target_ned: target_ne.map(|ne| [ne.x + origin.x, ne.y + origin.y, target_d]),
         home_ned,
         home_geo: [home.lat_deg, home.lon_deg, home.alt_amsl_m],
         origin_geo: {
             let o = ap.local_frame().origin;
             [o.lat_deg, o.lon_deg, o.alt_amsl_m]
         },
-        mission: mission_points(ap),
+        origin_ned: origin.into(),
+        mission: mission_points(ap)
+            .into_iter()
+            .map(|p| (Vector3::from(p) + origin).into())
+            .collect(),
         mission_current: ap.mission().current(),
         fence: ap
             .fence()
             .outlines()
             .into_iter()
-            .map(|(inclusion, ne)| ZoneOutline { inclusion, ne })
+            .map(|(inclusion, ne)| ZoneOutline {
+                inclusion,
+                ne: ne
+                    .into_iter()
+                    .map(|[n, e]| [n + origin.x, e + origin.y])
+                    .collect(),
+            })
             .collect(),
         signing_required: node.signing_required(),
     }
@@ -437,5 +458,43 @@ mod tests {
         assert!(viewer.select(2).unwrap_err().contains("fleet has 2"));
         drop(viewer);
         assert!(!feed.watched());
+    }
+
+    #[test]
+    fn the_fleet_is_drawn_in_the_first_vehicles_frame_where_each_vehicle_booted() {
+        use crate::vehicle::geo::{DEFAULT_HOME, LocalFrame};
+        let at = |north_m: f64| {
+            let mut n = Node::new(crate::mavlink::NodeConfig {
+                home: LocalFrame {
+                    origin: DEFAULT_HOME,
+                }
+                .to_geo(&Vector3::new(north_m, 0.0, 0.0)),
+                ..Default::default()
+            });
+            n.drain().for_each(drop);
+            n
+        };
+        let nodes = [at(0.0), at(6.0)];
+        let feed = Feed::new(2);
+        let mut viewer = feed.subscribe();
+        viewer.select(1).unwrap();
+        Camera::new(feed.clone()).take(Instant::now(), nodes.iter());
+        let s = viewer.rx.borrow_and_update().clone();
+        let d =
+            |a: [f32; 3], b: [f64; 3]| (0..3).map(|k| (f64::from(a[k]) - b[k]).abs()).sum::<f64>();
+        assert!(
+            d(s.poses[0].ned, [0.0, 0.0, 0.0]) < 1e-3,
+            "{:?}",
+            s.poses[0]
+        );
+        assert!(
+            d(s.poses[1].ned, [6.0, 0.0, 0.0]) < 1e-3,
+            "{:?}",
+            s.poses[1]
+        );
+        let detail = &s.details[0];
+        for p in [detail.home_ned, detail.origin_ned] {
+            assert!(d([6.0, 0.0, 0.0], p) < 1e-6, "{detail:?}");
+        }
     }
 }

@@ -8,6 +8,7 @@ recorded run.
 """
 
 import json
+import math
 import os
 import re
 import shutil
@@ -19,7 +20,7 @@ from pathlib import Path
 import pytest
 from playwright.sync_api import sync_playwright
 
-from conftest import REPO, binary_path, wait_msg
+from conftest import REPO, binary_path, ground_distance_m, wait_msg
 
 CHROMIUM = shutil.which("chromium") or "/usr/bin/chromium"
 # Chromium as this machine runs it: no sandbox for root, WebGL in software (SwiftShader), and
@@ -299,6 +300,47 @@ def test_a_fleet_is_drawn_whole_and_the_selected_vehicle_is_the_one_commanded(si
     wait_msg(conn, "HEARTBEAT", lambda m: m.base_mode & 128, timeout=10, src=(3, 1))
     hb1 = wait_msg(conn, "HEARTBEAT", timeout=5, src=(1, 1))
     assert not hb1.base_mode & 128, "vehicle 1 was not the one selected"
+    assert page.errors == [], page.errors
+
+
+def test_a_fleet_stands_in_a_row_and_a_click_sends_the_selected_vehicle_where_it_points(
+    sim, view, dialect
+):
+    # As PX4's Gazebo multi-vehicle script spaces its instances: 3 m apart, northwards.
+    s = web_sim(sim, "--count", "3", "--shared-links")
+    conn = s.connect()
+    first = wait_msg(conn, "GLOBAL_POSITION_INT", timeout=10, src=(1, 1))
+    third = wait_msg(conn, "GLOBAL_POSITION_INT", timeout=10, src=(3, 1))
+    assert abs(ground_distance_m(first.lat, first.lon, third.lat, third.lon) - 6.0) < 0.05
+    assert third.lat > first.lat and abs(third.lon - first.lon) <= 1, (first, third)
+    page = view(s.web_url)
+    page.wait("window.svquad.vehicles === 3")
+    page.page.select_option("#vehicle", "2")
+    page.wait("window.svquad.state && window.svquad.state.sysid === 3", 10)
+    # The page draws the fleet in the first vehicle's frame.
+    origin = page.page.evaluate("window.svquad.lastDetail.origin_ned")
+    assert abs(origin[0] - 6.0) < 0.01 and abs(origin[1]) < 0.01, origin
+    assert abs(page.state()["n"] - 6.0) < 0.05, page.state()
+    page.page.click("button[data-op=arm]")
+    assert page.wait_answer("arm")["result"] == "ACCEPTED"
+    page.page.click("button[data-op=takeoff]")
+    page.wait("window.svquad.state.alt > 4.5 && window.svquad.state.mode === 'AUTO.LOITER'", 60)
+    page.page.check("#goto-click")
+    box = page.page.locator("#scene canvas").bounding_box()
+    x, y = box["x"] + box["width"] * 0.5, box["y"] + box["height"] * 0.62
+    aim = page.page.evaluate(f"window.svquad.scene.groundAt({x}, {y})")
+    page.page.mouse.click(x, y)
+    assert page.wait_answer("goto")["result"] == "ACCEPTED"
+    # Vehicle 3 flies, in its own local frame, to the point under the click less its origin.
+    want_n, want_e = aim["n"] - origin[0], aim["e"] - origin[1]
+    lpn = wait_msg(
+        conn,
+        "LOCAL_POSITION_NED",
+        lambda m: math.hypot(m.x - want_n, m.y - want_e) < 0.5,
+        timeout=60,
+        src=(3, 1),
+    )
+    assert abs(-lpn.z - 5.0) < 0.5, lpn
     assert page.errors == [], page.errors
 
 
