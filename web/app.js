@@ -36,7 +36,22 @@ function chart(el, title, series, range) {
     series: [{}].concat(series.map(([label, stroke, dash]) => ({ label, stroke, width: 1.5, dash }))),
   };
   const data = [[]].concat(series.map(() => []));
-  return { plot: new uPlot(opts, data, el), data };
+  return { plot: inSoftware(() => new uPlot(opts, data, el)), data };
+}
+// uPlot's 2D canvases, asked for with `willReadFrequently`, stay in software: a small chart
+// redrawn ten times a second costs the CPU little there, while on a browser's GPU path without
+// a GPU (SwiftShader) the three charts halved the page's frame rate.
+function inSoftware(make) {
+  const proto = HTMLCanvasElement.prototype;
+  const getContext = proto.getContext;
+  proto.getContext = function (type, attrs) {
+    return getContext.call(this, type, type === '2d' ? { ...attrs, willReadFrequently: true } : attrs);
+  };
+  try {
+    return make();
+  } finally {
+    proto.getContext = getContext;
+  }
 }
 const charts = {
   attitude: chart($('chart-attitude'), 'attitude (°)', [
@@ -77,8 +92,22 @@ function chartsDraw() {
 
 // ----- HUD -----
 const fmt = (v, d = 2, unit = '') => (v === null || v === undefined || !Number.isFinite(v) ? '—' : v.toFixed(d) + unit);
+// Rewrites only the cells whose text changed: each change is painted anew, and a whole table
+// rewritten ten times a second is a large part of a software-drawn page's frame.
 function table(el, rows) {
-  el.innerHTML = rows.map(([k, v]) => `<tr><td>${k}</td><td>${v}</td></tr>`).join('');
+  const keys = rows.map(([k]) => k).join('\n');
+  if (el.dataset.keys !== keys) {
+    el.dataset.keys = keys;
+    el.innerHTML = rows.map(([k]) => `<tr><td>${k}</td><td></td></tr>`).join('');
+  }
+  rows.forEach(([, value], i) => {
+    const v = String(value);
+    const cell = el.rows[i].cells[1];
+    if (cell.dataset.v !== v) {
+      cell.dataset.v = v;
+      cell.innerHTML = v;
+    }
+  });
 }
 function hud(s) {
   const rows = [['time', fmt(s.t, 2, ' s')]];

@@ -17,8 +17,42 @@ function quat(q) {
 }
 
 const TRAIL_POINTS = 4000;
+// Where the camera starts, from the vehicle: behind, right and above it, in three.js axes.
+const CAMERA_OFFSET = new THREE.Vector3(1.6, 1.4, 2.2);
 // Thrust bars: this many metres per newton.
 const THRUST_M_PER_N = 0.04;
+
+// The ground: lines every metre to 60 m around the camera's target and every 10 m to 600 m,
+// fading into the background towards their edges, moved with the target. Each line is made
+// of short segments: SwiftShader, the browser's software WebGL, drops a whole line that
+// passes behind the camera (GridHelper's 200 m lines vanished near the ground), and a plane
+// shaded or textured as a grid costs it more than the lines.
+function groundGrid(half, spacing, segment, color, background) {
+  const positions = [];
+  const colors = [];
+  const c = new THREE.Color();
+  const fade = (x, z) => c.copy(color).lerp(background, Math.min(1, Math.hypot(x, z) / half));
+  const push = (x0, z0, x1, z1) => {
+    positions.push(x0, 0, z0, x1, 0, z1);
+    fade(x0, z0).toArray(colors, colors.length);
+    fade(x1, z1).toArray(colors, colors.length);
+  };
+  for (let a = -half; a <= half; a += spacing) {
+    for (let b = -half; b < half; b += segment) {
+      if (Math.hypot(a, b) > half && Math.hypot(a, b + segment) > half) continue;
+      push(a, b, a, b + segment);
+      push(b, a, b + segment, a);
+    }
+  }
+  const geom = new THREE.BufferGeometry();
+  geom.setAttribute('position', new THREE.Float32BufferAttribute(positions, 3));
+  geom.setAttribute('color', new THREE.Float32BufferAttribute(colors, 3));
+  const lines = new THREE.LineSegments(geom, new THREE.LineBasicMaterial({ vertexColors: true }));
+  lines.frustumCulled = false;
+  // Moved by whole segments, its lines stay put on the ground.
+  lines.userData.snap = segment;
+  return lines;
+}
 
 export class Scene {
   constructor(container) {
@@ -29,7 +63,7 @@ export class Scene {
     this.scene = new THREE.Scene();
     this.scene.background = new THREE.Color(0x1b1f24);
     this.camera = new THREE.PerspectiveCamera(50, 1, 0.02, 5000);
-    this.camera.position.set(1.6, 1.4, 2.2);
+    this.camera.position.copy(CAMERA_OFFSET);
     this.controls = new OrbitControls(this.camera, this.renderer.domElement);
     this.controls.target.set(0, 0, 0);
     this.follow = true;
@@ -37,11 +71,11 @@ export class Scene {
     const sun = new THREE.DirectionalLight(0xffffff, 1.5);
     sun.position.set(5, 10, 3);
     this.scene.add(sun);
-    const grid = new THREE.GridHelper(200, 200, 0x556070, 0x2c333b);
-    this.scene.add(grid);
-    const coarse = new THREE.GridHelper(2000, 200, 0x556070, 0x3a424c);
-    coarse.position.y = -0.001;
-    this.scene.add(coarse);
+    this.grids = [
+      groundGrid(60, 1, 2, new THREE.Color(0x3a424c), this.scene.background),
+      groundGrid(600, 10, 20, new THREE.Color(0x5d6979), this.scene.background),
+    ];
+    this.grids.forEach((g) => this.scene.add(g));
     this.ground = new THREE.Plane(new THREE.Vector3(0, 1, 0), 0);
     this.overlays = new THREE.Group();
     this.scene.add(this.overlays);
@@ -54,9 +88,10 @@ export class Scene {
     this.target.rotation.x = Math.PI / 2;
     this.target.visible = false;
     this.scene.add(this.target);
-    this.home = new THREE.Mesh(new THREE.ConeGeometry(0.25, 0.5, 4),
-      new THREE.MeshStandardMaterial({ color: 0x33aaff }));
-    this.home.rotation.x = Math.PI;
+    // Flat on the ground, so that it never hides a vehicle standing on it.
+    this.home = new THREE.Mesh(new THREE.RingGeometry(0.3, 0.4, 4, 1, Math.PI / 4),
+      new THREE.MeshBasicMaterial({ color: 0x33aaff, side: THREE.DoubleSide }));
+    this.home.rotation.x = -Math.PI / 2;
     this.scene.add(this.home);
     this.lastOverlayKey = '';
     this.lastFocus = null;
@@ -201,7 +236,7 @@ export class Scene {
     if (detail) {
       v.com.position.copy(v.frd(detail.com_xy[0], detail.com_xy[1], 0));
       this.drawTarget(detail.target_ned);
-      this.home.position.copy(ned(detail.home_ned[0], detail.home_ned[1], detail.home_ned[2])).add(new THREE.Vector3(0, 0.25, 0));
+      this.home.position.copy(ned(detail.home_ned[0], detail.home_ned[1], detail.home_ned[2] - 0.005));
       this.drawOverlays(detail);
     }
     this.pushTrail(pos);
@@ -260,7 +295,10 @@ export class Scene {
       this.camera.position.add(delta);
       this.controls.target.add(delta);
     } else if (this.follow) {
+      // The first pose: the camera behind and above it, wherever it is (a page opened on a
+      // vehicle in the air would otherwise look at it from below).
       this.controls.target.copy(pos);
+      this.camera.position.copy(pos).add(CAMERA_OFFSET);
     }
     this.lastFocus = pos.clone();
   }
@@ -279,6 +317,12 @@ export class Scene {
 
   render() {
     this.controls.update();
+    const t = this.controls.target;
+    this.grids.forEach((g) => {
+      const snap = g.userData.snap;
+      g.position.x = Math.round(t.x / snap) * snap;
+      g.position.z = Math.round(t.z / snap) * snap;
+    });
     this.renderer.render(this.scene, this.camera);
   }
 }

@@ -7,6 +7,7 @@ ground station (checked on another link with pymavlink), refuse what it must, an
 recorded run.
 """
 
+import io
 import json
 import math
 import os
@@ -18,6 +19,7 @@ import time
 from pathlib import Path
 
 import pytest
+from PIL import Image
 from playwright.sync_api import sync_playwright
 
 from conftest import REPO, binary_path, ground_distance_m, wait_msg
@@ -126,6 +128,16 @@ def view(browser):
         p.close()
 
 
+def ground_lines(png):
+    """The share of the pixels of the ground between the vehicle and the charts (in the
+    canvas's middle, clear of the panels) that are not the page's background colour."""
+    image = Image.open(io.BytesIO(png)).convert("RGB")
+    w, h = image.size
+    region = image.crop((int(0.3 * w), int(0.56 * h), int(0.7 * w), int(0.7 * h)))
+    pixels = list(region.get_flattened_data())
+    return sum(p != (0x1B, 0x1F, 0x24) for p in pixels) / len(pixels)
+
+
 def web_sim(sim, *args):
     s = sim("--web", "127.0.0.1:0", *args)
     assert s.web_url and s.web_url.startswith("http://127.0.0.1:"), s.describe()
@@ -138,6 +150,7 @@ def test_the_page_loads_clean_draws_and_the_ep1_slider_moves_the_plate(sim, view
     page = view(s.web_url)
     time.sleep(1.0)
     before = page.canvas_png()
+    assert ground_lines(before) > 0.003, "no grid drawn on the ground in front of the vehicle"
     page.slide("ep1", 0.1)
     assert page.wait_answer("plates")["result"] == "SENT"
     # Another link sees the plate go where the page put it.
@@ -342,6 +355,22 @@ def test_a_fleet_stands_in_a_row_and_a_click_sends_the_selected_vehicle_where_it
     )
     assert abs(-lpn.z - 5.0) < 0.5, lpn
     assert page.errors == [], page.errors
+
+
+def test_a_page_opened_on_a_vehicle_in_the_air_looks_down_on_it(sim, view, dialect):
+    from conftest import arm_and_takeoff
+
+    s = web_sim(sim)
+    arm_and_takeoff(s.connect(), 6.0)
+    page = view(s.web_url)
+    page.wait("window.svquad.state.alt > 5.5")
+    camera, target = page.page.evaluate(
+        "[window.svquad.scene.camera.position.toArray(), "
+        "window.svquad.scene.controls.target.toArray()]"
+    )
+    assert target[1] > 5.5, target  # it follows the vehicle (three.js y is up)
+    assert camera[1] > target[1] + 1.0, (camera, target)
+    assert ground_lines(page.canvas_png()) > 0.003, "the ground is not in view"
 
 
 def test_a_replay_of_the_papers_ep1_step_reads_its_roll_at_5_s(view, tmp_path):
