@@ -8,7 +8,8 @@ Prints:
   time without a page and with the page open in headless Chromium (it asks for 60 snapshots a
   second), and the cost of the page as the fraction of speed lost;
 * the frames per second the fleet view draws in headless Chromium (WebGL in SwiftShader, on the
-  CPU) with 100 and 1,000 vehicles on the ground (no MAVLink link but the view's), read from the page's own counter.
+  CPU) with 100 and 1,000 vehicles in the air at 1x (a ground station, ``fleet_gcs.py``, takes
+  each off on its GCS link first), read from the page's own counter.
 
 A benchmark, not a test: it asserts nothing about speed; CI runs it with --quick only to see
 that it runs.
@@ -31,6 +32,7 @@ from playwright.sync_api import sync_playwright  # noqa: E402
 from pymavlink import mavutil  # noqa: E402
 
 import conftest  # noqa: E402  (dialect generation, shared with the tests)
+from fleet_gcs import FleetGcs  # noqa: E402
 from test_web_view import launch  # noqa: E402
 
 STATS = re.compile(r"simulated ([\d.]+) s for (\d+) vehicle\(s\) in ([\d.]+) s wall")
@@ -46,12 +48,12 @@ def free_udp_port():
 class Svquad:
     """The binary with a UDP server link and the view on free ports."""
 
-    def __init__(self, binary, state_dir, *args, udp=True):
+    def __init__(self, binary, state_dir, *args, udp=True, gcs="off"):
         self.udp = free_udp_port()
         links = ["--udp", f"127.0.0.1:{self.udp}"] if udp else []
         self.log = tempfile.TemporaryFile(mode="w+")
         self.proc = subprocess.Popen(
-            [binary, "--gcs", "off", "--api", "off", "--tcp", "off", *links,
+            [binary, "--gcs", gcs, "--api", "off", "--tcp", "off", *links,
              "--web", "127.0.0.1:0", "--state-dir", state_dir, "--log-dir", "off", *args],
             stdout=subprocess.PIPE,
             stderr=self.log,
@@ -122,10 +124,18 @@ def page_cost(binary, seconds, browser):
 
 
 def fleet_fps(binary, count, seconds, browser):
+    """The fleet view's frame rate with `count` vehicles in the air, each taken off by a ground
+    station on its GCS link, and how many of them were in the air."""
+    gcs = FleetGcs(count)
     with tempfile.TemporaryDirectory() as state:
-        # No MAVLink links: the view's is the only one.
-        sv = Svquad(binary, state, "--count", str(count), udp=False)
+        sv = Svquad(binary, state, "--count", str(count), udp=False, gcs=f"127.0.0.1:{gcs.port}")
         try:
+            deadline = time.monotonic() + 120
+            while len(gcs.flying) < count and time.monotonic() < deadline:
+                gcs.tell()
+                for _ in range(25):
+                    gcs.listen()
+                    time.sleep(0.02)
             page = browser.new_page(viewport={"width": 1280, "height": 800})
             page.goto(sv.url)
             page.wait_for_function(
@@ -142,9 +152,10 @@ def fleet_fps(binary, count, seconds, browser):
             time.sleep(1)
             snaps_per_s = page.evaluate("window.svquad.snapshots") - snaps0
             page.close()
-            return sum(samples) / len(samples), snaps_per_s
+            return sum(samples) / len(samples), snaps_per_s, len(gcs.flying)
         finally:
             sv.stop()
+            gcs.close()
 
 
 def main():
@@ -166,9 +177,9 @@ def main():
                   f"(page at {cost[True][1]:.1f} fps, {cost[True][2]} snapshots taken)")
             print(f"  cost of the open page: {100 * (1 - with_page / without):.1f} % of the speed")
             for count in (100,) if args.quick else (100, 1000):
-                fps, snaps = fleet_fps(args.bin, count, seconds, browser)
-                print(f"fleet view, {count} vehicles: {fps:.1f} frames/s drawn, "
-                      f"{snaps} snapshots/s received")
+                fps, snaps, flying = fleet_fps(args.bin, count, seconds, browser)
+                print(f"fleet view, {count} vehicles ({flying} in the air): {fps:.1f} frames/s "
+                      f"drawn, {snaps} snapshots/s received")
             browser.close()
 
 
