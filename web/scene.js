@@ -197,7 +197,8 @@ export class Scene {
     this.fleet = null;
     if (n <= 1) return;
     const geom = new THREE.BoxGeometry(0.45, 0.05, 0.45);
-    // Lambert, not the PBR material: a fleet started at one home is drawn box over box.
+    // Lambert, not the PBR material: cheaper per pixel where vehicles crowd together (with
+    // --spacing 0 a fleet starts box over box).
     this.fleet = new THREE.InstancedMesh(geom, new THREE.MeshLambertMaterial({ color: 0x99a4b0 }), n);
     this.fleet.frustumCulled = false;
     this.scene.add(this.fleet);

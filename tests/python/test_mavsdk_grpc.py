@@ -362,6 +362,11 @@ def test_each_vehicle_of_a_fleet_is_reached_by_mavsdk_on_its_own_api_port(sim, d
 
     homes = asyncio.run(asyncio.wait_for(script(), 80))
     assert len(homes) == 3
+    # In a row northwards, 3 m apart, as PX4's Gazebo multi-vehicle script places instances.
+    apart = [distance_m(homes[0].latitude_deg, homes[0].longitude_deg, h.latitude_deg,
+                        h.longitude_deg) for h in homes]
+    assert apart == pytest.approx([0.0, 3.0, 6.0], abs=0.05), apart
+    assert homes[0].latitude_deg < homes[1].latitude_deg < homes[2].latitude_deg, homes
     # Only the vehicle on the second API port armed: vehicle 1, on the observer's link, did not.
     heartbeat = wait_msg(observer, "HEARTBEAT", lambda h: h.type != 6, timeout=5)
     assert not heartbeat.base_mode & dialect.MAV_MODE_FLAG_SAFETY_ARMED, "vehicle 1 stayed disarmed"
