@@ -450,7 +450,7 @@ impl RunConfig {
     /// The state directory of vehicle `i`: `--state-dir` itself for a single vehicle, its
     /// `instance-K` subdirectories with `--count`, else the default of instance K = N+i.
     pub fn state_dir_of(&self, i: usize) -> Result<PathBuf, crate::params::StoreError> {
-        let instance = usize::from(self.sysid) - 1 + i;
+        let instance = self.instance_of(i);
         match &self.state_dir {
             Some(d) if self.count == 1 => Ok(d.clone()),
             Some(d) => Ok(d.join(format!("instance-{instance}"))),
@@ -461,7 +461,7 @@ impl RunConfig {
     /// Where vehicle `i`'s flight logs go: `--log-dir` (its `instance-K` subdirectories with
     /// `--count`), else `log/` in its state directory; None with `--log-dir off`.
     pub fn log_dir_of(&self, i: usize, state_dir: &std::path::Path) -> Option<PathBuf> {
-        let instance = usize::from(self.sysid) - 1 + i;
+        let instance = self.instance_of(i);
         match &self.log_dir {
             Some(d) if d.as_os_str() == "off" => None,
             Some(d) if self.count == 1 => Some(d.clone()),
@@ -532,7 +532,7 @@ impl RunConfig {
     /// start again at 1, and where every vehicle's ground-station link goes to one port (the
     /// PX4 scheme's 14550) a ground station takes two vehicles with one id for one.
     pub fn id_space_notice(&self) -> Option<String> {
-        let last = usize::from(self.sysid) - 1 + self.count;
+        let last = self.instance_of(self.count);
         if last <= 254 {
             return None;
         }
@@ -550,11 +550,9 @@ impl RunConfig {
         ))
     }
 
-    /// System id of vehicle `i`: 1+N+i, wrapping within 1…254 when links are not shared
-    /// (each vehicle then has links of its own, so ids need only be unique per link).
     /// Where vehicle `i` boots: its instance's place in the row north of `--home`.
     pub fn home_of(&self, i: usize) -> GeoPoint {
-        let north_m = self.spacing_m * (usize::from(self.sysid) - 1 + i) as f64;
+        let north_m = self.spacing_m * self.instance_of(i) as f64;
         if north_m == 0.0 {
             // Exactly --home: the round trip through radians would move it by 1e-14°.
             return self.home;
@@ -563,8 +561,15 @@ impl RunConfig {
             .to_geo(&nalgebra::Vector3::new(north_m, 0.0, 0.0))
     }
 
+    /// System id of vehicle `i`: 1+N+i, wrapping within 1…254 when links are not shared
+    /// (each vehicle then has links of its own, so ids need only be unique per link).
     fn sysid_of(&self, i: usize) -> u8 {
-        (((usize::from(self.sysid) - 1 + i) % 254) + 1) as u8
+        ((self.instance_of(i) % 254) + 1) as u8
+    }
+
+    /// The instance number of vehicle `i`: N+i.
+    fn instance_of(&self, i: usize) -> usize {
+        usize::from(self.sysid) - 1 + i
     }
 }
 
