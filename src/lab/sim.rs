@@ -41,12 +41,12 @@ pub fn params_from(
         .map(|m| rules::one_of("model", Some(m), &format!("\"{m}\""), &MODELS))
         .transpose()?;
     if let Some(v) = variant {
-        p = with_param(&p, "SIM_MODEL", ParamValue::Int(rules::model_index(v)))?;
+        p = with_param(&p, "SIM_MODEL", ParamValue::Int(v.index()))?;
     }
     for (name, value) in overrides {
         if let Some(v) = variant
             && name == "SIM_MODEL"
-            && value.as_f64() != f64::from(rules::model_index(v))
+            && value.as_f64() != f64::from(v.index())
         {
             return Err(rules::model_contradiction(&value.to_string(), v));
         }

@@ -43,6 +43,14 @@ impl Variant {
             Variant::Paper
         }
     }
+
+    /// The `SIM_MODEL` parameter value that selects this variant.
+    pub fn index(self) -> i32 {
+        match self {
+            Variant::Paper => 0,
+            Variant::Multibody => 1,
+        }
+    }
 }
 
 /// What the plant is commanded with for one step.

@@ -659,3 +659,10 @@ fn the_state_is_current_after_every_step_and_every_change_from_outside() {
     assert!(p.diverged().is_some());
     assert_state_is_current(&p, "diverged");
 }
+
+#[test]
+fn each_variant_is_selected_by_its_sim_model_value() {
+    for v in VARIANTS {
+        assert_eq!(Variant::from_index(v.index()), v);
+    }
+}

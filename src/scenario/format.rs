@@ -271,7 +271,7 @@ impl Scenario {
             Some(m) => Some(one_of(&src, m, "model", &rules::MODELS)?),
         };
         if let (Some(model), Some(p)) = (model, params.iter().find(|p| p.name == "SIM_MODEL"))
-            && p.value.as_f64() != model_index(model)
+            && p.value.as_f64() != f64::from(model.index())
         {
             return Err(ScenarioError::Invalid {
                 at: p.at.clone(),
@@ -498,7 +498,7 @@ impl Scenario {
         let Some(sim_model) = index_of("SIM_MODEL") else {
             return Ok(());
         };
-        let wanted = model_index(model);
+        let wanted = f64::from(model.index());
         for (line, index, value) in parse_lines(text)? {
             if index == sim_model && value.as_f64() != wanted {
                 return Err(ParamFileError {
@@ -513,11 +513,6 @@ impl Scenario {
         }
         Ok(())
     }
-}
-
-/// SIM_MODEL's value for a variant.
-fn model_index(v: Variant) -> f64 {
-    f64::from(rules::model_index(v))
 }
 
 fn param_override(

@@ -49,14 +49,6 @@ pub fn one_of<T: Copy>(
     Err(format!("{what} must be {}, got {got}", names.join(" or ")))
 }
 
-/// `SIM_MODEL`'s value for a model variant.
-pub fn model_index(v: Variant) -> i32 {
-    match v {
-        Variant::Paper => 0,
-        Variant::Multibody => 1,
-    }
-}
-
 /// The name of a model variant.
 pub fn model_name(v: Variant) -> &'static str {
     MODELS
