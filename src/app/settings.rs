@@ -489,10 +489,6 @@ impl RunConfig {
     /// Where vehicle `i` boots: its instance's place in the row north of `--home`.
     pub fn home_of(&self, i: usize) -> GeoPoint {
         let north_m = self.spacing_m * self.instance_of(i) as f64;
-        if north_m == 0.0 {
-            // Exactly --home: the round trip through radians would move it by 1e-14°.
-            return self.home;
-        }
         crate::vehicle::geo::LocalFrame { origin: self.home }
             .to_geo(&nalgebra::Vector3::new(north_m, 0.0, 0.0))
     }

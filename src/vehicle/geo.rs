@@ -72,7 +72,11 @@ impl LocalFrame {
         let (x, y) = (ned.x / EARTH_RADIUS_M, ned.y / EARTH_RADIUS_M);
         let c = (x * x + y * y).sqrt();
         let (lat, lon) = if c < 1e-15 {
-            (lat0, lon0)
+            // The origin itself, exactly: through radians and back it would move by 1e-14°.
+            return GeoPoint {
+                alt_amsl_m: self.origin.alt_amsl_m - ned.z,
+                ..self.origin
+            };
         } else {
             let (sin_c, cos_c) = c.sin_cos();
             let (sin_lat0, cos_lat0) = lat0.sin_cos();
