@@ -40,7 +40,7 @@ function chart(el, title, series, range) {
 }
 // uPlot's 2D canvases, asked for with `willReadFrequently`, stay in software: a small chart
 // redrawn ten times a second costs the CPU little there, while on a browser's GPU path without
-// a GPU (SwiftShader) the three charts halved the page's frame rate.
+// a GPU (SwiftShader) the three charts cost more than the whole 3D scene.
 function inSoftware(make) {
   const proto = HTMLCanvasElement.prototype;
   const getContext = proto.getContext;
