@@ -74,7 +74,9 @@ def flags_of(sub):
     return {f: vals for f, vals in found.items() if f not in CLAP_FLAGS}
 
 
-DECLARED = re.compile(r"^# (?P<what>.*?)(?: \[(?P<unit>[^\]]+)\])? range (?P<lo>\S+) … (?P<hi>\S+)$")
+DECLARED = re.compile(
+    r"^# (?P<what>.*?)(?: \[(?P<unit>[^\]]+)\])? range (?P<lo>\S+) … (?P<hi>\S+)$"
+)
 
 
 @cache
@@ -110,7 +112,7 @@ def parameter_table():
 # Reading the pages: which program each --flag belongs to
 # --------------------------------------------------------------------------------------------
 
-FENCE = re.compile(r"^```")
+FENCE = re.compile(r"^\s*```")
 SPAN = re.compile(r"`([^`]+)`")
 FLAG = re.compile(r"(?<![\w-])--[a-z][a-z0-9-]*")
 # `svquad` as a command, in code only: alone or with its subcommand.
@@ -122,6 +124,23 @@ FOREIGN = re.compile(
 )
 
 
+def joined_lines(page):
+    """(line number, line) of a page, a prose line whose code span runs on to the next line
+    joined to it."""
+    lines = page.read_text().splitlines()
+    out, i, fenced = [], 0, False
+    while i < len(lines):
+        first, line = i + 1, lines[i]
+        if FENCE.match(line):
+            fenced = not fenced
+        while not fenced and line.count("`") % 2 and i + 1 < len(lines) and lines[i + 1].strip():
+            i += 1
+            line += " " + lines[i]
+        out.append((first, line))
+        i += 1
+    return out
+
+
 def units(page):
     """(line number, [(text, kind)], paragraph number) for every line of a page. kind: "" for
     prose, "span" for a `code span`, "code" for a line of a code block (a backslash
@@ -130,22 +149,11 @@ def units(page):
     in_block = False
     paragraph = 0
     pending = ""
-    lines = page.read_text().splitlines()
-    # A code span that runs on to the next line is read as one line.
-    joined, no = [], 0
-    while no < len(lines):
-        line, first = lines[no], no + 1
-        in_fence = sum(1 for x in lines[:no] if FENCE.match(x)) % 2 == 1
-        while not in_fence and not FENCE.match(line) and line.count("`") % 2 and no + 1 < len(lines) and lines[no + 1].strip():
-            no += 1
-            line += " " + lines[no]
-        joined.append((first, line))
-        no += 1
-    for no, line in joined:
+    for no, line in joined_lines(page):
         if FENCE.match(line):
             in_block = not in_block
             # A ```text block shows what a program printed: its paths are not references.
-            block_kind = "output" if line[3:].startswith("text") else "code"
+            block_kind = "output" if line.strip()[3:].startswith("text") else "code"
             paragraph += 1
             continue
         if in_block:
@@ -430,13 +438,80 @@ def test_every_handled_command_is_in_the_commands_page(handled):
     assert len(handled) > 20, f"the probe found too few: {sorted(handled)}"
     doc = documented_commands()
     missing = sorted(c for c in handled if not doc.get(c))
-    assert not missing, "handled, but not in a table of docs/commands.md (outside Unsupported):\n" + "\n".join(missing)
+    assert not missing, (
+        "handled, but in no table of docs/commands.md (outside Unsupported):\n"
+        + "\n".join(missing)
+    )
 
 
 @pytest.mark.timeout(300)
 def test_every_command_the_page_lists_as_handled_is_handled(handled):
-    wrong = sorted(c for c, listed in documented_commands().items() if listed and c not in handled)
-    assert not wrong, "listed as handled in docs/commands.md, answered UNSUPPORTED:\n" + "\n".join(wrong)
+    listed = documented_commands()
+    wrong = sorted(c for c, is_handled in listed.items() if is_handled and c not in handled)
+    assert not wrong, (
+        "listed as handled in docs/commands.md, answered UNSUPPORTED:\n" + "\n".join(wrong)
+    )
+
+
+MISSIONS_DOC = REPO / "docs" / "missions.md"
+ITEM_ROW = re.compile(r"^\| ([A-Z][A-Z0-9_]+) \| (\d+) \|")
+
+
+def documented_mission_items():
+    """{name: id} of missions.md's table of mission items (the one whose header says item)."""
+    found, in_table = {}, False
+    for line in MISSIONS_DOC.read_text().splitlines():
+        if line.startswith("| item |"):
+            in_table = True
+        elif in_table and (m := ITEM_ROW.match(line)):
+            found[m.group(1)] = int(m.group(2))
+        elif in_table and not line.startswith("|"):
+            break
+    return found
+
+
+def mission_items_flown(sim):
+    """Names (without MAV_CMD_) of the commands the vehicle takes as a mission item: each is
+    uploaded alone, at 10 m above a point near home, and what the MISSION_ACK does not call
+    MAV_MISSION_UNSUPPORTED is flown."""
+    conn = sim.connect()
+    d = sim.dialect
+    home = conn.recv_match(type="GLOBAL_POSITION_INT", blocking=True, timeout=10)
+    assert home is not None, "no GLOBAL_POSITION_INT"
+    taken = set()
+    for cid, (name, _) in probes().items():
+        conn.mav.mission_count_send(1, 1, 1, mission_type=d.MAV_MISSION_TYPE_MISSION)
+        ack = None
+        deadline = time.monotonic() + 5.0
+        while time.monotonic() < deadline:
+            msg = conn.recv_match(type=["MISSION_REQUEST_INT", "MISSION_ACK"], blocking=True,
+                                  timeout=0.5)
+            if msg is None:
+                continue
+            if msg.get_type() == "MISSION_ACK":
+                ack = msg
+                break
+            conn.mav.mission_item_int_send(
+                1, 1, 0, d.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT, cid, 0, 1, 0, 0, 0, 0,
+                home.lat, home.lon, 10.0, mission_type=d.MAV_MISSION_TYPE_MISSION,
+            )
+        assert ack is not None, f"no MISSION_ACK for a mission of {name}"
+        if ack.type != d.MAV_MISSION_UNSUPPORTED:
+            taken.add(name.removeprefix("MAV_CMD_"))
+    return taken
+
+
+@pytest.mark.timeout(300)
+def test_the_mission_items_page_lists_every_item_flown_and_no_other(sim, dialect):
+    flown = mission_items_flown(sim("--speedup", "1"))
+    listed = documented_mission_items()
+    assert len(listed) >= 8, f"the table was read: {listed}"
+    wrong_id = {n: i for n, i in listed.items() if getattr(dialect, "MAV_CMD_" + n, None) != i}
+    assert not wrong_id, f"ids that are not the dialect's: {wrong_id}"
+    assert flown == set(listed), (
+        f"flown but not in docs/missions.md's table: {sorted(flown - set(listed))}; "
+        f"in the table but refused as MAV_MISSION_UNSUPPORTED: {sorted(set(listed) - flown)}"
+    )
 
 
 # --------------------------------------------------------------------------------------------
@@ -503,22 +578,41 @@ def resolve(dotted):
     return obj
 
 
+BLOCK = re.compile(r"^\s*```[^\n]*\n(.*?)^\s*```", re.S | re.M)
+# In a block that imports the dialect module as `svquad`, svquad.X is the dialect's.
+DIALECT_ALIAS = re.compile(r"from svquad\.mavlink import [^\n]*\bsvquad\b")
+
+
+def python_names(page):
+    """(line number, dotted name) of each svquad.X the page's code shows, the dialect
+    module's names (svquad.MAV_CMD_DO_SET_PLATES after `from svquad.mavlink import svquad`)
+    given as svquad.mavlink.svquad.X."""
+    text = page.read_text()
+    found = []
+    for m in BLOCK.finditer(text):
+        block = m.group(1)
+        prefix = "svquad.mavlink.svquad" if DIALECT_ALIAS.search(block) else "svquad"
+        first = text.count("\n", 0, m.start(1)) + 1
+        for k, line in enumerate(block.splitlines()):
+            if line.lstrip().startswith(("from ", "import ")):
+                continue
+            found += [(first + k, prefix + n.group(1)) for n in PY_NAME.finditer(line)]
+    prose = BLOCK.sub(lambda m: "\n" * m.group(0).count("\n"), text)
+    for no, line in enumerate(prose.splitlines(), 1):
+        for span in SPAN.findall(line):
+            found += [(no, "svquad" + n.group(1)) for n in PY_NAME.finditer(span)]
+    return [(no, d) for no, d in found if d.split(".")[1] not in NOT_PYTHON]
+
+
 def test_every_python_name_the_pages_give_exists():
     importlib.import_module("svquad")  # scripts/test installs it; a missing package fails here
     wrong = []
     checked = 0
     for page in PAGES:
-        for no, pieces, _ in units(page):
-            for text, is_code in pieces:
-                if not is_code:
-                    continue
-                for m in PY_NAME.finditer(text):
-                    dotted = "svquad" + m.group(1)
-                    if dotted.split(".")[1] in NOT_PYTHON:
-                        continue
-                    checked += 1
-                    if resolve(dotted) is None:
-                        wrong.append(f"{page.name}:{no}: {dotted}")
+        for no, dotted in python_names(page):
+            checked += 1
+            if resolve(dotted) is None:
+                wrong.append(f"{page.name}:{no}: {dotted}")
     assert checked > 10, f"only {checked} names were read"
     assert not wrong, "Python names the package does not have:\n" + "\n".join(wrong)
 
@@ -543,7 +637,7 @@ def test_every_call_python_md_shows_takes_the_arguments_it_shows():
         if not m:
             continue
         name, args = m.groups()
-        candidates = [getattr(o, name) for o in owners if hasattr(o, name) and callable(getattr(o, name))]
+        candidates = [getattr(o, name) for o in owners if callable(getattr(o, name, None))]
         if name in ("Sim", "Batch"):
             candidates = [getattr(svquad, name)]
         if not candidates:
