@@ -7,6 +7,8 @@
 //! `svquad.Batch` steps them ([`crate::lab::Batch`]), and fleets of complete vehicles
 //! (autopilot, telemetry built and encoded as it would go on the wire). The wall clock is read
 //! here to time the runs.
+//!
+//! Depends on: params, control, flight, vehicle, mavlink, server, scenario, lab, web.
 
 use crate::control::{PlateMode, PlateSetpoint, Setpoint};
 use crate::flight::FlightLoop;

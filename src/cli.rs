@@ -1,4 +1,6 @@
 //! Command-line flags, turned once into validated settings for `main`.
+//!
+//! Depends on: bench.
 
 use clap::{Parser, Subcommand};
 use std::path::PathBuf;

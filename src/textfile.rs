@@ -1,6 +1,8 @@
 //! Reading the text files users write (scenarios, parameter files, missions), with an error
 //! that says where a file stops being UTF-8 rather than only that it does. Depends on
 //! nothing of svquad's, so that any module that reads a user's file may use it.
+//!
+//! Depends on: none.
 
 use std::io;
 use std::path::Path;

@@ -1,5 +1,7 @@
-//! The shape of `src/`, checked: no import cycle between its files, and no file grown past
-//! the size one reads in a sitting (the autopilot's table of contents smallest of all).
+//! The shape of `src/`, checked: the rooms depend on each other only in the order of the
+//! module map (docs/architecture.md), each room's header names the rooms it uses, no import
+//! cycle between files, and no file grown past the size one reads in a sitting (the
+//! autopilot's table of contents smallest of all).
 //!
 //! A file's dependencies are the `crate::…` and `super::…` paths in its code (comments and
 //! its `#[cfg(test)]` part left out), each resolved to the file of the module it names.
@@ -202,4 +204,121 @@ fn every_file_of_src_reads_in_a_sitting_and_the_autopilot_is_a_table_of_contents
     }
     assert!(too_long.is_empty(), "{too_long:#?}");
     assert!(files.len() > 50, "src/ was read: {} files", files.len());
+}
+
+/// The rooms of the module map, lowest first, read from docs/architecture.md's table under
+/// "The rooms, lowest first" (its first column).
+fn rooms_in_rank_order() -> Vec<String> {
+    let doc =
+        fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("docs/architecture.md"))
+            .expect("docs/architecture.md is readable");
+    let section = doc
+        .split("## The rooms, lowest first")
+        .nth(1)
+        .expect("docs/architecture.md has the section \"The rooms, lowest first\"");
+    let section = section.split("\n## ").next().unwrap_or(section);
+    section
+        .lines()
+        .filter_map(|l| l.strip_prefix("| `"))
+        .filter_map(|l| l.split('`').next())
+        .map(String::from)
+        .collect()
+}
+
+/// The room a file of `src/` belongs to (`vehicle/navigator/orbit.rs` → `vehicle`), or none for
+/// the crate's roots.
+fn room_of(rel: &str) -> Option<String> {
+    let first = rel.split('/').next()?.trim_end_matches(".rs");
+    (!matches!(first, "lib" | "main")).then(|| first.to_string())
+}
+
+/// The rooms named by a room's header line `//! Depends on: a, b.` (`none` for none).
+fn declared_dependencies(header_file: &str, text: &str) -> BTreeSet<String> {
+    let lines: Vec<&str> = text
+        .lines()
+        .take_while(|l| l.starts_with("//!"))
+        .filter_map(|l| l.strip_prefix("//! Depends on: "))
+        .collect();
+    assert_eq!(
+        lines.len(),
+        1,
+        "{header_file}: the module header must end with one line `//! Depends on: room, room.` \
+         (or `none.`) naming the rooms it uses"
+    );
+    lines[0]
+        .trim_end_matches('.')
+        .split(", ")
+        .filter(|r| *r != "none")
+        .map(String::from)
+        .collect()
+}
+
+#[test]
+fn each_room_uses_only_rooms_below_it_and_its_header_says_which() {
+    let ranks = rooms_in_rank_order();
+    assert!(ranks.len() >= 10, "the module map was read: {ranks:?}");
+    let rank = |room: &str| ranks.iter().position(|r| r == room);
+    let files = sources();
+    let mut used: BTreeMap<String, BTreeSet<String>> = BTreeMap::new();
+    let mut headers: BTreeMap<String, (String, String)> = BTreeMap::new();
+    for (rel, text) in &files {
+        let Some(room) = room_of(rel) else { continue };
+        if matches!(rel.strip_prefix(room.as_str()), Some(".rs" | "/mod.rs")) {
+            headers.insert(room.clone(), (rel.clone(), text.clone()));
+        }
+        if is_test_file(rel) {
+            continue;
+        }
+        let module = module_of(rel);
+        let deps = used.entry(room.clone()).or_default();
+        for line in code(text) {
+            for p in paths(line, &module) {
+                if let Some(target) = p.first()
+                    && *target != room
+                {
+                    deps.insert(target.clone());
+                }
+            }
+        }
+    }
+    let mut wrong = Vec::new();
+    for (room, deps) in &used {
+        let Some(own) = rank(room) else {
+            wrong.push(format!(
+                "{room}: not in docs/architecture.md's table \"The rooms, lowest first\""
+            ));
+            continue;
+        };
+        for d in deps {
+            match rank(d) {
+                Some(r) if r < own => {}
+                Some(_) => wrong.push(format!(
+                    "{room} uses {d}, which is not below it in the module map"
+                )),
+                None => wrong.push(format!("{room} uses {d}, which is not in the module map")),
+            }
+        }
+        let (header_file, text) = &headers[room];
+        let declared = declared_dependencies(header_file, text);
+        for d in deps.difference(&declared) {
+            wrong.push(format!(
+                "{header_file}: uses {d} but its `Depends on:` line does not name it"
+            ));
+        }
+        for d in declared.difference(deps) {
+            wrong.push(format!(
+                "{header_file}: its `Depends on:` line names {d}, which it does not use"
+            ));
+        }
+    }
+    for room in &ranks {
+        if !used.contains_key(room) {
+            wrong.push(format!(
+                "the module map names {room}, which src/ does not have"
+            ));
+        }
+    }
+    assert!(wrong.is_empty(), "{wrong:#?}");
+    // The check sees the graph: the autopilot uses the flight loop, the node the autopilot.
+    assert!(used["vehicle"].contains("flight") && used["mavlink"].contains("vehicle"));
 }

@@ -3,6 +3,8 @@
 //!
 //! Reads the wall clock once, for SYSTEM_TIME's epoch; the pacing thread ([`crate::server`])
 //! reads it from then on.
+//!
+//! Depends on: textfile, params, control, vehicle, ulog, mavlink, server, web, cli.
 
 mod settings;
 

@@ -1,9 +1,11 @@
 //! The flight controller: the paper's cascaded PID (section 5, table 5) as pure control laws.
 //!
 //! Position → attitude → motor thrusts through the FRD mixer, plus the plate PIDs and plate
-//! assist. May depend on [`crate::model`]'s types only. Knows no clock (dt is an argument),
-//! no parameter store and no MAVLink: the autopilot
+//! assist. Uses [`crate::model`]'s types, and reads its gains from a [`crate::params::ParamSet`]
+//! once ([`config`]); knows no clock (dt is an argument), no parameter store and no MAVLink: the autopilot
 //! hands it a [`Setpoint`] and the measured state each step.
+//!
+//! Depends on: params, model.
 
 mod config;
 mod mixer;

@@ -3,6 +3,8 @@
 //! Synchronous and deterministic: no sockets, no OS clock. May depend on [`crate::control`],
 //! [`crate::model`] and [`crate::params`] only. Both the headless scenario runner and the
 //! autopilot drive a [`FlightLoop`].
+//!
+//! Depends on: params, model, control.
 
 use crate::control::{
     ControlOutput, Controller, ControllerConfig, Measured, PlateSetpoint, Setpoint, Vertical,

@@ -4,8 +4,10 @@
 //!
 //! Built on the scenario room's [`crate::scenario::Craft`] and its file format, and on the
 //! battery's power model for a sweep's energy; knows nothing of MAVLink, sockets or the
-//! autopilot. Deterministic: a batch's states and a sweep's table are the same on any number
+//! autopilot's modes. Deterministic: a batch's states and a sweep's table are the same on any number
 //! of threads.
+//!
+//! Depends on: textfile, params, model, control, vehicle, scenario.
 
 mod batch;
 mod metrics;

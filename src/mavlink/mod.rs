@@ -6,6 +6,8 @@
 //! it out as finished (numbered, signed) frames, so the transport carries bytes only. Time
 //! is the simulation's. One file per microservice; wire units are converted here and nowhere
 //! else. May depend on [`crate::vehicle`] and below; never on sockets or clocks.
+//!
+//! Depends on: textfile, params, control, vehicle, ulog.
 
 // Clients still send the legacy messages (SET_MODE, REQUEST_DATA_STREAM, PING, …) that
 // MAVLink marks deprecated; answering them is the point.

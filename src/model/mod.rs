@@ -1,9 +1,12 @@
 //! The plant: the structure-varying quadrotor's rigid body, plates, motors and environment.
 //!
 //! Reads actuator commands ([`PlantInput`]) and produces the true state ([`PlantState`]);
-//! knows nothing of control, parameters files or MAVLink. World frame NED, body frame FRD,
+//! knows nothing of control, parameter files or MAVLink (its figures come from a
+//! [`crate::params::ParamSet`]). World frame NED, body frame FRD,
 //! SI units. Two variants share one interface ([`Variant`]): the paper's Euler model and a
 //! rigid-multibody model. Integration is fixed-step RK4, so runs are deterministic.
+//!
+//! Depends on: params.
 
 mod airframe;
 mod attitude;

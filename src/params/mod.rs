@@ -4,6 +4,8 @@
 //! [`ParamSet`] that the simulator reads — comes from the one table in [`table`].
 //! The values a user sets persist in a state directory ([`StateDir`]).
 //! This module knows nothing of MAVLink or of the simulation.
+//!
+//! Depends on: none.
 
 mod file;
 mod store;

@@ -5,6 +5,8 @@
 //! MAVLink, sockets or the autopilot's modes. The simulation itself ([`run`], [`simulate`])
 //! is deterministic and file-free; only [`run_file`] touches the disk and the wall clock.
 //! The file format is documented in the README ("Headless scenarios").
+//!
+//! Depends on: textfile, params, model, control, flight.
 
 mod craft;
 mod format;

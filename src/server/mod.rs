@@ -4,6 +4,8 @@
 //! May depend on [`crate::mavlink`] (the nodes it steps and the frames it carries) and on the
 //! standard library's clocks; nothing below it depends on this module. The vehicles inside
 //! never read a clock: see [`pacing`] for how the two clocks meet.
+//!
+//! Depends on: mavlink.
 
 pub mod links;
 pub mod pacing;

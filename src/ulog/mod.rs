@@ -3,8 +3,10 @@
 //! PX4 multicopter, plus the plates.
 //!
 //! Reads the autopilot after each step (never changes it); the bytes go to the process's one
-//! writer thread ([`writer`]), so a step does no file I/O. Depends on the vehicle and the ULog encoding
-//! ([`format`]); never on MAVLink.
+//! writer thread ([`writer`]), so a step does no file I/O. Reads the vehicle's state and the
+//! controller's setpoint types, and writes the ULog encoding ([`format`]); never MAVLink.
+//!
+//! Depends on: params, control, vehicle.
 
 pub mod format;
 pub mod writer;

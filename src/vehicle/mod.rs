@@ -17,6 +17,8 @@
 //! May depend on the flight loop ([`crate::flight`]) and everything below it (control laws,
 //! plant, parameters); speaks domain types ([`Command`], [`FlightMode`], [`OffboardSetpoint`])
 //! and never MAVLink, which translates to and from them above.
+//!
+//! Depends on: params, model, control, flight.
 
 mod actions;
 mod battery;

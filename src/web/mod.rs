@@ -6,9 +6,12 @@
 //! Safe by default: it listens where it is told (loopback unless an address is given),
 //! refuses requests whose Host or Origin is not the address it serves (DNS rebinding), and
 //! leaves the page read-only while the vehicle requires signed MAVLink unless `--web-control`
-//! lets it sign with `--signing-key`. Depends on [`crate::server::links`] (its link), the
-//! codec and dialect, [`feed`], [`control`] and [`replay`]; the simulation thread knows only
-//! [`feed::Camera`].
+//! lets it sign with `--signing-key`. It reaches the vehicles through
+//! [`crate::server::links`] (its link) and [`crate::mavlink`]'s codec and dialect, draws what
+//! [`crate::vehicle`]'s read-only accessors show, and replays [`crate::scenario`] traces; the
+//! simulation thread knows only [`feed::Camera`].
+//!
+//! Depends on: textfile, params, control, vehicle, mavlink, server, scenario.
 
 mod assets;
 pub mod control;
