@@ -1,29 +1,15 @@
-//! PX4 custom modes: `custom_mode = (sub_mode << 24) | (main_mode << 16)`.
+//! PX4 custom modes on the wire: `custom_mode = (sub_mode << 24) | (main_mode << 16)`, the
+//! numbers read from [`crate::vehicle::px4_mode`]'s table.
 
-use crate::vehicle::{AutoMode, FlightMode};
+use crate::vehicle::FlightMode;
+use crate::vehicle::px4_mode::{from_main_sub, px4_mode};
+
+pub use crate::vehicle::px4_mode::SELECTABLE;
 
 /// PX4 main and sub mode numbers of `mode`.
 pub fn px4_main_sub(mode: FlightMode) -> (u8, u8) {
-    match mode {
-        FlightMode::Manual => (1, 0),
-        FlightMode::AltCtl => (2, 0),
-        FlightMode::PosCtl => (3, 0),
-        FlightMode::Orbit => (3, 1),
-        FlightMode::Acro => (5, 0),
-        FlightMode::Offboard => (6, 0),
-        FlightMode::Stabilized => (7, 0),
-        FlightMode::Auto(a) => (
-            4,
-            match a {
-                AutoMode::Ready => 1,
-                AutoMode::Takeoff => 2,
-                AutoMode::Loiter => 3,
-                AutoMode::Mission => 4,
-                AutoMode::Rtl => 5,
-                AutoMode::Land => 6,
-            },
-        ),
-    }
+    let m = px4_mode(mode);
+    (m.main_mode, m.sub_mode)
 }
 
 /// The HEARTBEAT `custom_mode` word of `mode`.
@@ -34,28 +20,7 @@ pub fn px4_custom_mode(mode: FlightMode) -> u32 {
 
 /// The mode with PX4 numbers `main`/`sub`, if this vehicle has it.
 pub fn from_px4(main: u8, sub: u8) -> Option<FlightMode> {
-    Some(match main {
-        1 => FlightMode::Manual,
-        2 => FlightMode::AltCtl,
-        3 => match sub {
-            0 => FlightMode::PosCtl,
-            1 => FlightMode::Orbit,
-            _ => return None,
-        },
-        5 => FlightMode::Acro,
-        6 => FlightMode::Offboard,
-        7 => FlightMode::Stabilized,
-        4 => FlightMode::Auto(match sub {
-            1 => AutoMode::Ready,
-            2 => AutoMode::Takeoff,
-            3 => AutoMode::Loiter,
-            4 => AutoMode::Mission,
-            5 => AutoMode::Rtl,
-            6 => AutoMode::Land,
-            _ => return None,
-        }),
-        _ => return None,
-    })
+    from_main_sub(main, sub)
 }
 
 /// The mode encoded in a `custom_mode` word.
@@ -63,25 +28,10 @@ pub fn from_custom_mode(custom_mode: u32) -> Option<FlightMode> {
     from_px4((custom_mode >> 16) as u8, (custom_mode >> 24) as u8)
 }
 
-/// Every mode a user can select, in the order AVAILABLE_MODES lists them.
-pub const SELECTABLE: [FlightMode; 12] = [
-    FlightMode::Manual,
-    FlightMode::Stabilized,
-    FlightMode::Acro,
-    FlightMode::AltCtl,
-    FlightMode::PosCtl,
-    FlightMode::Orbit,
-    FlightMode::Offboard,
-    FlightMode::Auto(AutoMode::Takeoff),
-    FlightMode::Auto(AutoMode::Loiter),
-    FlightMode::Auto(AutoMode::Mission),
-    FlightMode::Auto(AutoMode::Rtl),
-    FlightMode::Auto(AutoMode::Land),
-];
-
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::vehicle::AutoMode;
 
     #[test]
     fn custom_modes_match_px4_and_round_trip() {

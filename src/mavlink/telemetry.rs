@@ -5,6 +5,7 @@ use super::dialect::mavlink_core::MessageData;
 use super::dialect::*;
 use super::mode::px4_custom_mode;
 use crate::control::PlateMode as DomainPlateMode;
+use crate::vehicle::px4_mode::px4_mode;
 use crate::vehicle::{Autopilot, FlightMode, LandedState, Severity};
 
 /// A message the vehicle can stream, with its default rate (0 = off until asked).
@@ -217,9 +218,7 @@ fn cdeg_heading(yaw: f64) -> u16 {
 }
 
 /// The mode flags of the HEARTBEAT, as PX4 sets them for a multicopter in each mode
-/// (`get_mavlink_navigation_mode`): the automatic modes and OFFBOARD are auto, guided and
-/// stabilised; POSCTL manual input, stabilised and guided; MANUAL (a multicopter's is
-/// levelled), STABILIZED and ALTCTL manual input and stabilised; ACRO manual input alone.
+/// (`get_mavlink_navigation_mode`; the kind of each mode is in the mode table).
 pub fn base_mode(ap: &Autopilot) -> MavModeFlag {
     let mut m = MavModeFlag::MAV_MODE_FLAG_CUSTOM_MODE_ENABLED | mode_flags(ap.mode());
     if ap.armed() {
@@ -230,17 +229,25 @@ pub fn base_mode(ap: &Autopilot) -> MavModeFlag {
 
 /// The flags that say what kind of mode `mode` is.
 fn mode_flags(mode: FlightMode) -> MavModeFlag {
-    let manual = MavModeFlag::MAV_MODE_FLAG_MANUAL_INPUT_ENABLED;
-    let stabilized = MavModeFlag::MAV_MODE_FLAG_STABILIZE_ENABLED;
-    let guided = MavModeFlag::MAV_MODE_FLAG_GUIDED_ENABLED;
-    match mode {
-        FlightMode::Auto(_) | FlightMode::Offboard => {
-            MavModeFlag::MAV_MODE_FLAG_AUTO_ENABLED | guided | stabilized
+    let kind = px4_mode(mode).kind;
+    let mut flags = MavModeFlag::empty();
+    for (on, flag) in [
+        (
+            kind.manual_input,
+            MavModeFlag::MAV_MODE_FLAG_MANUAL_INPUT_ENABLED,
+        ),
+        (
+            kind.stabilized,
+            MavModeFlag::MAV_MODE_FLAG_STABILIZE_ENABLED,
+        ),
+        (kind.guided, MavModeFlag::MAV_MODE_FLAG_GUIDED_ENABLED),
+        (kind.auto, MavModeFlag::MAV_MODE_FLAG_AUTO_ENABLED),
+    ] {
+        if on {
+            flags |= flag;
         }
-        FlightMode::PosCtl | FlightMode::Orbit => manual | stabilized | guided,
-        FlightMode::Manual | FlightMode::AltCtl | FlightMode::Stabilized => manual | stabilized,
-        FlightMode::Acro => manual,
     }
+    flags
 }
 
 /// HEARTBEAT: PX4 identity, mode and state.

@@ -13,7 +13,7 @@ pub mod writer;
 
 use crate::control::{Horizontal, PlateMode, Vertical};
 use crate::params::{DEFS, ParamValue};
-use crate::vehicle::{AutoMode, Autopilot, FlightMode, LandedState, Severity, StatusEvent};
+use crate::vehicle::{Autopilot, FlightMode, LandedState, Severity, StatusEvent};
 use format::{Encoder, Field, Packed};
 use std::path::{Path, PathBuf};
 use writer::{LogFile, LogWriter};
@@ -147,20 +147,7 @@ const TOPICS: &[(&str, &[Field])] = &[
 
 /// PX4's vehicle_status nav_state of `mode`.
 fn nav_state(mode: FlightMode) -> u8 {
-    match mode {
-        FlightMode::Manual => 0,
-        FlightMode::AltCtl => 1,
-        FlightMode::PosCtl => 2,
-        FlightMode::Auto(AutoMode::Mission) => 3,
-        FlightMode::Auto(AutoMode::Loiter) | FlightMode::Auto(AutoMode::Ready) => 4,
-        FlightMode::Auto(AutoMode::Rtl) => 5,
-        FlightMode::Acro => 10,
-        FlightMode::Offboard => 14,
-        FlightMode::Stabilized => 15,
-        FlightMode::Auto(AutoMode::Takeoff) => 17,
-        FlightMode::Auto(AutoMode::Land) => 18,
-        FlightMode::Orbit => 21,
-    }
+    crate::vehicle::px4_mode::px4_mode(mode).nav_state
 }
 
 /// The syslog level PX4 logs a STATUSTEXT of `severity` at.

@@ -31,6 +31,7 @@ pub mod inputs;
 pub mod land;
 pub mod navigator;
 mod plates;
+pub mod px4_mode;
 mod setpoint;
 mod status;
 mod types;
