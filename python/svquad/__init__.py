@@ -13,23 +13,30 @@
 The reference is docs/python.md.
 """
 
+from __future__ import annotations
+
+from typing import TYPE_CHECKING, Any
+
 from ._core import Batch, DivergedError, Sim, columns, run_scenario
 from .sweeping import sweep
 
+if TYPE_CHECKING:
+    from .mavproxy import SvquadModule
+
 #: The names of a state's values, in order (``Sim.state()``, the columns of ``Batch.state()``).
-COLUMNS = tuple(columns())
+COLUMNS: tuple[str, ...] = tuple(columns())
 
 __all__ = ["COLUMNS", "Batch", "DivergedError", "Sim", "run_scenario", "sweep"]
 
 
-def init(mpstate):
+def init(mpstate: Any) -> SvquadModule:
     """MAVProxy's entry point (``module load svquad``): the plates module."""
     from .mavproxy import SvquadModule
 
     return SvquadModule(mpstate)
 
 
-def _register_envs():
+def _register_envs() -> None:
     try:
         from gymnasium.envs.registration import register, registry
     except ImportError:  # gymnasium is an optional dependency (pip install svquad[gym])

@@ -30,7 +30,12 @@ down, m; velocity north, east, down, m/s; roll, pitch, yaw, rad; body rates p, q
 EP1, EP2 positions, m.
 """
 
+from __future__ import annotations
+
+from typing import TYPE_CHECKING, Any, Optional
+
 import numpy as np
+import numpy.typing as npt
 
 import gymnasium as gym
 from gymnasium import spaces
@@ -38,6 +43,17 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 
 from ._core import Batch
 from . import COLUMNS
+
+if TYPE_CHECKING:
+    from ._core import _Model
+
+# States (one row per vehicle, float64) and rewards; observations and actions (float32);
+# which vehicles terminated or truncated; which vehicles, by index.
+Floats = npt.NDArray[np.float64]
+Observations = npt.NDArray[np.float32]
+Actions = npt.NDArray[np.float32]
+Flags = npt.NDArray[np.bool_]
+Indices = npt.NDArray[np.integer[Any]]
 
 _C = {name: i for i, name in enumerate(COLUMNS)}
 _POS = [_C["n_m"], _C["e_m"], _C["d_m"]]
@@ -61,7 +77,13 @@ class _Task:
     gusts_mps = 0.0
     drag_lin = 0.0
 
-    def __init__(self, n, control_hz=50.0, model="paper", threads=None):
+    def __init__(
+        self,
+        n: int,
+        control_hz: float = 50.0,
+        model: _Model = "paper",
+        threads: Optional[int] = None,
+    ) -> None:
         self.batch = Batch(
             n,
             model=model,
@@ -77,12 +99,12 @@ class _Task:
         self.scale = np.array(
             [self.max_tilt_rad, self.max_tilt_rad, 2.0, self.travel_m, self.travel_m]
         )
-        self.target = np.zeros((n, 3))  # north, east, down
-        self.distance = np.zeros(n)
+        self.target: Floats = np.zeros((n, 3))  # north, east, down
+        self.distance: Floats = np.zeros(n)
         self.elapsed = np.zeros(n, dtype=np.int64)
         self.batch.yaw(np.zeros(n))
 
-    def reset(self, idx, rng):
+    def reset(self, idx: Indices, rng: np.random.Generator) -> Floats:
         """Starts the vehicles ``idx`` on new episodes drawn from ``rng``."""
         k = len(idx)
         start, target = self.draw(k, rng)
@@ -94,7 +116,7 @@ class _Task:
         self.distance[idx] = self._distance(state)[idx]
         return state
 
-    def act(self, action):
+    def act(self, action: npt.ArrayLike) -> Floats:
         a = np.clip(np.asarray(action, dtype=np.float64).reshape(self.n, ACT_SIZE), -1.0, 1.0)
         u = a * self.scale
         self.batch.attitude(u[:, 0:2])
@@ -104,7 +126,7 @@ class _Task:
         self.elapsed += 1
         return a
 
-    def observe(self, state):
+    def observe(self, state: Floats) -> Observations:
         obs = np.empty((self.n, OBS_SIZE), dtype=np.float32)
         obs[:, 0:3] = state[:, _POS] - self.target
         obs[:, 3:6] = state[:, _VEL]
@@ -114,23 +136,29 @@ class _Task:
         limit = _obs_limit(self)
         return np.clip(np.nan_to_num(obs, nan=0.0), -limit, limit)
 
-    def _distance(self, state):
-        return np.linalg.norm(state[:, _POS] - self.target, axis=1)
+    def _distance(self, state: Floats) -> Floats:
+        distance: Floats = np.linalg.norm(state[:, _POS] - self.target, axis=1)
+        return distance
 
-    def crashed(self, state):
+    def crashed(self, state: Floats) -> Flags:
         roll, pitch = state[:, _ATT[0]], state[:, _ATT[1]]
         tilt = np.arccos(np.clip(np.cos(roll) * np.cos(pitch), -1.0, 1.0))
         bad = ~np.all(np.isfinite(state[:, _POS + _VEL]), axis=1)
         altitude = -state[:, _POS[2]]
-        return (
+        crashed: Flags = (
             bad
             | np.asarray(self.batch.diverged())
             | (tilt > 1.2)
             | (altitude < 0.5)
             | (self._distance(state) > self.max_error_m)
         )
+        return crashed
 
-    def outcome(self, state, action):
+    def draw(self, k: int, rng: np.random.Generator) -> tuple[Floats, Floats]:
+        """``k`` episodes' starts and targets, rows of north, east and altitude, m."""
+        raise NotImplementedError
+
+    def outcome(self, state: Floats, action: Floats) -> tuple[Floats, Flags, Flags]:
         """Rewards, terminations and truncations after a step."""
         raise NotImplementedError
 
@@ -141,12 +169,12 @@ class _Hover(_Task):
     # The air's hold on the body (SIM_DRAG_LIN, 1/s): without drag the gusts push nothing.
     drag_lin = 0.3
 
-    def draw(self, k, rng):
+    def draw(self, k: int, rng: np.random.Generator) -> tuple[Floats, Floats]:
         target = np.tile([0.0, 0.0, ALTITUDE_M], (k, 1))
         start = target + rng.uniform(-1.0, 1.0, size=(k, 3))
         return start, target
 
-    def outcome(self, state, action):
+    def outcome(self, state: Floats, action: Floats) -> tuple[Floats, Flags, Flags]:
         e = self._distance(state)
         v = np.linalg.norm(state[:, _VEL], axis=1)
         reward = -(e + 0.1 * v + 0.01 * np.sum(action**2, axis=1))
@@ -161,7 +189,7 @@ class _Reposition(_Task):
     max_steps = 1500
     max_error_m = 100.0
 
-    def draw(self, k, rng):
+    def draw(self, k: int, rng: np.random.Generator) -> tuple[Floats, Floats]:
         start = np.tile([0.0, 0.0, ALTITUDE_M], (k, 1))
         bearing = rng.uniform(0.0, np.pi / 2, size=k)
         dist = rng.uniform(20.0, 60.0, size=k)
@@ -170,7 +198,7 @@ class _Reposition(_Task):
         )
         return start, target
 
-    def outcome(self, state, action):
+    def outcome(self, state: Floats, action: Floats) -> tuple[Floats, Flags, Flags]:
         d = self._distance(state)
         v = np.linalg.norm(state[:, _VEL], axis=1)
         reward = (self.distance - d) - 0.02
@@ -183,7 +211,7 @@ class _Reposition(_Task):
         return np.nan_to_num(reward, nan=-10.0), terminated, truncated
 
 
-def _obs_limit(task):
+def _obs_limit(task: _Task) -> Observations:
     """What an observation is clipped to: beyond any flight the task lets go on."""
     t = task.travel_m
     return np.array(
@@ -191,27 +219,31 @@ def _obs_limit(task):
     )
 
 
-def _spaces(task):
+def _spaces(task: _Task) -> tuple[spaces.Box[np.float32], spaces.Box[np.float32]]:
     limit = _obs_limit(task)
     obs = spaces.Box(-limit, limit, dtype=np.float32)
     act = spaces.Box(-1.0, 1.0, shape=(ACT_SIZE,), dtype=np.float32)
     return obs, act
 
 
-class _SingleEnv(gym.Env):
-    metadata = {"render_modes": []}
-    _task_class = _Task
+class _SingleEnv(gym.Env[Observations, Actions]):
+    metadata: dict[str, Any] = {"render_modes": []}
+    _task_class: type[_Task] = _Task
 
-    def __init__(self, control_hz=50.0, model="paper"):
+    def __init__(self, control_hz: float = 50.0, model: _Model = "paper") -> None:
         self.task = self._task_class(1, control_hz=control_hz, model=model)
         self.observation_space, self.action_space = _spaces(self.task)
 
-    def reset(self, *, seed=None, options=None):
+    def reset(
+        self, *, seed: Optional[int] = None, options: Optional[dict[str, Any]] = None
+    ) -> tuple[Observations, dict[str, Any]]:
         super().reset(seed=seed)
         state = self.task.reset(np.array([0]), self.np_random)
         return self.task.observe(state)[0], {}
 
-    def step(self, action):
+    def step(
+        self, action: npt.ArrayLike
+    ) -> tuple[Observations, float, bool, bool, dict[str, Any]]:
         a = self.task.act(action)
         state = self.task.batch.state()
         reward, terminated, truncated = self.task.outcome(state, a)
@@ -220,14 +252,21 @@ class _SingleEnv(gym.Env):
         return obs, float(reward[0]), bool(terminated[0]), bool(truncated[0]), info
 
 
-class _BatchVectorEnv(VectorEnv):
+class _BatchVectorEnv(VectorEnv[Observations, Actions, npt.NDArray[Any]]):
     """``num_envs`` episodes on one :class:`svquad.Batch`, stepped together in Rust; an
     episode that ends is reset at the next step (Gymnasium's next-step autoreset)."""
 
-    metadata = {"render_modes": [], "autoreset_mode": AutoresetMode.NEXT_STEP}
-    _task_class = _Task
+    metadata: dict[str, Any] = {"render_modes": [], "autoreset_mode": AutoresetMode.NEXT_STEP}
+    _task_class: type[_Task] = _Task
 
-    def __init__(self, num_envs=16, control_hz=50.0, model="paper", threads=None, **kwargs):
+    def __init__(
+        self,
+        num_envs: int = 16,
+        control_hz: float = 50.0,
+        model: _Model = "paper",
+        threads: Optional[int] = None,
+        **kwargs: Any,
+    ) -> None:
         self.num_envs = num_envs
         self.task = self._task_class(num_envs, control_hz=control_hz, model=model, threads=threads)
         self.single_observation_space, self.single_action_space = _spaces(self.task)
@@ -235,13 +274,20 @@ class _BatchVectorEnv(VectorEnv):
         self.action_space = gym.vector.utils.batch_space(self.single_action_space, num_envs)
         self._autoreset = np.zeros(num_envs, dtype=bool)
 
-    def reset(self, *, seed=None, options=None):
+    def reset(
+        self,
+        *,
+        seed: Optional[int] = None,
+        options: Optional[dict[str, Any]] = None,
+    ) -> tuple[Observations, dict[str, Any]]:
         super().reset(seed=seed)
         state = self.task.reset(np.arange(self.num_envs), self.np_random)
         self._autoreset[:] = False
         return self.task.observe(state), {}
 
-    def step(self, actions):
+    def step(
+        self, actions: npt.ArrayLike
+    ) -> tuple[Observations, Floats, Flags, Flags, dict[str, Any]]:
         a = self.task.act(actions)
         state = self.task.batch.state()
         reward, terminated, truncated = self.task.outcome(state, a)
@@ -280,7 +326,14 @@ class RepositionVectorEnv(_BatchVectorEnv):
     _task_class = _Reposition
 
 
-class RayVectorEnv(VectorEnv):
+# The vector environments by their ids, as a Ray actor makes them.
+_VECTOR_ENVS: dict[str, type[_BatchVectorEnv]] = {
+    "svquad/Hover-v0": HoverVectorEnv,
+    "svquad/Reposition-v0": RepositionVectorEnv,
+}
+
+
+class RayVectorEnv(VectorEnv[Observations, Actions, npt.NDArray[Any]]):
     """A vector environment whose episodes are stepped by Ray actors, each holding a vector
     environment of its own on one :class:`svquad.Batch` (``num_envs`` shared among
     ``num_workers``). Each step scatters the actions and gathers the results in one round trip
@@ -291,15 +344,22 @@ class RayVectorEnv(VectorEnv):
     cluster). Needs svquad installed on every node.
     """
 
-    metadata = {"render_modes": [], "autoreset_mode": AutoresetMode.NEXT_STEP}
+    metadata: dict[str, Any] = {"render_modes": [], "autoreset_mode": AutoresetMode.NEXT_STEP}
 
-    def __init__(self, env_id="svquad/Hover-v0", num_envs=64, num_workers=2, address=None, **kwargs):
+    def __init__(
+        self,
+        env_id: str = "svquad/Hover-v0",
+        num_envs: int = 64,
+        num_workers: int = 2,
+        address: Optional[str] = None,
+        **kwargs: Any,
+    ) -> None:
         import ray
 
         if not ray.is_initialized():
             ray.init(address=address, log_to_driver=False)
-        task = {"svquad/Hover-v0": "HoverVectorEnv", "svquad/Reposition-v0": "RepositionVectorEnv"}.get(env_id)
-        if task is None:
+        local_class = _VECTOR_ENVS.get(env_id)
+        if local_class is None:
             raise ValueError(f"{env_id} is not an svquad environment (svquad/Hover-v0, svquad/Reposition-v0)")
         if not 1 <= num_workers <= num_envs:
             raise ValueError(f"num_workers = {num_workers}: give 1 to num_envs ({num_envs}) workers")
@@ -307,29 +367,41 @@ class RayVectorEnv(VectorEnv):
         sizes = [num_envs * (k + 1) // num_workers - num_envs * k // num_workers for k in range(num_workers)]
         self._cuts = np.cumsum([0] + sizes)
         worker = ray.remote(num_cpus=1)(_RayEnvWorker)
-        self._workers = [worker.remote(task, n, kwargs) for n in sizes]
+        # Ray's types know an actor's methods only when declared with ray.method; these are
+        # plain methods of _RayEnvWorker, so the handles stay untyped.
+        self._workers: list[Any] = [worker.remote(env_id, n, kwargs) for n in sizes]
         self._ray = ray
-        local = globals()[task](num_envs=1)
+        local = local_class(num_envs=1)
         self.single_observation_space = local.single_observation_space
         self.single_action_space = local.single_action_space
         self.observation_space = gym.vector.utils.batch_space(self.single_observation_space, num_envs)
         self.action_space = gym.vector.utils.batch_space(self.single_action_space, num_envs)
 
-    def reset(self, *, seed=None, options=None):
+    def reset(
+        self,
+        *,
+        seed: Optional[int] = None,
+        options: Optional[dict[str, Any]] = None,
+    ) -> tuple[Observations, dict[str, Any]]:
         super().reset(seed=seed)
         seeds = [None if seed is None else seed + k for k in range(len(self._workers))]
-        parts = self._ray.get([w.reset.remote(s) for w, s in zip(self._workers, seeds)])
+        parts: list[Observations] = self._ray.get([w.reset.remote(s) for w, s in zip(self._workers, seeds)])
         return np.concatenate(parts), {}
 
-    def step(self, actions):
-        actions = np.asarray(actions)
-        parts = self._ray.get(
-            [w.step.remote(actions[a:b]) for w, a, b in zip(self._workers, self._cuts[:-1], self._cuts[1:])]
+    def step(
+        self, actions: npt.ArrayLike
+    ) -> tuple[Observations, Floats, Flags, Flags, dict[str, Any]]:
+        a = np.asarray(actions)
+        parts: list[tuple[Observations, Floats, Flags, Flags]] = self._ray.get(
+            [w.step.remote(a[start:stop]) for w, start, stop in zip(self._workers, self._cuts[:-1], self._cuts[1:])]
         )
-        obs, reward, terminated, truncated = (np.concatenate(x) for x in zip(*parts))
+        obs = np.concatenate([p[0] for p in parts])
+        reward = np.concatenate([p[1] for p in parts])
+        terminated = np.concatenate([p[2] for p in parts])
+        truncated = np.concatenate([p[3] for p in parts])
         return obs, reward, terminated, truncated, {}
 
-    def close_extras(self, **kwargs):
+    def close_extras(self, **kwargs: Any) -> None:
         for w in self._workers:
             self._ray.kill(w)
 
@@ -337,13 +409,13 @@ class RayVectorEnv(VectorEnv):
 class _RayEnvWorker:
     """One Ray actor of :class:`RayVectorEnv`: a local vector environment on one Batch."""
 
-    def __init__(self, task, n, kwargs):
+    def __init__(self, env_id: str, n: int, kwargs: dict[str, Any]) -> None:
         # One core per actor: Ray places as many actors on a node as it has CPUs.
-        self.env = globals()[task](num_envs=n, threads=1, **kwargs)
+        self.env = _VECTOR_ENVS[env_id](num_envs=n, threads=1, **kwargs)
 
-    def reset(self, seed):
+    def reset(self, seed: Optional[int]) -> Observations:
         return self.env.reset(seed=seed)[0]
 
-    def step(self, actions):
+    def step(self, actions: Actions) -> tuple[Observations, Floats, Flags, Flags]:
         obs, reward, terminated, truncated, _ = self.env.step(actions)
         return obs, reward, terminated, truncated

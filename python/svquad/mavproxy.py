@@ -17,7 +17,10 @@ svquad's (common.xml plus the plate messages, the module shipped in ``svquad.mav
 MAVProxy's links as they are and for the links it opens later, so that PLATE_STATUS is read.
 """
 
+from __future__ import annotations
+
 import math
+from typing import Any
 
 from MAVProxy.modules.lib import mp_module
 
@@ -27,7 +30,7 @@ MODES = ("manual", "assist", "locked")
 USAGE = "usage: plates [ep1 M | ep2 M | both M M | mode manual|assist|locked]"
 
 
-def speak_svquad(master, dialect):
+def speak_svquad(master: Any, dialect: Any) -> None:
     """Replaces a link's parser and encoder with the svquad dialect's, keeping its state."""
     old = master.mav
     new = dialect.MAVLink(master, srcSystem=master.source_system, srcComponent=master.source_component)
@@ -40,15 +43,15 @@ def speak_svquad(master, dialect):
     master.WIRE_PROTOCOL_VERSION = "2.0"
 
 
-class SvquadModule(mp_module.MPModule):
+class SvquadModule(mp_module.MPModule):  # type: ignore[misc]  # MAVProxy has no types
     """Plate commands and the plates' status."""
 
-    def __init__(self, mpstate):
+    def __init__(self, mpstate: Any) -> None:
         super().__init__(mpstate, "svquad", "svquad plates", public=True)
         self.dialect = use_dialect()
         for master in mpstate.mav_master:
             speak_svquad(master, self.dialect)
-        self.last_status = None
+        self.last_status: Any = None
         self.add_command(
             "plates",
             self.cmd_plates,
@@ -56,20 +59,21 @@ class SvquadModule(mp_module.MPModule):
             ["ep1 (VALUE)", "ep2 (VALUE)", "both (VALUE) (VALUE)", "mode <manual|assist|locked>"],
         )
 
-    def unload(self):
+    def unload(self) -> None:
         self.remove_command("plates")
         super().unload()
 
-    def mavlink_packet(self, m):
+    def mavlink_packet(self, m: Any) -> None:
         if m.get_type() == "PLATE_STATUS":
             self.last_status = m
             self.console.set_status("Plates", self.describe(m), row=5)
 
-    def mode_number(self, name):
+    def mode_number(self, name: str) -> int:
         """The PLATE_MODE value of ``name`` (manual, assist, locked), from the dialect."""
-        return getattr(self.dialect, f"PLATE_MODE_{name.upper()}")
+        number: int = getattr(self.dialect, f"PLATE_MODE_{name.upper()}")
+        return number
 
-    def describe(self, m):
+    def describe(self, m: Any) -> str:
         names = {self.mode_number(n): n for n in MODES}
         mode = names.get(m.mode, str(m.mode))
         return (
@@ -78,7 +82,7 @@ class SvquadModule(mp_module.MPModule):
             f"COM {m.com_x * 100:+.1f} {m.com_y * 100:+.1f} cm"
         )
 
-    def send_plates(self, ep1=math.nan, ep2=math.nan, mode=math.nan):
+    def send_plates(self, ep1: float = math.nan, ep2: float = math.nan, mode: float = math.nan) -> None:
         self.master.mav.command_long_send(
             self.target_system,
             self.target_component,
@@ -93,7 +97,7 @@ class SvquadModule(mp_module.MPModule):
             0,
         )
 
-    def cmd_plates(self, args):
+    def cmd_plates(self, args: list[str]) -> None:
         try:
             if not args:
                 print(self.describe(self.last_status) if self.last_status else "Plates: no PLATE_STATUS yet")

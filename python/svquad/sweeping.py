@@ -5,15 +5,37 @@ Every run is flown in Rust (``svquad._core.SweepPlan``); Ray only carries the sw
 its workers and their results back, so a worker needs svquad installed but no file.
 """
 
+from __future__ import annotations
+
 import csv
 import io
+import os
+from typing import TYPE_CHECKING, Any, Optional, Union
 
 import numpy as np
+import numpy.typing as npt
 
 from ._core import SweepPlan, sweep_texts
 
+if TYPE_CHECKING:
+    from ray import ObjectRef
 
-def sweep(spec, out=None, jobs=None, ray=None, chunks=None):
+# The texts a sweep is made of (as sweep_texts gives them) and one run's result (as
+# SweepPlan.run_chunk gives it): what crosses to a Ray worker and back.
+Texts = tuple[str, str, str, str]
+Result = tuple[int, list[float], float, str]
+# A column of the summary table: numbers as an array, anything else as text.
+Column = Union[npt.NDArray[np.float64], npt.NDArray[np.int64], list[str]]
+StrPath = Union[str, "os.PathLike[str]"]
+
+
+def sweep(
+    spec: StrPath,
+    out: Optional[StrPath] = None,
+    jobs: Optional[int] = None,
+    ray: Optional[str] = None,
+    chunks: Optional[int] = None,
+) -> dict[str, Column]:
     """Fly the sweep file ``spec`` and return its summary table as a dict of columns (run
     order; numbers as float arrays, text as lists): ``pandas.DataFrame(svquad.sweep(...))``.
 
@@ -38,7 +60,7 @@ def sweep(spec, out=None, jobs=None, ray=None, chunks=None):
     return _columns(plan.table_csv(results))
 
 
-def _on_ray(texts, n, address, chunks):
+def _on_ray(texts: Texts, n: int, address: str, chunks: Optional[int]) -> list[Result]:
     import ray
 
     if not ray.is_initialized():
@@ -48,13 +70,13 @@ def _on_ray(texts, n, address, chunks):
     chunks = max(1, min(int(chunks), n))
     bounds = [(n * k // chunks, n * (k + 1) // chunks) for k in range(chunks)]
     pending = [_fly_chunk.remote(texts, a, b) for a, b in bounds if b > a]
-    results = []
+    results: list[Result] = []
     for part in ray.get(pending):
         results.extend(part)
     return results
 
 
-def _fly_chunk_impl(texts, start, stop):
+def _fly_chunk_impl(texts: Texts, start: int, stop: int) -> list[Result]:
     # One core per task: Ray runs as many tasks on a node as it has CPUs.
     return SweepPlan(*texts).run_chunk(start, stop, 1)
 
@@ -62,29 +84,30 @@ def _fly_chunk_impl(texts, start, stop):
 class _RemoteChunk:
     """``ray.remote`` applied on first use, so that importing svquad needs no Ray."""
 
-    _remote = None
+    _remote: Any = None
 
-    def remote(self, *args):
+    def remote(self, texts: Texts, start: int, stop: int) -> ObjectRef[list[Result]]:
         if self._remote is None:
             import ray
 
             type(self)._remote = ray.remote(num_cpus=1)(_fly_chunk_impl)
-        return self._remote.remote(*args)
+        ref: ObjectRef[list[Result]] = self._remote.remote(texts, start, stop)
+        return ref
 
 
 _fly_chunk = _RemoteChunk()
 
 
-def _columns(table_csv):
+def _columns(table_csv: str) -> dict[str, Column]:
     rows = list(csv.reader(io.StringIO(table_csv)))
     header, body = rows[0], rows[1:]
-    out = {}
+    out: dict[str, Column] = {}
     for j, name in enumerate(header):
         values = [r[j] for r in body]
         try:
-            out[name] = np.array([float(v) for v in values])
-            if name == "run":
-                out[name] = out[name].astype(np.int64)
+            numbers = np.array([float(v) for v in values])
         except ValueError:
             out[name] = values
+            continue
+        out[name] = numbers.astype(np.int64) if name == "run" else numbers
     return out

@@ -12,6 +12,7 @@ mavutil, so that every route by name (``dialect="svquad"``, ``set_dialect``) fin
 
 import importlib
 import os
+import types
 from pathlib import Path
 
 from . import svquad
@@ -21,7 +22,7 @@ __all__ = ["svquad", "use"]
 HERE = Path(__file__).resolve().parent
 
 
-def use():
+def use() -> types.ModuleType:
     """Selects the svquad dialect (MAVLink 2) in pymavlink's mavutil; returns the module."""
     os.environ.setdefault("MAVLINK20", "1")
     from pymavlink import mavutil
