@@ -66,6 +66,11 @@ class FleetGcs:
             if i is None:
                 continue
             self.seen.add(i)
+            # A vehicle seen in the air has answered what the benchmark asks of it: its
+            # datagrams are read (so that the kernel does not drop them unread) but not parsed,
+            # which would cost the ground station's Python more than the fleet it measures.
+            if i in self.flying:
+                continue
             for msg in self.mav.parse_buffer(data) or []:
                 if msg.get_type() == "GLOBAL_POSITION_INT" and msg.relative_alt > 1000:
                     self.flying.add(i)

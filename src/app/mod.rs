@@ -15,7 +15,7 @@ pub use settings::{
 
 use crate::mavlink::{Node, NodeConfig};
 use crate::server::links::{self, InboundSink, LinkSender, Stats, UdpRole};
-use crate::server::pacing::{Runner, Vehicle};
+use crate::server::pacing::{Runner, WiredNode};
 use anyhow::Context as _;
 use std::sync::Arc;
 
@@ -184,7 +184,7 @@ pub fn run(cfg: RunConfig) -> anyhow::Result<()> {
                     lines.push(line);
                 }
             }
-            vehicles.push(Vehicle::new(node, ids));
+            vehicles.push(WiredNode::new(node, ids));
         }
         if let Some(listener) = web {
             // The view's link is one more transport, shared by every vehicle, that streams

@@ -1,6 +1,7 @@
 //! The simulation thread: steps every vehicle at the fixed rate, paced to real time × speed-up
 //! (or as fast as possible), feeding inbound frames in and outbound frames out. A large fleet's
-//! step is shared among the cores (rayon); everything else stays on this thread.
+//! step, with the framing of what each vehicle sends, is shared among the cores (rayon); the
+//! inbound queue, the replies to it and handing bytes to the links stay on this thread.
 //!
 //! The wall clock is read here, for pacing and to tell the vehicles the wall time for the
 //! timers that wait for a client (the rule of the two clocks is [`crate::vehicle::inputs`]'s).
@@ -120,57 +121,76 @@ pub trait Observer: Send {
     fn look(&mut self, now: Instant, nodes: &mut dyn Iterator<Item = &Node>);
 }
 
-/// A vehicle and the transport links its own links are carried on.
-pub struct Vehicle {
+/// A vehicle wired to the transport links its own links are carried on, with what it has
+/// framed since the last flush.
+pub struct WiredNode {
     /// The vehicle.
     pub node: Node,
     /// For each of the node's links (by its link id), the transport link index.
     pub links: Vec<usize>,
+    framed: Framed,
 }
 
-impl Vehicle {
+impl WiredNode {
     /// A vehicle whose link `i` travels on transport link `links[i]`.
-    pub fn new(node: Node, links: Vec<usize>) -> Vehicle {
-        Vehicle { node, links }
+    pub fn new(node: Node, links: Vec<usize>) -> WiredNode {
+        WiredNode {
+            node,
+            links,
+            framed: Framed::default(),
+        }
+    }
+
+    /// Frames what the node has queued into its own buffers. Each vehicle frames alone, so a
+    /// fleet's framing is shared among the cores with its step.
+    fn frame(&mut self) {
+        self.node.write_frames(&mut self.framed);
     }
 }
 
-/// One vehicle's view of the transport buffers: its link `i` writes into transport link
-/// `links[i]`'s buffer of the frame's kind; each frame is recorded in the telemetry log too.
-struct TransportBuffers<'a> {
-    links: &'a [usize],
-    reliable: &'a mut [Vec<u8>],
-    telemetry: &'a mut [Vec<u8>],
-    tlog: Option<&'a mut Tlog>,
-    stamp_us: u64,
+/// The frames one vehicle wrote since the last flush: for each of its own links one buffer of
+/// reliable frames and one of telemetry, and where each frame lies, in the order framed (for
+/// the telemetry log, which records frame by frame).
+#[derive(Default)]
+struct Framed {
+    reliable: Vec<Vec<u8>>,
+    telemetry: Vec<Vec<u8>>,
+    /// (link, reliable, start, end) of each frame.
+    spans: Vec<(LinkId, bool, usize, usize)>,
+    /// Frames written over the whole run.
+    count: u64,
 }
 
-impl FrameSink for TransportBuffers<'_> {
-    fn buffer(&mut self, link: LinkId, reliable: bool) -> &mut Vec<u8> {
-        let t = self.links[link];
-        if reliable {
-            &mut self.reliable[t]
+impl Framed {
+    fn of(&mut self, link: LinkId, reliable: bool) -> &mut Vec<u8> {
+        let bufs = if reliable {
+            &mut self.reliable
         } else {
-            &mut self.telemetry[t]
+            &mut self.telemetry
+        };
+        // A link added after the start (the live view's) gets its buffers when it first sends.
+        if bufs.len() <= link {
+            bufs.resize_with(link + 1, Vec::new);
         }
+        &mut bufs[link]
+    }
+}
+
+impl FrameSink for Framed {
+    fn buffer(&mut self, link: LinkId, reliable: bool) -> &mut Vec<u8> {
+        self.of(link, reliable)
     }
 
     fn framed(&mut self, link: LinkId, reliable: bool, start: usize) {
-        if let Some(log) = self.tlog.as_deref_mut() {
-            let t = self.links[link];
-            let buf = if reliable {
-                &self.reliable[t]
-            } else {
-                &self.telemetry[t]
-            };
-            log.record(self.stamp_us, &buf[start..]);
-        }
+        let end = self.of(link, reliable).len();
+        self.spans.push((link, reliable, start, end));
+        self.count += 1;
     }
 }
 
 /// The running simulation: vehicles, transport links, and the inbound queue.
 pub struct Runner {
-    vehicles: Vec<Vehicle>,
+    vehicles: Vec<WiredNode>,
     transports: Vec<LinkSender>,
     /// For each transport link: (vehicle index, the vehicle's own link id) it serves.
     served: Vec<Vec<(usize, usize)>>,
@@ -187,7 +207,6 @@ pub struct Runner {
     tel_every: u64,
     /// Simulation time at which to stop, s.
     until_s: Option<f64>,
-    frames_out: u64,
     /// Where [`Runner::run`]'s wall clock starts.
     wall_origin: Instant,
     observer: Option<Box<dyn Observer>>,
@@ -234,7 +253,7 @@ impl std::fmt::Display for RunStats {
 impl Runner {
     /// A runner for `vehicles` (all with the same step) over `transports`.
     pub fn new(
-        vehicles: Vec<Vehicle>,
+        vehicles: Vec<WiredNode>,
         transports: Vec<LinkSender>,
         inbound: Receiver<Inbound>,
         pace: Pace,
@@ -271,7 +290,6 @@ impl Runner {
             rel: vec![Vec::new(); n],
             tel_every,
             until_s: None,
-            frames_out: 0,
             wall_origin: Instant::now(),
             observer: None,
         }
@@ -346,19 +364,36 @@ impl Runner {
         }
     }
 
-    /// Has every vehicle frame what it queued and sends it, one batch per transport link and
-    /// kind.
+    /// Has every vehicle frame what it queued since its step (the replies to inbound frames),
+    /// gathers each vehicle's frames into its transport links' buffers, in vehicle order, and
+    /// sends them, one batch per transport link and kind.
     fn flush(&mut self) {
         let stamp = self.stamp_us();
         for v in &mut self.vehicles {
-            let mut sink = TransportBuffers {
-                links: &v.links,
-                reliable: &mut self.rel,
-                telemetry: &mut self.tel,
-                tlog: self.tlog.as_mut(),
-                stamp_us: stamp,
-            };
-            self.frames_out += v.node.write_frames(&mut sink);
+            v.frame();
+            let framed = &mut v.framed;
+            if let Some(log) = self.tlog.as_mut() {
+                for &(link, reliable, start, end) in &framed.spans {
+                    let buf = if reliable {
+                        &framed.reliable[link]
+                    } else {
+                        &framed.telemetry[link]
+                    };
+                    log.record(stamp, &buf[start..end]);
+                }
+            }
+            framed.spans.clear();
+            for (link, &t) in v.links.iter().enumerate() {
+                for (own, all) in [
+                    (&mut framed.reliable, &mut self.rel),
+                    (&mut framed.telemetry, &mut self.tel),
+                ] {
+                    if let Some(bytes) = own.get_mut(link) {
+                        all[t].extend_from_slice(bytes);
+                        bytes.clear();
+                    }
+                }
+            }
         }
         let send_telemetry = self.steps.is_multiple_of(self.tel_every);
         // The buffers are copied out and kept, so that they stop growing after the first
@@ -374,7 +409,10 @@ impl Runner {
     }
 
     fn step_all(&mut self) {
-        step_all_of(&mut self.vehicles, |v| v.node.step());
+        step_all_of(&mut self.vehicles, |v| {
+            v.node.step();
+            v.frame();
+        });
         self.steps += 1;
     }
 
@@ -456,7 +494,7 @@ impl Runner {
             vehicles: self.vehicles.len(),
             sim_s: self.sim_time_s(),
             wall_s: started.elapsed().as_secs_f64(),
-            frames_out: self.frames_out,
+            frames_out: self.vehicles.iter().map(|v| v.framed.count).sum(),
             signing_ignored: self
                 .vehicles
                 .iter()
@@ -513,6 +551,52 @@ mod tests {
             assert_eq!(a.autopilot().state(), b.autopilot().state());
         }
         assert!(shared[0].autopilot().alt_above_home_m() > 1.0);
+    }
+
+    #[test]
+    fn a_fleet_framed_among_the_cores_writes_the_bytes_it_writes_on_one() {
+        use crate::mavlink::ground;
+        let fleet = || -> Vec<WiredNode> {
+            (0..SHARDED_FROM + 8)
+                .map(|i| {
+                    let mut n = crate::mavlink::test_node(Default::default(), 2);
+                    if i % 3 == 0 {
+                        for m in [ground::heartbeat(), ground::arm(true), ground::takeoff()] {
+                            n.handle(0, ground::frame(m));
+                        }
+                    }
+                    WiredNode::new(n, vec![0, 1])
+                })
+                .collect()
+        };
+        let (mut one, mut shared) = (fleet(), fleet());
+        let step = |v: &mut WiredNode| {
+            v.node.step();
+            v.frame();
+        };
+        for _ in 0..500 {
+            one.iter_mut().for_each(step);
+            step_all_of(&mut shared, step);
+        }
+        for (a, b) in one.iter().zip(&shared) {
+            assert_eq!(a.framed.telemetry, b.framed.telemetry);
+            assert_eq!(a.framed.reliable, b.framed.reliable);
+            assert_eq!(a.framed.spans, b.framed.spans);
+        }
+        // Both links stream, and the spans tile the buffers frame after frame.
+        let v = &shared[0].framed;
+        assert!(v.telemetry.len() == 2 && v.telemetry.iter().all(|b| b.len() > 1000));
+        let telemetry_bytes: usize = v
+            .spans
+            .iter()
+            .filter(|s| !s.1)
+            .map(|&(_, _, start, end)| end - start)
+            .sum();
+        assert_eq!(
+            telemetry_bytes,
+            v.telemetry.iter().map(Vec::len).sum::<usize>()
+        );
+        assert_eq!(v.count as usize, v.spans.len());
     }
 
     #[test]
