@@ -2,7 +2,7 @@
 //!
 //! Depends on: bench.
 
-use clap::{Parser, Subcommand};
+use clap::Parser;
 use std::path::PathBuf;
 
 /// svquad: a structure-varying quadrotor SITL that presents itself as a MAVLink autopilot.
@@ -17,7 +17,7 @@ use std::path::PathBuf;
 pub struct Cli {
     /// What to do; without a subcommand svquad starts the vehicle (`svquad run`).
     #[command(subcommand)]
-    pub command: Option<Command>,
+    pub command: Option<Subcommand>,
     /// Flags of `run`, accepted without the subcommand name.
     #[command(flatten)]
     pub run: RunArgs,
@@ -26,8 +26,8 @@ pub struct Cli {
 /// The subcommands.
 // Parsed once at start; the size of the run flags does not matter.
 #[allow(clippy::large_enum_variant)]
-#[derive(Debug, Subcommand)]
-pub enum Command {
+#[derive(Debug, clap::Subcommand)]
+pub enum Subcommand {
     /// Start the simulated vehicle, its MAVLink links and the live view (the default).
     Run(RunArgs),
     /// Run a scenario file headless, as fast as the machine allows.

@@ -6,7 +6,7 @@ use std::process::ExitCode;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::time::{Duration, Instant};
-use svquad::cli::{Cli, Command};
+use svquad::cli::{Cli, Subcommand};
 use svquad::scenario::{RunOptions, ScenarioError};
 
 fn main() -> ExitCode {
@@ -37,17 +37,17 @@ fn main() -> ExitCode {
 }
 
 fn run(
-    command: Option<Command>,
+    command: Option<Subcommand>,
     default_run: &svquad::cli::RunArgs,
     signal: &Arc<AtomicUsize>,
 ) -> Result<()> {
     match command {
-        Some(Command::Params) => {
+        Some(Subcommand::Params) => {
             print!("{}", svquad::params::defaults_file_text());
             Ok(())
         }
-        Some(Command::View { path, web }) => svquad::web::serve_replay(&path, &web),
-        Some(Command::Scenario {
+        Some(Subcommand::View { path, web }) => svquad::web::serve_replay(&path, &web),
+        Some(Subcommand::Scenario {
             file,
             out,
             params,
@@ -70,7 +70,7 @@ fn run(
             }
             Ok(())
         }
-        Some(Command::Sweep {
+        Some(Subcommand::Sweep {
             file,
             out,
             jobs,
@@ -80,7 +80,7 @@ fn run(
             println!("{summary}");
             Ok(())
         }
-        Some(Command::Bench {
+        Some(Subcommand::Bench {
             seconds,
             fleets,
             fleet_seconds,
@@ -97,7 +97,7 @@ fn run(
             print!("{}", svquad::bench::run(&cfg)?);
             Ok(())
         }
-        Some(Command::Run(args)) => svquad::app::run(svquad::app::RunConfig::from_args(&args)?),
+        Some(Subcommand::Run(args)) => svquad::app::run(svquad::app::RunConfig::from_args(&args)?),
         None => svquad::app::run(svquad::app::RunConfig::from_args(default_run)?),
     }
 }
