@@ -2,7 +2,7 @@
 //! protocol's own terms, so clients fall back to the parameter and mission protocols without
 //! waiting for a timeout.
 
-use super::dialect::*;
+use super::dialect::{FILE_TRANSFER_PROTOCOL_DATA, MavMessage};
 
 /// FTP opcodes (the MAVLink FTP specification's table).
 mod op {

@@ -3,7 +3,10 @@
 
 use super::codec::Frame;
 use super::dialect::mavlink_core::{MavHeader, MavlinkVersion};
-use super::dialect::*;
+use super::dialect::{
+    COMMAND_LONG_DATA, HEARTBEAT_DATA, MavAutopilot, MavCmd, MavMessage, MavModeFlag, MavState,
+    MavType,
+};
 use super::mode::px4_main_sub;
 use crate::vehicle::FlightMode;
 

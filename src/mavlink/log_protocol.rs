@@ -7,7 +7,9 @@
 //! Reads the files when asked; a download goes out a few chunks per step so that a large log
 //! does not crowd the link.
 
-use super::dialect::*;
+use super::dialect::{
+    LOG_DATA_DATA, LOG_ENTRY_DATA, LOG_REQUEST_DATA_DATA, LOG_REQUEST_LIST_DATA, MavMessage,
+};
 use super::outbox::{Dest, Outbox};
 use crate::ulog::FlightRecorder;
 use std::path::PathBuf;

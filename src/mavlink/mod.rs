@@ -4,8 +4,8 @@
 //! A [`Node`] is sans-IO: frames come in through [`Node::handle`] with the link they arrived
 //! on, everything the services send collects in one outbox, and [`Node::write_frames`] hands
 //! it out as finished (numbered, signed) frames, so the transport carries bytes only. Time
-//! is the simulation's. One file per microservice; wire units are converted here and nowhere
-//! else. May depend on [`crate::vehicle`] and below; never on sockets or clocks.
+//! is the simulation's. One file (or folder) per microservice; wire units and the dialect's
+//! enums are converted in [`units`] and nowhere else. May depend on [`crate::vehicle`] and below; never on sockets or clocks.
 //!
 //! Depends on: textfile, params, control, vehicle, ulog.
 
@@ -29,15 +29,19 @@ mod param;
 mod plates;
 pub mod signing;
 pub mod telemetry;
+pub mod units;
 
 use crate::params::{ParamSet, ParamStore};
 use crate::vehicle::{Autopilot, LandedState, geo::GeoPoint};
 use codec::Frame;
-use dialect::mavlink_core::{MavHeader, Message, MessageData};
-use dialect::*;
+use dialect::mavlink_core::{MavHeader, Message};
+use dialect::{
+    MavMessage, MavModeFlag, MavResult, MavType, PING_DATA, SET_MODE_DATA, SETUP_SIGNING_DATA,
+    TIMESYNC_DATA,
+};
 use mission_files::PlanSet;
 use signing::{SecretKey, Signature, Signing, SigningCounters, Verdict};
-use telemetry::{MissionSummary, Schedule};
+use telemetry::{PlanStatus, Schedule, Sources};
 
 pub use mission_protocol::{ItemError, PlanError};
 pub use outbox::{Dest, Outbox, Outgoing, Queued};
@@ -223,15 +227,9 @@ impl Node {
         self.out.reply(dest, msg);
     }
 
-    /// Queues a telemetry message (may be dropped when a link is congested).
-    fn stream(&mut self, dest: Dest, msg: MavMessage) {
-        self.out.stream(dest, msg);
-    }
-
-    fn mission_summary(&self) -> MissionSummary {
-        let mut s = self.mission.summary(&self.ap);
-        s.unix_start_us = self.unix_start_us;
-        s
+    /// The stored plans and the mission's progress, as MISSION_CURRENT reports them.
+    fn plan_status(&self) -> PlanStatus {
+        self.mission.plan_status(&self.ap)
     }
 
     /// True when a message addressed to (`sys`, `comp`) is for this vehicle's autopilot.
@@ -549,7 +547,7 @@ impl Node {
 
     /// Tells the peers that a setpoint was dropped, and why; the same reason again within
     /// [`SETPOINT_NOTICE_EVERY_S`] is only counted.
-    fn report(&mut self, r: Result<(), String>) {
+    fn report(&mut self, r: Result<(), impl std::fmt::Display>) {
         let Err(e) = r else {
             return;
         };
@@ -585,15 +583,16 @@ impl Node {
     }
 
     fn run_command(&mut self, link: LinkId, from: (u8, u8), req: command::Request) {
-        let summary = self.mission_summary();
+        let plans = self.plan_status();
         let mut ctx = command::Context {
             ap: &mut self.ap,
             schedule: &mut self.links[link].schedule,
             params: &mut self.params,
-            summary: &summary,
+            plans: &plans,
+            unix_start_us: self.unix_start_us,
         };
         let reboots = ctx.ap.reboots();
-        let (result, extra) = command::run(&mut ctx, &req);
+        let answer = command::answer(&mut ctx, &req, from);
         if self.ap.reboots() != reboots {
             // A real autopilot's reboot starts its MAVLink streams again at their defaults,
             // on every link, whatever rates clients had set.
@@ -601,16 +600,7 @@ impl Node {
                 l.schedule = l.default_schedule();
             }
         }
-        let ack = MavMessage::COMMAND_ACK(COMMAND_ACK_DATA {
-            command: req.command,
-            result,
-            progress: 0,
-            result_param2: 0,
-            target_system: from.0,
-            target_component: from.1,
-        });
-        self.send(Dest::Link(link), ack);
-        for m in extra {
+        for m in answer {
             self.send(Dest::Link(link), m);
         }
     }
@@ -673,24 +663,27 @@ impl Node {
             logs.poll(&mut self.out);
         }
         let now = self.ap.time_s();
-        let summary = self.mission_summary();
         // Landed-state changes go out at once (EXTENDED_SYS_STATE "on change").
         if self.ap.landed_state() != self.last_landed {
             self.last_landed = self.ap.landed_state();
-            if let Some(m) = telemetry::message(EXTENDED_SYS_STATE_DATA::ID, &self.ap, &summary) {
-                self.send(Dest::All, m);
-            }
+            self.out
+                .reply(Dest::All, telemetry::extended_sys_state(&self.ap));
         }
-        for i in 0..self.links.len() {
-            let mut due = Vec::new();
-            self.links[i].schedule.due(now, |id| due.push(id));
-            for id in due {
-                if let Some(m) = telemetry::message(id, &self.ap, &summary) {
-                    self.stream(Dest::Link(i), m);
+        let plans = self.plan_status();
+        let src = Sources {
+            ap: &self.ap,
+            plans: &plans,
+            unix_start_us: self.unix_start_us,
+        };
+        let out = &mut self.out;
+        for (i, link) in self.links.iter_mut().enumerate() {
+            link.schedule.due(now, |stream| {
+                if let Some(m) = stream.message(&src) {
+                    out.stream(Dest::Link(i), m);
                 }
-            }
-            for m in self.links[i].params.poll(&self.ap) {
-                self.send(Dest::Link(i), m);
+            });
+            for m in link.params.poll(&self.ap) {
+                out.reply(Dest::Link(i), m);
             }
         }
     }

@@ -1,14 +1,43 @@
 //! Offboard and stick input: SET_POSITION_TARGET_*, SET_ATTITUDE_TARGET and MANUAL_CONTROL
 //! become the autopilot's setpoints, with the type masks MAVSDK and PX4 use.
 
-use super::dialect::*;
+use super::dialect::{
+    AttitudeTargetTypemask, MANUAL_CONTROL_DATA, MavFrame, PositionTargetTypemask,
+    SET_ATTITUDE_TARGET_DATA, SET_POSITION_TARGET_GLOBAL_INT_DATA,
+    SET_POSITION_TARGET_LOCAL_NED_DATA,
+};
 use super::frames::GlobalAlt;
+use super::units::{self, from_deg_e7};
 use crate::vehicle::{Autopilot, OffboardFrame, OffboardSetpoint, Sticks, geo::GeoPoint};
 use nalgebra::{Quaternion, UnitQuaternion, Vector3};
 
 type Mask = PositionTargetTypemask;
 
 use crate::control::YAW_RATE_LIMIT_RADPS;
+use crate::vehicle::SetpointError;
+
+/// Why an offboard setpoint was dropped (it changes nothing).
+#[derive(Clone, Copy, Debug, PartialEq, thiserror::Error)]
+pub enum OffboardError {
+    /// A coordinate frame the message cannot be given in.
+    #[error("frame {0:?} is not supported")]
+    Frame(MavFrame),
+    /// A finite yaw rate beyond [`YAW_RATE_LIMIT_RADPS`], rad/s.
+    #[error("yaw rate {0} rad/s is beyond ±{YAW_RATE_LIMIT_RADPS} rad/s")]
+    YawRate(f64),
+    /// A global position that is no place on Earth.
+    #[error("global setpoint is not a valid position")]
+    InvalidPosition,
+    /// A collective thrust outside 0 … 1.
+    #[error("thrust {0} is outside 0 … 1")]
+    Thrust(f64),
+    /// An attitude quaternion far from unit length.
+    #[error("attitude quaternion is not a unit quaternion")]
+    NotAUnitQuaternion,
+    /// Refused by the autopilot.
+    #[error(transparent)]
+    Autopilot(#[from] SetpointError),
+}
 
 fn axis(mask: Mask, ignore: Mask, v: f32) -> Option<f64> {
     (!mask.contains(ignore)).then_some(f64::from(v))
@@ -24,11 +53,11 @@ struct Parts {
 
 impl Parts {
     /// Refuses a finite yaw rate beyond [`YAW_RATE_LIMIT_RADPS`].
-    fn check_yaw_rate(&self) -> Result<(), String> {
+    fn check_yaw_rate(&self) -> Result<(), OffboardError> {
         match self.yaw_rate {
-            Some(r) if r.is_finite() && r.abs() > YAW_RATE_LIMIT_RADPS => Err(format!(
-                "yaw rate {r} rad/s is beyond ±{YAW_RATE_LIMIT_RADPS} rad/s"
-            )),
+            Some(r) if r.is_finite() && r.abs() > YAW_RATE_LIMIT_RADPS => {
+                Err(OffboardError::YawRate(r))
+            }
             _ => Ok(()),
         }
     }
@@ -61,14 +90,17 @@ fn parts(mask: Mask, p: [f32; 3], v: [f32; 3], a: [f32; 3], yaw: f32, yaw_rate: 
 }
 
 /// SET_POSITION_TARGET_LOCAL_NED (frames LOCAL_NED, LOCAL_OFFSET_NED, BODY_NED, BODY_OFFSET_NED).
-pub fn local_ned(ap: &mut Autopilot, m: &SET_POSITION_TARGET_LOCAL_NED_DATA) -> Result<(), String> {
+pub fn local_ned(
+    ap: &mut Autopilot,
+    m: &SET_POSITION_TARGET_LOCAL_NED_DATA,
+) -> Result<(), OffboardError> {
     let frame = match m.coordinate_frame {
         MavFrame::MAV_FRAME_LOCAL_NED => OffboardFrame::LocalNed,
         MavFrame::MAV_FRAME_BODY_NED
         | MavFrame::MAV_FRAME_BODY_OFFSET_NED
         | MavFrame::MAV_FRAME_LOCAL_OFFSET_NED
         | MavFrame::MAV_FRAME_BODY_FRD => OffboardFrame::BodyNed,
-        other => return Err(format!("frame {other:?} is not supported")),
+        other => return Err(OffboardError::Frame(other)),
     };
     let p = parts(
         m.type_mask,
@@ -87,19 +119,19 @@ pub fn local_ned(ap: &mut Autopilot, m: &SET_POSITION_TARGET_LOCAL_NED_DATA) -> 
         yaw_rad: p.yaw,
         yaw_rate_radps: p.yaw_rate,
     })
-    .map_err(|e| e.to_string())
+    .map_err(OffboardError::from)
 }
 
 /// SET_POSITION_TARGET_GLOBAL_INT: the position is turned into the local frame.
 pub fn global_int(
     ap: &mut Autopilot,
     m: &SET_POSITION_TARGET_GLOBAL_INT_DATA,
-) -> Result<(), String> {
-    // The ground is flat at home's height, so above the terrain is above home.
-    let relative = match super::frames::global_alt(m.coordinate_frame) {
-        Some(GlobalAlt::MeanSeaLevel) => false,
-        Some(GlobalAlt::Home | GlobalAlt::Ground) => true,
-        None => return Err(format!("frame {:?} is not supported", m.coordinate_frame)),
+) -> Result<(), OffboardError> {
+    // The ground is flat at home's height here, so above the terrain is above home.
+    let reference = match super::frames::global_alt(m.coordinate_frame) {
+        Some(GlobalAlt::MeanSeaLevel) => GlobalAlt::MeanSeaLevel,
+        Some(GlobalAlt::Home | GlobalAlt::Ground) => GlobalAlt::Home,
+        None => return Err(OffboardError::Frame(m.coordinate_frame)),
     };
     let mut p = parts(
         m.type_mask,
@@ -116,29 +148,23 @@ pub fn global_int(
         && !m
             .type_mask
             .contains(Mask::POSITION_TARGET_TYPEMASK_Y_IGNORE);
-    let alt_amsl = p.pos[2].map(|a| {
-        if relative {
-            ap.home().alt_amsl_m + a
-        } else {
-            a
-        }
-    });
+    let alt_amsl = p.pos[2].map(|a| units::amsl(ap, reference, a));
     let here = ap.position_geo();
     let point = GeoPoint {
         lat_deg: if horizontal {
-            f64::from(m.lat_int) * 1e-7
+            from_deg_e7(m.lat_int)
         } else {
             here.lat_deg
         },
         lon_deg: if horizontal {
-            f64::from(m.lon_int) * 1e-7
+            from_deg_e7(m.lon_int)
         } else {
             here.lon_deg
         },
         alt_amsl_m: alt_amsl.unwrap_or(here.alt_amsl_m),
     };
     if !point.is_valid() {
-        return Err("global setpoint is not a valid position".into());
+        return Err(OffboardError::InvalidPosition);
     }
     let ned = ap.local_frame().to_ned(&point);
     if horizontal {
@@ -159,11 +185,11 @@ pub fn global_int(
         yaw_rad: p.yaw,
         yaw_rate_radps: p.yaw_rate,
     })
-    .map_err(|e| e.to_string())
+    .map_err(OffboardError::from)
 }
 
 /// SET_ATTITUDE_TARGET: an attitude (quaternion) or body rates, with a collective thrust.
-pub fn attitude(ap: &mut Autopilot, m: &SET_ATTITUDE_TARGET_DATA) -> Result<(), String> {
+pub fn attitude(ap: &mut Autopilot, m: &SET_ATTITUDE_TARGET_DATA) -> Result<(), OffboardError> {
     let mask = m.type_mask;
     let thrust = if mask.contains(AttitudeTargetTypemask::ATTITUDE_TARGET_TYPEMASK_THROTTLE_IGNORE)
     {
@@ -172,7 +198,7 @@ pub fn attitude(ap: &mut Autopilot, m: &SET_ATTITUDE_TARGET_DATA) -> Result<(), 
         f64::from(m.thrust)
     };
     if !thrust.is_finite() || !(-0.01..=1.01).contains(&thrust) {
-        return Err(format!("thrust {thrust} is outside 0 … 1"));
+        return Err(OffboardError::Thrust(thrust));
     }
     let setpoint =
         if mask.contains(AttitudeTargetTypemask::ATTITUDE_TARGET_TYPEMASK_ATTITUDE_IGNORE) {
@@ -209,7 +235,7 @@ pub fn attitude(ap: &mut Autopilot, m: &SET_ATTITUDE_TARGET_DATA) -> Result<(), 
             );
             let n = q.norm();
             if !n.is_finite() || !(0.9..=1.1).contains(&n) {
-                return Err("attitude quaternion is not a unit quaternion".into());
+                return Err(OffboardError::NotAUnitQuaternion);
             }
             let (roll, pitch, yaw) = UnitQuaternion::from_quaternion(q).euler_angles();
             OffboardSetpoint::Attitude {
@@ -217,7 +243,7 @@ pub fn attitude(ap: &mut Autopilot, m: &SET_ATTITUDE_TARGET_DATA) -> Result<(), 
                 thrust,
             }
         };
-    ap.offboard_setpoint(setpoint).map_err(|e| e.to_string())
+    Ok(ap.offboard_setpoint(setpoint)?)
 }
 
 /// Normalised collective thrust that hovers.
@@ -263,21 +289,20 @@ mod tests {
         let mut ap = Autopilot::new(ParamSet::default(), DEFAULT_HOME, 0.0);
         for bad in [1e30, -1e30, 50.5, f32::MAX] {
             let e = local_ned(&mut ap, &yaw_rate_setpoint(bad)).unwrap_err();
-            assert!(e.contains("yaw rate"), "{bad}: {e}");
+            assert!(matches!(e, OffboardError::YawRate(_)), "{bad}: {e}");
             let global = SET_POSITION_TARGET_GLOBAL_INT_DATA {
                 coordinate_frame: MavFrame::MAV_FRAME_GLOBAL_RELATIVE_ALT_INT,
                 type_mask: yaw_rate_setpoint(bad).type_mask,
-                lat_int: (DEFAULT_HOME.lat_deg * 1e7) as i32,
-                lon_int: (DEFAULT_HOME.lon_deg * 1e7) as i32,
+                lat_int: units::deg_e7(DEFAULT_HOME.lat_deg),
+                lon_int: units::deg_e7(DEFAULT_HOME.lon_deg),
                 alt: 5.0,
                 yaw_rate: bad,
                 ..Default::default()
             };
-            assert!(
-                global_int(&mut ap, &global)
-                    .unwrap_err()
-                    .contains("yaw rate")
-            );
+            assert!(matches!(
+                global_int(&mut ap, &global),
+                Err(OffboardError::YawRate(_))
+            ));
         }
         for good in [0.0, 3.0, -49.0, 50.0] {
             local_ned(&mut ap, &yaw_rate_setpoint(good)).unwrap();
@@ -285,7 +310,7 @@ mod tests {
         // Non-finite rates are still refused, as before, by the autopilot.
         for bad in [f32::NAN, f32::INFINITY] {
             let e = local_ned(&mut ap, &yaw_rate_setpoint(bad)).unwrap_err();
-            assert!(e.contains("non-finite"), "{bad}: {e}");
+            assert!(e.to_string().contains("non-finite"), "{bad}: {e}");
         }
     }
 }

@@ -3,7 +3,7 @@
 //! frames it.
 
 use super::LinkId;
-use super::dialect::*;
+use super::dialect::{MavMessage, MavResult};
 use super::telemetry;
 use crate::vehicle::Severity;
 

@@ -4,7 +4,11 @@
 //! effect and is echoed; one that cannot be saved is refused like an invalid one.
 //! MAV_CMD_PREFLIGHT_STORAGE reads, writes or resets the store.
 
-use super::dialect::*;
+use super::dialect::mavlink_core;
+use super::dialect::{
+    MavMessage, MavParamError, MavParamType, MavResult, PARAM_ERROR_DATA, PARAM_REQUEST_READ_DATA,
+    PARAM_SET_DATA, PARAM_VALUE_DATA,
+};
 use super::{Dest, LinkId, Outbox};
 use crate::params::{DEFS, ParamSet, ParamStore, ParamType, ParamValue, index_of};
 use crate::vehicle::{Autopilot, Severity};
@@ -345,6 +349,7 @@ pub fn storage_command(
 mod tests {
     use super::super::{Node, Outgoing};
     use super::*;
+    use crate::mavlink::dialect::MavCmd;
     use crate::params::MemoryStore;
 
     fn node_with(store: Option<MemoryStore>, base: ParamSet) -> Node {

@@ -1,21 +1,15 @@
 //! The plate microservice: PLATE_SETPOINT in (PLATE_STATUS out is a telemetry stream).
 
-use super::dialect::*;
-use crate::control::PlateMode as DomainPlateMode;
+use super::dialect::PLATE_SETPOINT_DATA;
+use super::units::{self, KEEP_PLATE_MODE};
 use crate::vehicle::{Autopilot, Command};
-
-/// PLATE_SETPOINT.mode value meaning "keep the mode".
-const KEEP_MODE: u8 = 255;
 
 /// Applies a PLATE_SETPOINT: all of it, or nothing and why (a streamed setpoint is
 /// reported as the other setpoints are, not refused as a command).
 pub fn setpoint(ap: &mut Autopilot, m: &PLATE_SETPOINT_DATA) -> Result<(), String> {
     let mode = match m.mode {
-        KEEP_MODE => None,
-        0 => Some(DomainPlateMode::Manual),
-        1 => Some(DomainPlateMode::Assist),
-        2 => Some(DomainPlateMode::Locked),
-        other => return Err(format!("{other} is not a plate mode")),
+        KEEP_PLATE_MODE => None,
+        n => Some(units::plate_mode(f32::from(n)).map_err(|e| e.to_string())?),
     };
     // NaN keeps a setpoint; any other non-finite value is refused.
     let keep_or = |v: f32| (!v.is_nan()).then_some(f64::from(v));

@@ -2,7 +2,12 @@
 //! clients, interleaved with steps, checked frame by frame against small models of what the
 //! vehicle must answer and keep.
 
-use super::dialect::*;
+use super::dialect::{
+    MISSION_ACK_DATA, MISSION_CLEAR_ALL_DATA, MISSION_COUNT_DATA, MISSION_ITEM_INT_DATA,
+    MISSION_REQUEST_INT_DATA, MISSION_REQUEST_LIST_DATA, MavCmd, MavFrame, MavMessage,
+    MavMissionResult, MavMissionType, MavParamType, PARAM_REQUEST_LIST_DATA,
+    PARAM_REQUEST_READ_DATA, PARAM_SET_DATA,
+};
 use super::ground::{self, GCS};
 use super::mission_protocol::{MAX_RETRIES, RETRY_S};
 use super::{Dest, Node, Outgoing};
@@ -902,7 +907,7 @@ fn download(n: &mut Node, plan: Plan) -> Result<Vec<PlanItem>, TestCaseError> {
 
 /// MISSION_ITEM_INT carrying `it` as item `seq` of a plan of type `t`, to the vehicle.
 fn item_message(it: &PlanItem, seq: u16, t: MavMissionType) -> MavMessage {
-    use num_traits::FromPrimitive;
+    use crate::mavlink::dialect::num_traits::FromPrimitive;
     MavMessage::MISSION_ITEM_INT(MISSION_ITEM_INT_DATA {
         param1: it.params[0],
         param2: it.params[1],
@@ -953,7 +958,7 @@ fn assert_stored(n: &mut Node, model: &MissionModel) -> Result<(), TestCaseError
         );
     }
     prop_assert_eq!(
-        usize::from(n.mission.summary(&n.ap).total),
+        usize::from(n.mission.plan_status(&n.ap).total),
         model.stored[0].len()
     );
     Ok(())
@@ -1170,7 +1175,7 @@ fn run_clean_upload(
     }
     prop_assert_eq!(got, expected);
     prop_assert!(same(&download(&mut n, Plan::Mission)?, items));
-    let id = n.mission.summary(&n.ap).mission_id;
+    let id = n.mission.plan_status(&n.ap).mission_id;
     prop_assert_ne!(id, 0);
     let earlier = (replay * (items.len() - 1) as f64) as usize;
     if earlier + 1 < items.len() {

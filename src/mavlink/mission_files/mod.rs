@@ -173,7 +173,7 @@ fn is_local(frame: u8) -> bool {
 /// x or y of an item as MISSION_ITEM_INT carries it: degE7, metres × 1e4, or as is.
 fn encode_xy(frame: u8, v: f64) -> Option<i32> {
     let scaled = if is_global(frame) {
-        v * 1e7
+        v * crate::mavlink::units::DEG_E7_PER_DEG
     } else if is_local(frame) {
         v * 1e4
     } else {

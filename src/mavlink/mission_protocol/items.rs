@@ -1,10 +1,12 @@
 //! Mission items between their wire form (MISSION_ITEM_INT) and the vehicle's domain types:
 //! each item checked and decoded as it arrives, and encoded again for a download.
 
-use crate::control::PlateMode;
-use crate::mavlink::dialect::*;
+use crate::mavlink::dialect::{
+    MISSION_ITEM_INT_DATA, MavCmd, MavFrame, MavMessage, MavMissionResult, MavMissionType,
+};
 use crate::mavlink::frames::{GlobalAlt, global_alt_of_number};
 use crate::mavlink::mission_files::PlanItem;
+use crate::mavlink::units::{self, from_deg_e7};
 use crate::vehicle::fence::{FenceZone, ZoneShape};
 use crate::vehicle::mission::{
     AltRef, ItemPosition, MissionItem, RallyPoint, SpeedChange, YawChange,
@@ -162,7 +164,7 @@ pub(super) fn lat_lon(it: &PlanItem, zero_is_unset: bool) -> Result<Option<(f64,
     if unset {
         return Ok(None);
     }
-    let (lat, lon) = (f64::from(it.x) * 1e-7, f64::from(it.y) * 1e-7);
+    let (lat, lon) = (from_deg_e7(it.x), from_deg_e7(it.y));
     if lat.abs() > 90.0 {
         return Err(item_err(
             MavMissionResult::MAV_MISSION_INVALID_PARAM5_X,
@@ -299,17 +301,12 @@ pub fn mission_item(it: &PlanItem) -> Result<MissionItem, ItemError> {
                     other => Ok(other),
                 }
             };
-            let mode = match p[2] {
-                m if m.is_nan() => None,
-                0.0 => Some(PlateMode::Manual),
-                1.0 => Some(PlateMode::Assist),
-                2.0 => Some(PlateMode::Locked),
-                m => {
-                    return Err(item_err(
-                        MAV_MISSION_INVALID_PARAM3,
-                        format!("{m} is not a plate mode"),
-                    ));
-                }
+            let mode = if p[2].is_nan() {
+                None
+            } else {
+                let mode = units::plate_mode(p[2])
+                    .map_err(|e| item_err(MAV_MISSION_INVALID_PARAM3, e.to_string()))?;
+                Some(mode)
             };
             MissionItem::SetPlates {
                 ep1_m: plate(p[0], MAV_MISSION_INVALID_PARAM1, "EP1")?,

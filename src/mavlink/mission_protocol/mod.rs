@@ -20,9 +20,11 @@ mod items;
 
 pub use items::{ItemError, PlanError};
 
-use super::dialect::mavlink_core::MessageData;
-use super::dialect::*;
-use super::telemetry::{self, MissionSummary};
+use super::dialect::{
+    MISSION_ACK_DATA, MISSION_CLEAR_ALL_DATA, MISSION_COUNT_DATA, MISSION_ITEM_REACHED_DATA,
+    MISSION_REQUEST_INT_DATA, MavMessage, MavMissionResult, MavMissionType, MissionState,
+};
+use super::telemetry::{self, PlanStatus};
 use super::{Dest, LinkId, Outbox};
 use crate::mavlink::mission_files::{PlanItem, PlanSet};
 use crate::vehicle::mission::{MAX_ITEMS, Mission, MissionError};
@@ -110,16 +112,15 @@ fn request(to: (u8, u8), seq: u16, kind: Kind) -> MavMessage {
 }
 
 impl Service {
-    /// What MISSION_CURRENT reports.
-    pub fn summary(&self, ap: &Autopilot) -> MissionSummary {
-        MissionSummary {
+    /// The stored plans and the mission's progress, as MISSION_CURRENT reports them.
+    pub fn plan_status(&self, ap: &Autopilot) -> PlanStatus {
+        PlanStatus {
             current: ap.mission().current(),
             total: self.plans[0].items.len() as u16,
             state: telemetry::mission_state(ap.mission_state()),
             mission_id: self.plans[0].id,
             fence_id: self.plans[1].id,
             rally_id: self.plans[2].id,
-            unix_start_us: 0,
         }
     }
 
@@ -275,10 +276,8 @@ impl Service {
                 // Success is told by MISSION_CURRENT to everyone; failure by the autopilot's
                 // STATUSTEXT.
                 if outcome == Outcome::Accepted {
-                    let summary = self.summary(ap);
-                    if let Some(m) = telemetry::message(MISSION_CURRENT_DATA::ID, ap, &summary) {
-                        out.reply(Dest::All, m);
-                    }
+                    let summary = self.plan_status(ap);
+                    out.reply(Dest::All, telemetry::mission_current(ap, &summary));
                     self.announced = Some((summary.current, summary.total, summary.state));
                 }
             }
@@ -623,13 +622,11 @@ impl Service {
                 MavMessage::MISSION_ITEM_REACHED(MISSION_ITEM_REACHED_DATA { seq }),
             );
         }
-        let summary = self.summary(ap);
+        let summary = self.plan_status(ap);
         let now_state = (summary.current, summary.total, summary.state);
         if self.announced != Some(now_state) {
             self.announced = Some(now_state);
-            if let Some(m) = telemetry::message(MISSION_CURRENT_DATA::ID, ap, &summary) {
-                out.reply(Dest::All, m);
-            }
+            out.reply(Dest::All, telemetry::mission_current(ap, &summary));
         }
     }
 }

@@ -4,6 +4,11 @@
 use super::super::codec::Frame;
 use super::super::{Dest, Node, Outgoing};
 use super::*;
+use crate::mavlink::dialect::{
+    MISSION_CLEAR_ALL_DATA, MISSION_COUNT_DATA, MISSION_REQUEST_DATA, MISSION_REQUEST_INT_DATA,
+    MISSION_REQUEST_LIST_DATA, MISSION_SET_CURRENT_DATA, MavCmd, MavMessage, MavMissionResult,
+    MavMissionType, MavResult, MissionState,
+};
 use crate::mavlink::mission_files::{PlanItem, PlanSet};
 use crate::params::ParamSet;
 
@@ -226,7 +231,7 @@ fn an_upload_is_requested_from_the_uploader_and_downloads_bit_for_bit() {
     assert_ne!(a.opaque_id, 0);
     assert!(same(&download(&mut n, MISSION), &items));
     assert!(download(&mut n, FENCE).is_empty());
-    let s = n.mission.summary(&n.ap);
+    let s = n.mission.plan_status(&n.ap);
     assert_eq!((s.total, s.mission_id), (3, a.opaque_id));
     assert_eq!(s.state, MissionState::MISSION_STATE_NOT_STARTED);
 }
@@ -325,7 +330,7 @@ fn count_zero_clears_and_too_many_items_are_refused_for_lack_of_space() {
     );
     assert!(download(&mut n, MISSION).is_empty());
     assert_eq!(
-        n.mission.summary(&n.ap).state,
+        n.mission.plan_status(&n.ap).state,
         MissionState::MISSION_STATE_NO_MISSION
     );
 }
@@ -617,7 +622,7 @@ fn a_fence_polygon_must_have_the_vertices_it_announces() {
     let got = upload(&mut n, GCS, &good, FENCE);
     assert_eq!(acks(&got), vec![MavMissionResult::MAV_MISSION_ACCEPTED]);
     assert!(same(&download(&mut n, FENCE), &good));
-    assert_ne!(n.mission.summary(&n.ap).fence_id, 0);
+    assert_ne!(n.mission.plan_status(&n.ap).fence_id, 0);
 }
 
 #[test]
