@@ -112,6 +112,10 @@ pub struct Detail {
 
 /// One moment of the fleet, drawn in the view's frame: the first vehicle's local frame, in
 /// which every other vehicle's local frame sits where that vehicle booted (see `--spacing`).
+///
+/// These types are the definition of the page's `snapshot` message: the page reads it in
+/// `web/feed.js`, and `tests/python/test_web_view.py` fails on a field sent that the page
+/// neither reads nor lists there as unused, and on a field read that is not sent.
 #[derive(Clone, Debug, Default, Serialize, PartialEq)]
 pub struct Snapshot {
     /// Simulation time, s.

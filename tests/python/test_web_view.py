@@ -534,3 +534,89 @@ def test_the_mission_fence_and_home_reach_the_page_and_a_click_on_the_ground_is_
     )
     target = page.page.evaluate("window.svquad.lastDetail.target_ned")
     assert abs(-target[2] - 5.0) < 0.5, target  # at the altitude it flew
+
+
+# Records every field of a message read through it, and every field read that the message
+# lacks; "[]" stands for each element of an array, whose indices and methods are not fields.
+WATCH_READS_JS = """
+(message) => {
+    const join = (path, key) => (path ? `${path}.${key}` : key);
+    const read = new Set();
+    const missing = new Set();
+    const watch = (v, path) => {
+        if (v === null || typeof v !== 'object') return v;
+        return new Proxy(v, {
+            get(target, key, receiver) {
+                const x = Reflect.get(target, key, receiver);
+                if (typeof key !== 'string') return x;
+                if (Array.isArray(target)) return /^[0-9]+$/.test(key) ? watch(x, `${path}[]`) : x;
+                const p = join(path, key);
+                (Object.hasOwn(target, key) ? read : missing).add(p);
+                return watch(x, p);
+            },
+        });
+    };
+    return { watched: watch(message, ''), read, missing };
+}
+"""
+
+# Every field of a message, and the arrays in it that are empty (whose elements' fields it
+# cannot show).
+FIELDS_JS = """
+(message) => {
+    const join = (path, key) => (path ? `${path}.${key}` : key);
+    const sent = new Set();
+    const empty = [];
+    const walk = (v, path) => {
+        if (Array.isArray(v)) {
+            if (!v.length) empty.push(path);
+            v.forEach((x) => walk(x, `${path}[]`));
+        } else if (v !== null && typeof v === 'object') {
+            for (const [key, x] of Object.entries(v)) {
+                sent.add(join(path, key));
+                walk(x, join(path, key));
+            }
+        }
+    };
+    walk(message, '');
+    return { sent, empty };
+}
+"""
+
+
+def test_the_page_reads_every_field_of_the_snapshot_rust_sends_and_no_other(sim, view, dialect):
+    """The snapshot is defined once, by its serde types in src/web/feed.rs; web/feed.js is the
+    page's only reader of it. Its `readSnapshot` runs here on a real snapshot from the binary,
+    every field watched: a field it reads that Rust does not send fails this, and so does a
+    field sent that it neither reads nor names in its UNUSED with a reason."""
+    # rtl.plan gives the vehicle a mission and a fence: no array in the snapshot is empty, so
+    # the fields of the fence's zones are in it too.
+    s = web_sim(sim, "--mission", REPO / "missions" / "rtl.plan")
+    page = view(s.web_url)
+    got = page.page.evaluate(
+        f"""async () => {{
+        const {{ readSnapshot, UNUSED }} = await import('/feed.js');
+        const message = await new Promise((done) => {{
+            const ws = new WebSocket(`ws://${{location.host}}/ws`);
+            ws.onmessage = (e) => {{
+                const m = JSON.parse(e.data);
+                if (m.type === 'snapshot' && m.details.length) {{ ws.close(); done(m); }}
+            }};
+        }});
+        const {{ sent, empty }} = ({FIELDS_JS})(message);
+        const {{ watched, read, missing }} = ({WATCH_READS_JS})(message);
+        readSnapshot(watched);
+        return {{ sent: [...sent], empty, read: [...read], missing: [...missing],
+                 unused: Object.keys(UNUSED) }};
+    }}"""
+    )
+    sent, read, unused = set(got["sent"]), set(got["read"]), set(got["unused"])
+    # app.js reads `type` of every message, to hand a snapshot to readSnapshot.
+    read.add("type")
+    assert got["empty"] == [], f"empty arrays: their elements' fields go unchecked: {got}"
+    assert {"poses[].ned", "details[].alt_m", "details[].fence[].ne"} <= sent, sorted(sent)
+    assert got["missing"] == [], f"the page reads fields Rust does not send: {got['missing']}"
+    assert sorted(sent - read - unused) == [], "sent, but neither read nor in feed.js's UNUSED"
+    assert sorted(unused - sent) == [], "feed.js's UNUSED names fields Rust does not send"
+    assert sorted(unused & read) == [], "feed.js's UNUSED names fields the page reads"
+    assert page.errors == [], page.errors
