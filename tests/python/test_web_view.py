@@ -76,9 +76,12 @@ class Page:
         )
         self.page.on("pageerror", lambda e: self.errors.append(str(e)))
         self.page.on("request", lambda r: self.hosts.add(r.url.split("/")[2]))
-        self.page.goto(url)
+        # A page takes some 20 s to load and show its first state on a machine loaded with
+        # builds (measured at a load average of 15 on 2 cores), the page before its split
+        # into modules as the one after: the limits leave room for that.
+        self.page.goto(url, timeout=60000)
         self.page.wait_for_function(
-            "() => window.svquad && window.svquad.state !== null", timeout=20000
+            "() => window.svquad && window.svquad.state !== null", timeout=60000
         )
 
     def state(self):
