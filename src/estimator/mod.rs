@@ -11,6 +11,8 @@
 //! Pure and deterministic, on the sensors' time stamps: no clock, no I/O, no MAVLink. May
 //! depend on [`crate::sensors`] (the samples it reads) and [`crate::params`] (its figures)
 //! only; it knows nothing of the vehicle, the plant or the truth.
+//!
+//! Depends on: params, sensors.
 
 mod config;
 mod filter;

@@ -11,6 +11,8 @@
 //! `sensor_*_sim` modules): gyro, accel, mag and baro OFF and STUCK; GPS OFF, STUCK, WRONG and
 //! DRIFT. [`Failure::Ok`] restores a sensor; anything else is [`Unsupported`], as PX4 answers
 //! MAV_RESULT_UNSUPPORTED.
+//!
+//! Depends on: params, model.
 
 mod baro;
 mod gps;
