@@ -30,8 +30,18 @@ pub const SEEDS: [&str; 14] = [
 
 /// Runs one input: the request (if it parses) sent to a vehicle on the ground, then 200 steps.
 pub fn run(data: &[u8]) {
-    let Ok(req) = serde_json::from_slice::<Request>(data) else {
+    let Ok(text) = std::str::from_utf8(data) else {
         return;
+    };
+    let req = match Request::parse(text) {
+        Ok(r) => r,
+        Err(refused) => {
+            assert!(
+                !refused.to_string().is_empty(),
+                "a refusal without a reason"
+            );
+            return;
+        }
     };
     let target = Target {
         sysid: 1,
@@ -39,10 +49,10 @@ pub fn run(data: &[u8]) {
         origin: svquad::vehicle::geo::DEFAULT_HOME,
         alt_amsl_m: svquad::vehicle::geo::DEFAULT_HOME.alt_amsl_m,
     };
-    let msg = match order(&req, &target) {
+    let msg = match order(&req.op, &target) {
         Ok(Order::Command(m) | Order::Message(m)) => m,
         Err(why) => {
-            assert!(!why.is_empty(), "a refusal without a reason");
+            assert!(!why.to_string().is_empty(), "a refusal without a reason");
             return;
         }
     };

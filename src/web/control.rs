@@ -10,30 +10,185 @@ use crate::vehicle::geo::{GeoPoint, LocalFrame};
 use nalgebra::Vector3;
 use serde::Deserialize;
 
-/// A request from the page, as it arrives.
+/// A request from the page, as it arrives: `{"id": 7, "op": "goto", "n_m": 10, "e_m": 5}`.
 #[derive(Debug, Deserialize, PartialEq)]
-#[serde(deny_unknown_fields)]
 pub struct Request {
     /// The page's number for it, echoed in the answer.
     #[serde(default)]
     pub id: u64,
-    /// What to do.
-    pub op: String,
-    /// `select`: the vehicle to show in detail (and to command).
-    pub vehicle: Option<usize>,
-    /// `takeoff`: altitude above home, m; `goto`: the same (default: keep the altitude).
-    pub alt_m: Option<f64>,
-    /// `goto`: metres north of the local origin.
-    pub n_m: Option<f64>,
-    /// `goto`: metres east of the local origin.
-    pub e_m: Option<f64>,
-    /// `plates`: EP1 setpoint, m.
-    pub ep1_m: Option<f64>,
-    /// `plates`: EP2 setpoint, m.
-    pub ep2_m: Option<f64>,
-    /// `mode`: a PX4 mode name (POSCTL, AUTO.LOITER, …); `plate_mode`: manual, assist or
-    /// locked.
-    pub mode: Option<String>,
+    /// What to do, by its `op` and the fields that op takes.
+    #[serde(flatten)]
+    pub op: Op,
+}
+
+/// What the page asks, with the fields each op takes (any other field is refused).
+#[derive(Debug, Deserialize, PartialEq)]
+#[serde(tag = "op", rename_all = "snake_case", deny_unknown_fields)]
+pub enum Op {
+    /// Show a vehicle in detail, and command it from now on.
+    Select {
+        /// The vehicle, an index into the fleet.
+        vehicle: usize,
+    },
+    /// Arm.
+    Arm {},
+    /// Disarm.
+    Disarm {},
+    /// Take off.
+    Takeoff {
+        /// Altitude above home, m (default: PX4's `MIS_TAKEOFF_ALT`).
+        alt_m: Option<f64>,
+    },
+    /// Land where it is.
+    Land {},
+    /// Return to launch.
+    Rtl {},
+    /// Hold where it is (AUTO.LOITER).
+    Hold {},
+    /// Switch the flight mode.
+    Mode {
+        /// A PX4 mode name (POSCTL, AUTO.LOITER, …), any case.
+        mode: String,
+    },
+    /// Fly to a point and hold there, as QGroundControl's "Go to location".
+    Goto {
+        /// Metres north of the local origin.
+        n_m: f64,
+        /// Metres east of the local origin.
+        e_m: f64,
+        /// Altitude above home, m (default: keep the altitude).
+        alt_m: Option<f64>,
+    },
+    /// Plate setpoints; a plate not given keeps its setpoint.
+    Plates {
+        /// EP1 setpoint, m.
+        ep1_m: Option<f64>,
+        /// EP2 setpoint, m.
+        ep2_m: Option<f64>,
+    },
+    /// Switch the plate mode.
+    PlateMode {
+        /// `manual`, `assist` or `locked`.
+        mode: String,
+    },
+}
+
+impl Op {
+    /// Every op by the name the page gives it: `select`, then the ops that command a
+    /// vehicle.
+    pub const NAMES: [&'static str; 11] = [
+        "select",
+        "arm",
+        "disarm",
+        "takeoff",
+        "land",
+        "rtl",
+        "hold",
+        "mode",
+        "goto",
+        "plates",
+        "plate_mode",
+    ];
+
+    /// The ops that command the selected vehicle (all but `select`), as the page's hello
+    /// lists them.
+    pub fn commands() -> &'static [&'static str] {
+        &Op::NAMES[1..]
+    }
+
+    /// The op's name, as the page gives it and the answer echoes it.
+    pub fn name(&self) -> &'static str {
+        match self {
+            Op::Select { .. } => "select",
+            Op::Arm {} => "arm",
+            Op::Disarm {} => "disarm",
+            Op::Takeoff { .. } => "takeoff",
+            Op::Land {} => "land",
+            Op::Rtl {} => "rtl",
+            Op::Hold {} => "hold",
+            Op::Mode { .. } => "mode",
+            Op::Goto { .. } => "goto",
+            Op::Plates { .. } => "plates",
+            Op::PlateMode { .. } => "plate_mode",
+        }
+    }
+}
+
+/// Why the view refuses a request (nothing is sent to the vehicle).
+#[derive(Debug, thiserror::Error)]
+pub enum RequestError {
+    /// Not a JSON object naming an op.
+    #[error("malformed request ({0})")]
+    Malformed(#[source] serde_json::Error),
+    /// An op the view does not know.
+    #[error("unknown op '{0}': one of {names}", names = Op::NAMES.join(", "))]
+    UnknownOp(String),
+    /// A known op whose fields are missing, unknown or of the wrong type.
+    #[error("malformed {op} request ({source})")]
+    BadFields {
+        /// The op.
+        op: &'static str,
+        /// serde's words for what is wrong.
+        source: serde_json::Error,
+    },
+    /// `select` is answered by the view itself; it is no order for a vehicle.
+    #[error("select chooses the vehicle to command; it is no command to a vehicle")]
+    NotACommand,
+    /// A value that must be a finite number.
+    #[error("{0} must be a finite number")]
+    NotFinite(&'static str),
+    /// A flight mode PX4 does not have (or no ground station selects).
+    #[error("unknown mode '{0}': one of {names}", names = selectable_mode_names())]
+    UnknownMode(String),
+    /// A plate mode that does not exist.
+    #[error("unknown plate mode '{0}': manual, assist or locked")]
+    UnknownPlateMode(String),
+    /// A plate setpoint with neither plate.
+    #[error("plates needs ep1_m, ep2_m or both")]
+    NoPlate,
+}
+
+/// A request the view could not take: why, and the page's number for it (0 when unreadable).
+#[derive(Debug, thiserror::Error)]
+#[error("{why}")]
+pub struct Refused {
+    /// The page's number for the request.
+    pub id: u64,
+    /// Why it is refused.
+    pub why: RequestError,
+}
+
+impl Request {
+    /// The request the page's JSON `text` is, or why it is none.
+    pub fn parse(text: &str) -> Result<Request, Refused> {
+        serde_json::from_str(text).map_err(|e| {
+            // Only to word the refusal: which op was named, and the request's number.
+            #[derive(Deserialize)]
+            struct Named {
+                #[serde(default)]
+                id: u64,
+                op: String,
+            }
+            match serde_json::from_str::<Named>(text) {
+                Ok(n) => Refused {
+                    id: n.id,
+                    why: match Op::NAMES.into_iter().find(|&k| k == n.op) {
+                        Some(op) => RequestError::BadFields { op, source: e },
+                        None => RequestError::UnknownOp(n.op),
+                    },
+                },
+                Err(_) => Refused {
+                    id: 0,
+                    why: RequestError::Malformed(e),
+                },
+            }
+        })
+    }
+}
+
+fn selectable_mode_names() -> String {
+    let names: Vec<&str> = mode::SELECTABLE.iter().map(|m| m.name()).collect();
+    names.join(", ")
 }
 
 /// What the vehicle is to be sent for a request.
@@ -58,29 +213,16 @@ pub struct Target {
     pub alt_amsl_m: f64,
 }
 
-/// The request operations that command a vehicle.
-pub const OPS: [&str; 10] = [
-    "arm",
-    "disarm",
-    "takeoff",
-    "land",
-    "rtl",
-    "hold",
-    "mode",
-    "goto",
-    "plates",
-    "plate_mode",
-];
-
-fn finite(name: &str, v: Option<f64>) -> Result<Option<f64>, String> {
-    match v {
-        Some(x) if !x.is_finite() => Err(format!("{name} must be a finite number")),
-        v => Ok(v),
+fn finite(name: &'static str, x: f64) -> Result<f64, RequestError> {
+    if x.is_finite() {
+        Ok(x)
+    } else {
+        Err(RequestError::NotFinite(name))
     }
 }
 
-fn required(name: &str, op: &str, v: Option<f64>) -> Result<f64, String> {
-    finite(name, v)?.ok_or_else(|| format!("{op} needs {name}"))
+fn finite_if_given(name: &'static str, v: Option<f64>) -> Result<Option<f64>, RequestError> {
+    v.map(|x| finite(name, x)).transpose()
 }
 
 fn long(t: &Target, command: MavCmd, p: [f32; 7]) -> MavMessage {
@@ -106,8 +248,8 @@ pub fn mode_by_name(name: &str) -> Option<FlightMode> {
         .find(|m| m.name().eq_ignore_ascii_case(name))
 }
 
-/// The message for request `r` to vehicle `t`, or why there is none.
-pub fn order(r: &Request, t: &Target) -> Result<Order, String> {
+/// The message for `op` to vehicle `t`, or why there is none.
+pub fn order(op: &Op, t: &Target) -> Result<Order, RequestError> {
     use MavCmd::*;
     let nan = f32::NAN;
     let set_mode = |m: FlightMode| {
@@ -126,39 +268,31 @@ pub fn order(r: &Request, t: &Target) -> Result<Order, String> {
             ],
         )
     };
-    let cmd = match r.op.as_str() {
-        "arm" => long(
+    let cmd = match op {
+        Op::Arm {} => long(
             t,
             MAV_CMD_COMPONENT_ARM_DISARM,
             [1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
         ),
-        "disarm" => long(t, MAV_CMD_COMPONENT_ARM_DISARM, [0.0; 7]),
-        "takeoff" => {
+        Op::Disarm {} => long(t, MAV_CMD_COMPONENT_ARM_DISARM, [0.0; 7]),
+        Op::Takeoff { alt_m } => {
             // PX4 reads param7 as an altitude AMSL; NaN is its default (MIS_TAKEOFF_ALT).
-            let alt = match finite("alt_m", r.alt_m)? {
+            let alt = match finite_if_given("alt_m", *alt_m)? {
                 Some(a) => (t.home_alt_m + a) as f32,
                 None => nan,
             };
             long(t, MAV_CMD_NAV_TAKEOFF, [nan, 0.0, 0.0, nan, nan, nan, alt])
         }
-        "land" => long(t, MAV_CMD_NAV_LAND, [0.0, 0.0, 0.0, nan, nan, nan, nan]),
-        "rtl" => long(t, MAV_CMD_NAV_RETURN_TO_LAUNCH, [0.0; 7]),
-        "hold" => set_mode(FlightMode::Auto(crate::vehicle::AutoMode::Loiter)),
-        "mode" => {
-            let name = r
-                .mode
-                .as_deref()
-                .ok_or("mode needs mode (a PX4 mode name)")?;
-            let m = mode_by_name(name).ok_or_else(|| {
-                let names: Vec<&str> = mode::SELECTABLE.iter().map(|m| m.name()).collect();
-                format!("unknown mode '{name}': one of {}", names.join(", "))
-            })?;
-            set_mode(m)
+        Op::Land {} => long(t, MAV_CMD_NAV_LAND, [0.0, 0.0, 0.0, nan, nan, nan, nan]),
+        Op::Rtl {} => long(t, MAV_CMD_NAV_RETURN_TO_LAUNCH, [0.0; 7]),
+        Op::Hold {} => set_mode(FlightMode::Auto(crate::vehicle::AutoMode::Loiter)),
+        Op::Mode { mode } => {
+            set_mode(mode_by_name(mode).ok_or_else(|| RequestError::UnknownMode(mode.clone()))?)
         }
-        "goto" => {
-            let n = required("n_m", "goto", r.n_m)?;
-            let e = required("e_m", "goto", r.e_m)?;
-            let alt = match finite("alt_m", r.alt_m)? {
+        Op::Goto { n_m, e_m, alt_m } => {
+            let n = finite("n_m", *n_m)?;
+            let e = finite("e_m", *e_m)?;
+            let alt = match finite_if_given("alt_m", *alt_m)? {
                 Some(a) => t.home_alt_m + a,
                 None => t.alt_amsl_m,
             };
@@ -180,11 +314,11 @@ pub fn order(r: &Request, t: &Target) -> Result<Order, String> {
                 z: alt as f32,
             })
         }
-        "plates" => {
-            let ep1 = finite("ep1_m", r.ep1_m)?;
-            let ep2 = finite("ep2_m", r.ep2_m)?;
+        Op::Plates { ep1_m, ep2_m } => {
+            let ep1 = finite_if_given("ep1_m", *ep1_m)?;
+            let ep2 = finite_if_given("ep2_m", *ep2_m)?;
             if ep1.is_none() && ep2.is_none() {
-                return Err("plates needs ep1_m, ep2_m or both".into());
+                return Err(RequestError::NoPlate);
             }
             return Ok(Order::Message(MavMessage::PLATE_SETPOINT(
                 PLATE_SETPOINT_DATA {
@@ -196,17 +330,12 @@ pub fn order(r: &Request, t: &Target) -> Result<Order, String> {
                 },
             )));
         }
-        "plate_mode" => {
-            let m = match r.mode.as_deref() {
-                Some("manual") => PlateMode::PLATE_MODE_MANUAL,
-                Some("assist") => PlateMode::PLATE_MODE_ASSIST,
-                Some("locked") => PlateMode::PLATE_MODE_LOCKED,
-                Some(other) => {
-                    return Err(format!(
-                        "unknown plate mode '{other}': manual, assist or locked"
-                    ));
-                }
-                None => return Err("plate_mode needs mode: manual, assist or locked".into()),
+        Op::PlateMode { mode } => {
+            let m = match mode.as_str() {
+                "manual" => PlateMode::PLATE_MODE_MANUAL,
+                "assist" => PlateMode::PLATE_MODE_ASSIST,
+                "locked" => PlateMode::PLATE_MODE_LOCKED,
+                other => return Err(RequestError::UnknownPlateMode(other.to_string())),
             };
             return Ok(Order::Message(MavMessage::PLATE_SETPOINT(
                 PLATE_SETPOINT_DATA {
@@ -218,12 +347,7 @@ pub fn order(r: &Request, t: &Target) -> Result<Order, String> {
                 },
             )));
         }
-        other => {
-            return Err(format!(
-                "unknown op '{other}': one of select, {}",
-                OPS.join(", ")
-            ));
-        }
+        Op::Select { .. } => return Err(RequestError::NotACommand),
     };
     Ok(Order::Command(cmd))
 }
@@ -241,8 +365,10 @@ mod tests {
         }
     }
 
-    fn request(json: &str) -> Request {
-        serde_json::from_str(json).unwrap_or_else(|e| panic!("{json}: {e}"))
+    fn request(json: &str) -> Op {
+        Request::parse(json)
+            .unwrap_or_else(|e| panic!("{json}: {e}"))
+            .op
     }
 
     #[test]
@@ -287,19 +413,66 @@ mod tests {
     #[test]
     fn a_bad_request_is_refused_saying_why() {
         let t = target();
-        let err = |json: &str| order(&request(json), &t).unwrap_err();
-        assert!(err(r#"{"op":"fly"}"#).starts_with("unknown op 'fly'"));
-        assert_eq!(err(r#"{"op":"goto","n_m":1}"#), "goto needs e_m");
+        let err = |json: &str| match Request::parse(json) {
+            Ok(r) => order(&r.op, &t).unwrap_err().to_string(),
+            Err(e) => e.to_string(),
+        };
+        assert_eq!(
+            err(r#"{"op":"fly"}"#),
+            "unknown op 'fly': one of select, arm, disarm, takeoff, land, rtl, hold, mode, goto, \
+             plates, plate_mode"
+        );
+        let missing = err(r#"{"op":"goto","n_m":1}"#);
+        assert!(
+            missing.starts_with("malformed goto request (missing field `e_m`"),
+            "{missing}"
+        );
         assert!(err(r#"{"op":"mode","mode":"SPORT"}"#).contains("POSCTL"));
         assert_eq!(
             err(r#"{"op":"plates"}"#),
             "plates needs ep1_m, ep2_m or both"
         );
         assert!(err(r#"{"op":"plate_mode","mode":"auto"}"#).contains("manual, assist"));
+        let unknown_field = err(r#"{"id":4,"op":"arm","force":1}"#);
+        assert!(
+            unknown_field.starts_with("malformed arm request (unknown field `force`"),
+            "{unknown_field}"
+        );
+        assert_eq!(
+            Request::parse(r#"{"id":4,"op":"arm","force":1}"#)
+                .unwrap_err()
+                .id,
+            4
+        );
+        assert!(err(r#"{"op":"plates","ep1_m":"far"}"#).starts_with("malformed plates request"));
+        assert!(err("[1,2,3]").starts_with("malformed request ("));
+        assert!(err(r#"{"op":"#).starts_with("malformed request ("));
         // JSON has no NaN nor infinity (serde_json refuses 1e999), but the check stands.
-        let mut r = request(r#"{"op":"plates"}"#);
-        r.ep1_m = Some(f64::INFINITY);
-        assert_eq!(order(&r, &t).unwrap_err(), "ep1_m must be a finite number");
-        assert!(serde_json::from_str::<Request>(r#"{"op":"arm","force":1}"#).is_err());
+        let plates = Op::Plates {
+            ep1_m: Some(f64::INFINITY),
+            ep2_m: None,
+        };
+        assert_eq!(
+            order(&plates, &t).unwrap_err().to_string(),
+            "ep1_m must be a finite number"
+        );
+    }
+
+    #[test]
+    fn every_op_is_read_by_the_name_it_is_listed_by() {
+        let fields = |name: &str| match name {
+            "select" => r#","vehicle":0"#,
+            "mode" => r#","mode":"POSCTL""#,
+            "plate_mode" => r#","mode":"locked""#,
+            "goto" => r#","n_m":1,"e_m":2"#,
+            _ => "",
+        };
+        for name in Op::NAMES {
+            let r = Request::parse(&format!(r#"{{"id":9,"op":"{name}"{}}}"#, fields(name)))
+                .unwrap_or_else(|e| panic!("{name}: {e}"));
+            assert_eq!((r.id, r.op.name()), (9, name));
+        }
+        assert!(!Op::commands().contains(&"select"));
+        assert_eq!(Op::commands().len(), Op::NAMES.len() - 1);
     }
 }

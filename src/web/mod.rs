@@ -267,7 +267,7 @@ async fn live(mut socket: WebSocket, feed: &Arc<Feed>, hub: &Arc<Hub>, control_w
         "vehicles": feed.vehicles(),
         "control_when_signed": control_when_signed,
         "can_sign": hub.can_sign(),
-        "ops": control::OPS,
+        "ops": control::Op::commands(),
     });
     if !send(&mut socket, hello).await {
         return;
@@ -323,23 +323,12 @@ fn request(
     control_when_signed: bool,
     answers: &tokio::sync::mpsc::UnboundedSender<serde_json::Value>,
 ) -> Option<serde_json::Value> {
-    let r: control::Request = match serde_json::from_str(text) {
+    let r = match control::Request::parse(text) {
         Ok(r) => r,
-        Err(e) => {
-            return Some(error(
-                0,
-                format!("malformed request ({e}); nothing was done"),
-            ));
-        }
+        Err(refused) => return Some(error(refused.id, format!("{refused}; nothing was done"))),
     };
-    if r.op == "select" {
-        let Some(i) = r.vehicle else {
-            return Some(error(
-                r.id,
-                "select needs vehicle (an index into the fleet)",
-            ));
-        };
-        return Some(match viewer.select(i) {
+    if let control::Op::Select { vehicle } = r.op {
+        return Some(match viewer.select(vehicle) {
             Ok(()) => json!({"type": "ack", "id": r.id, "op": "select", "result": "ACCEPTED"}),
             Err(e) => error(r.id, e),
         });
@@ -393,9 +382,9 @@ fn request(
         },
         alt_amsl_m: alt - snap.poses.get(index).map_or(0.0, |p| f64::from(p.ned[2])),
     };
-    match control::order(&r, &target) {
+    match control::order(&r.op, &target) {
         Ok(order) => {
-            hub.send(order, r.id, &r.op, d.sysid, answers.clone());
+            hub.send(order, r.id, r.op.name(), d.sysid, answers.clone());
             None
         }
         Err(e) => Some(error(r.id, format!("{e}; nothing was done"))),
