@@ -122,7 +122,7 @@ fn flight_loop(model: i32, seconds: f64) -> String {
 /// target of its own that moves every 5 s, with EP1 moving: the line, and vehicle-steps/s.
 fn batch(n: usize, seconds: f64, threads: usize) -> Result<(String, f64), BenchError> {
     use crate::lab::Batch;
-    use crate::scenario::{Action, Start};
+    use crate::scenario::{EventAction, Start};
     let params = ParamSet::default();
     let start = Start::new(0.0, 0.0, 10.0, 0.0, [0.0; 2], "bench");
     let mut b = Batch::new(n.max(1), &params, &start, Some(threads))?;
@@ -134,13 +134,13 @@ fn batch(n: usize, seconds: f64, threads: usize) -> Result<(String, f64), BenchE
     while done < steps {
         b.apply_each(|i| {
             let a = leg + i as f64 * 0.01;
-            Action::Position {
+            EventAction::Position {
                 north_m: Some(10.0 * a.sin()),
                 east_m: Some(10.0 * a.cos()),
             }
         });
         let ep1 = 0.1 * leg.cos();
-        b.apply_each(|_| Action::Plates {
+        b.apply_each(|_| EventAction::Plates {
             ep1_m: Some(ep1),
             ep2_m: Some(-0.05),
         });

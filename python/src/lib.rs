@@ -12,8 +12,8 @@ use pyo3::prelude::*;
 use pyo3::types::{PyBool, PyDict, PyInt};
 use std::path::{Path, PathBuf};
 use svquad::lab::{self, STATE_COLUMNS};
-use svquad::params::{ParamSet, ParamValue};
-use svquad::scenario::{self as scen, Action, COLUMNS, Start};
+use svquad::params::{ParamError, ParamSet, ParamValue};
+use svquad::scenario::{self as scen, COLUMNS, EventAction, Start};
 
 create_exception!(
     _core,
@@ -22,8 +22,10 @@ create_exception!(
     "The vehicle's physics diverged: its state is no longer a flight (reset it)."
 );
 
-fn value_error(message: impl Into<String>) -> PyErr {
-    PyValueError::new_err(message.into())
+/// A refused value (a [`lab::LabError`], a [`svquad::scenario::rules::RuleError`], or words of
+/// the binding's own) as Python's `ValueError`, in the same words.
+fn value_error(why: impl std::fmt::Display) -> PyErr {
+    PyValueError::new_err(why.to_string())
 }
 
 /// A Python number as a parameter value: an `int` stays an integer, a `float` a real.
@@ -203,10 +205,11 @@ impl Sim {
         altitude_m: Option<f64>,
     ) -> PyResult<()> {
         if let Some(a) = altitude_m {
-            lab::check_action(self.inner.params(), &Action::Altitude(a)).map_err(value_error)?;
+            lab::check_action(self.inner.params(), &EventAction::Altitude(a))
+                .map_err(value_error)?;
         }
-        self.apply(Action::Position { north_m, east_m })?;
-        altitude_m.map_or(Ok(()), |a| self.apply(Action::Altitude(a)))
+        self.apply(EventAction::Position { north_m, east_m })?;
+        altitude_m.map_or(Ok(()), |a| self.apply(EventAction::Altitude(a)))
     }
 
     /// Fly a horizontal velocity, m/s (and a climb rate, m/s up, if given).
@@ -218,18 +221,19 @@ impl Sim {
         climb_rate_mps: Option<f64>,
     ) -> PyResult<()> {
         if let Some(c) = climb_rate_mps {
-            lab::check_action(self.inner.params(), &Action::ClimbRate(c)).map_err(value_error)?;
+            lab::check_action(self.inner.params(), &EventAction::ClimbRate(c))
+                .map_err(value_error)?;
         }
-        self.apply(Action::Velocity {
+        self.apply(EventAction::Velocity {
             north_mps,
             east_mps,
         })?;
-        climb_rate_mps.map_or(Ok(()), |c| self.apply(Action::ClimbRate(c)))
+        climb_rate_mps.map_or(Ok(()), |c| self.apply(EventAction::ClimbRate(c)))
     }
 
     /// Hold a roll and pitch, rad (no position loop: the vehicle drifts).
     fn attitude(&mut self, roll_rad: f64, pitch_rad: f64) -> PyResult<()> {
-        self.apply(Action::Attitude {
+        self.apply(EventAction::Attitude {
             roll_rad,
             pitch_rad,
         })
@@ -237,7 +241,7 @@ impl Sim {
 
     /// Fly roll and pitch body rates, rad/s.
     fn rates(&mut self, roll_radps: f64, pitch_radps: f64) -> PyResult<()> {
-        self.apply(Action::Rates {
+        self.apply(EventAction::Rates {
             roll_radps,
             pitch_radps,
         })
@@ -245,49 +249,49 @@ impl Sim {
 
     /// Hold an altitude above home, m.
     fn altitude(&mut self, altitude_m: f64) -> PyResult<()> {
-        self.apply(Action::Altitude(altitude_m))
+        self.apply(EventAction::Altitude(altitude_m))
     }
 
     /// Fly a climb rate, m/s (positive up).
     fn climb_rate(&mut self, climb_rate_mps: f64) -> PyResult<()> {
-        self.apply(Action::ClimbRate(climb_rate_mps))
+        self.apply(EventAction::ClimbRate(climb_rate_mps))
     }
 
     /// Command each motor's collective thrust, N (no altitude loop).
     fn collective(&mut self, thrust_n: f64) -> PyResult<()> {
-        self.apply(Action::Collective(thrust_n))
+        self.apply(EventAction::Collective(thrust_n))
     }
 
     /// Hold a heading, rad.
     fn yaw(&mut self, yaw_rad: f64) -> PyResult<()> {
-        self.apply(Action::Yaw(yaw_rad))
+        self.apply(EventAction::Yaw(yaw_rad))
     }
 
     /// Turn at a yaw rate, rad/s.
     fn yaw_rate(&mut self, yaw_rate_radps: f64) -> PyResult<()> {
-        self.apply(Action::YawRate(yaw_rate_radps))
+        self.apply(EventAction::YawRate(yaw_rate_radps))
     }
 
     /// Open loop: these four motor thrusts, N (1 front, 2 right, 3 rear, 4 left).
     fn thrusts(&mut self, thrust_n: [f64; 4]) -> PyResult<()> {
-        self.apply(Action::Thrusts(thrust_n))
+        self.apply(EventAction::Thrusts(thrust_n))
     }
 
     /// Give the motors back to the controller.
     fn closed_loop(&mut self) -> PyResult<()> {
-        self.apply(Action::ClosedLoop)
+        self.apply(EventAction::ClosedLoop)
     }
 
     /// Move the plates to these setpoints, m (manual plate mode; one not given keeps its).
     #[pyo3(signature = (ep1_m = None, ep2_m = None))]
     fn plates(&mut self, ep1_m: Option<f64>, ep2_m: Option<f64>) -> PyResult<()> {
-        self.apply(Action::Plates { ep1_m, ep2_m })
+        self.apply(EventAction::Plates { ep1_m, ep2_m })
     }
 
     /// Switch the plate mode: "manual", "assist" or "locked".
     fn plate_mode(&mut self, mode: &str) -> PyResult<()> {
         let m = lab::plate_mode(mode).map_err(value_error)?;
-        self.apply(Action::PlateMode(m))
+        self.apply(EventAction::PlateMode(m))
     }
 
     /// A parameter's value by name.
@@ -312,7 +316,7 @@ impl Sim {
 }
 
 impl Sim {
-    fn apply(&mut self, action: Action) -> PyResult<()> {
+    fn apply(&mut self, action: EventAction) -> PyResult<()> {
         self.inner.apply(&action).map_err(value_error)
     }
 }
@@ -448,7 +452,7 @@ impl Batch {
                 [s.north_m, s.east_m, s.altitude_m] = p[k];
             }
             lab::check_start(self.inner.params(), &s)
-                .map_err(|e| value_error(format!("vehicle {i}: {e}")))?;
+                .map_err(|source| value_error(lab::LabError::Vehicle { vehicle: i, source }))?;
             starts.push(s);
         }
         let mut seed_of = Vec::with_capacity(indices.len());
@@ -457,7 +461,7 @@ impl Batch {
                 i32::try_from(*s)
                     .ok()
                     .filter(|s| *s >= 0)
-                    .ok_or_else(|| value_error(format!("seed {s} is outside 0 … 2147483647")))?,
+                    .ok_or_else(|| value_error(lab::LabError::SeedOutOfRange(*s)))?,
             ));
         }
         for (k, (&i, s)) in indices.iter().zip(&starts).enumerate() {
@@ -473,10 +477,11 @@ impl Batch {
         let shape = targets.as_array().shape().to_vec();
         if shape == [n, 3] {
             let rows = rows_of::<3>("position", &targets, n)?;
-            let altitudes: Vec<Action> = rows.iter().map(|r| Action::Altitude(r[2])).collect();
-            let positions: Vec<Action> = rows
+            let altitudes: Vec<EventAction> =
+                rows.iter().map(|r| EventAction::Altitude(r[2])).collect();
+            let positions: Vec<EventAction> = rows
                 .iter()
-                .map(|r| Action::Position {
+                .map(|r| EventAction::Position {
                     north_m: Some(r[0]),
                     east_m: Some(r[1]),
                 })
@@ -486,64 +491,72 @@ impl Batch {
                 .command_all(&[&altitudes, &positions])
                 .map_err(value_error);
         }
-        self.each_row("position", &targets, |[north, east]| Action::Position {
-            north_m: Some(north),
-            east_m: Some(east),
+        self.each_row("position", &targets, |[north, east]| {
+            EventAction::Position {
+                north_m: Some(north),
+                east_m: Some(east),
+            }
         })
     }
 
     /// Horizontal velocities, an (n, 2) array of north and east, m/s.
     fn velocity(&mut self, v: PyArrayLike2<'_, f64, AllowTypeChange>) -> PyResult<()> {
-        self.each_row("velocity", &v, |[north_mps, east_mps]| Action::Velocity {
-            north_mps,
-            east_mps,
+        self.each_row("velocity", &v, |[north_mps, east_mps]| {
+            EventAction::Velocity {
+                north_mps,
+                east_mps,
+            }
         })
     }
 
     /// Roll and pitch, an (n, 2) array, rad.
     fn attitude(&mut self, a: PyArrayLike2<'_, f64, AllowTypeChange>) -> PyResult<()> {
-        self.each_row("attitude", &a, |[roll_rad, pitch_rad]| Action::Attitude {
-            roll_rad,
-            pitch_rad,
+        self.each_row("attitude", &a, |[roll_rad, pitch_rad]| {
+            EventAction::Attitude {
+                roll_rad,
+                pitch_rad,
+            }
         })
     }
 
     /// Roll and pitch rates, an (n, 2) array, rad/s.
     fn rates(&mut self, a: PyArrayLike2<'_, f64, AllowTypeChange>) -> PyResult<()> {
-        self.each_row("rates", &a, |[roll_radps, pitch_radps]| Action::Rates {
-            roll_radps,
-            pitch_radps,
+        self.each_row("rates", &a, |[roll_radps, pitch_radps]| {
+            EventAction::Rates {
+                roll_radps,
+                pitch_radps,
+            }
         })
     }
 
     /// Altitudes, one per vehicle, m.
     fn altitude(&mut self, a: PyArrayLike1<'_, f64, AllowTypeChange>) -> PyResult<()> {
-        self.each_value("altitude", &a, Action::Altitude)
+        self.each_value("altitude", &a, EventAction::Altitude)
     }
 
     /// Climb rates, one per vehicle, m/s up.
     fn climb_rate(&mut self, a: PyArrayLike1<'_, f64, AllowTypeChange>) -> PyResult<()> {
-        self.each_value("climb_rate", &a, Action::ClimbRate)
+        self.each_value("climb_rate", &a, EventAction::ClimbRate)
     }
 
     /// Collective thrust per motor, one per vehicle, N.
     fn collective(&mut self, a: PyArrayLike1<'_, f64, AllowTypeChange>) -> PyResult<()> {
-        self.each_value("collective", &a, Action::Collective)
+        self.each_value("collective", &a, EventAction::Collective)
     }
 
     /// Headings, one per vehicle, rad.
     fn yaw(&mut self, a: PyArrayLike1<'_, f64, AllowTypeChange>) -> PyResult<()> {
-        self.each_value("yaw", &a, Action::Yaw)
+        self.each_value("yaw", &a, EventAction::Yaw)
     }
 
     /// Yaw rates, one per vehicle, rad/s.
     fn yaw_rate(&mut self, a: PyArrayLike1<'_, f64, AllowTypeChange>) -> PyResult<()> {
-        self.each_value("yaw_rate", &a, Action::YawRate)
+        self.each_value("yaw_rate", &a, EventAction::YawRate)
     }
 
     /// Plate setpoints, an (n, 2) array of EP1 and EP2, m (manual plate mode).
     fn plates(&mut self, a: PyArrayLike2<'_, f64, AllowTypeChange>) -> PyResult<()> {
-        self.each_row("plates", &a, |[ep1, ep2]| Action::Plates {
+        self.each_row("plates", &a, |[ep1, ep2]| EventAction::Plates {
             ep1_m: Some(ep1),
             ep2_m: Some(ep2),
         })
@@ -551,18 +564,18 @@ impl Batch {
 
     /// Open-loop motor thrusts, an (n, 4) array, N.
     fn thrusts(&mut self, a: PyArrayLike2<'_, f64, AllowTypeChange>) -> PyResult<()> {
-        self.each_row("thrusts", &a, Action::Thrusts)
+        self.each_row("thrusts", &a, EventAction::Thrusts)
     }
 
     /// Give every vehicle's motors back to its controller.
     fn closed_loop(&mut self) -> PyResult<()> {
-        self.command(vec![Action::ClosedLoop; self.inner.len()])
+        self.command(vec![EventAction::ClosedLoop; self.inner.len()])
     }
 
     /// Switch every vehicle's plate mode: "manual", "assist" or "locked".
     fn plate_mode(&mut self, mode: &str) -> PyResult<()> {
         let m = lab::plate_mode(mode).map_err(value_error)?;
-        self.command(vec![Action::PlateMode(m); self.inner.len()])
+        self.command(vec![EventAction::PlateMode(m); self.inner.len()])
     }
 
     /// A parameter's value by name.
@@ -571,7 +584,7 @@ impl Batch {
             .params()
             .get_by_name(name)
             .map(ParamValue::as_f64)
-            .ok_or_else(|| value_error(format!("unknown parameter '{name}'")))
+            .ok_or_else(|| value_error(ParamError::Unknown(name.to_string())))
     }
 
     /// Sets a parameter on every vehicle; returns the value taken.
@@ -585,7 +598,7 @@ impl Batch {
 }
 
 impl Batch {
-    fn command(&mut self, actions: Vec<Action>) -> PyResult<()> {
+    fn command(&mut self, actions: Vec<EventAction>) -> PyResult<()> {
         self.inner.command(&actions).map_err(value_error)
     }
 
@@ -594,7 +607,7 @@ impl Batch {
         &mut self,
         what: &str,
         a: &PyArrayLike2<'_, f64, AllowTypeChange>,
-        action: impl Fn([f64; K]) -> Action,
+        action: impl Fn([f64; K]) -> EventAction,
     ) -> PyResult<()> {
         let rows = rows_of::<K>(what, a, self.inner.len())?;
         self.command(rows.into_iter().map(action).collect())
@@ -605,7 +618,7 @@ impl Batch {
         &mut self,
         what: &str,
         a: &PyArrayLike1<'_, f64, AllowTypeChange>,
-        action: impl Fn(f64) -> Action,
+        action: impl Fn(f64) -> EventAction,
     ) -> PyResult<()> {
         let values = column_of(what, a, self.inner.len())?;
         self.command(values.into_iter().map(action).collect())

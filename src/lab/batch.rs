@@ -4,9 +4,10 @@
 //! batch among threads changes nothing in any vehicle's flight, and a batch gives the same
 //! states on one core as on many.
 
+use super::LabError;
 use crate::model::Divergence;
 use crate::params::{ParamSet, ParamValue};
-use crate::scenario::{Action, COLUMNS, Craft, Start};
+use crate::scenario::{COLUMNS, Craft, EventAction, Start};
 use rayon::prelude::*;
 
 /// Real-valued trace columns per vehicle in [`Batch::states_into`] (all of [`COLUMNS`] but
@@ -125,7 +126,7 @@ impl Batch {
     }
 
     /// Sets a parameter on every vehicle (a new `SIM_RATE_HZ` takes effect at a reset).
-    pub fn set_param(&mut self, name: &str, value: ParamValue) -> Result<ParamValue, String> {
+    pub fn set_param(&mut self, name: &str, value: ParamValue) -> Result<ParamValue, LabError> {
         self.params = super::with_param(&self.params, name, value)?;
         for (i, craft) in self.crafts.iter_mut().enumerate() {
             craft.reconfigure(&seeded(&self.params, i));
@@ -134,29 +135,29 @@ impl Batch {
     }
 
     /// Vehicle `i` holds `action` from its next step on.
-    pub fn apply(&mut self, i: usize, action: &Action) {
+    pub fn apply(&mut self, i: usize, action: &EventAction) {
         self.crafts[i].apply(action);
     }
 
     /// Vehicle `i` holds `actions[i]` from its next step on, once every action is checked
     /// ([`super::check_action`]): one refused changes nothing for any vehicle.
-    pub fn command(&mut self, actions: &[Action]) -> Result<(), String> {
+    pub fn command(&mut self, actions: &[EventAction]) -> Result<(), LabError> {
         self.command_all(&[actions])
     }
 
     /// [`Batch::command`] with several actions per vehicle (`sets[k][i]` for vehicle `i`, in
     /// the order of `sets`), all checked before any is held.
-    pub fn command_all(&mut self, sets: &[&[Action]]) -> Result<(), String> {
+    pub fn command_all(&mut self, sets: &[&[EventAction]]) -> Result<(), LabError> {
         for actions in sets {
             if actions.len() != self.len() {
-                return Err(format!(
-                    "{} actions for {} vehicles: give one per vehicle",
-                    actions.len(),
-                    self.len()
-                ));
+                return Err(LabError::ActionCount {
+                    given: actions.len(),
+                    vehicles: self.len(),
+                });
             }
             for (i, a) in actions.iter().enumerate() {
-                super::check_action(&self.params, a).map_err(|e| format!("vehicle {i}: {e}"))?;
+                super::check_action(&self.params, a)
+                    .map_err(|source| LabError::Vehicle { vehicle: i, source })?;
             }
         }
         for actions in sets {
@@ -166,7 +167,7 @@ impl Batch {
     }
 
     /// Every vehicle holds the action `action(i)` gives it.
-    pub fn apply_each(&mut self, action: impl Fn(usize) -> Action + Sync) {
+    pub fn apply_each(&mut self, action: impl Fn(usize) -> EventAction + Sync) {
         self.run(|i, craft, _| craft.apply(&action(i)));
     }
 
@@ -261,7 +262,7 @@ mod tests {
     fn a_batch_flies_the_same_on_one_thread_as_on_two() {
         let fly = |threads| {
             let mut b = Batch::new(40, &gusty(), &hover_start(), Some(threads)).unwrap();
-            b.apply_each(|i| Action::Position {
+            b.apply_each(|i| EventAction::Position {
                 north_m: Some(i as f64 * 0.1),
                 east_m: None,
             });
@@ -286,7 +287,7 @@ mod tests {
     fn each_vehicle_flies_as_the_one_craft_it_is() {
         let mut b = Batch::new(3, &gusty(), &hover_start(), None).unwrap();
         let mut alone = Craft::new(&seeded(&gusty(), 2), &hover_start());
-        let climb = Action::ClimbRate(1.0);
+        let climb = EventAction::ClimbRate(1.0);
         b.apply(2, &climb);
         alone.apply(&climb);
         b.step(300);
@@ -308,7 +309,8 @@ mod tests {
         let mut b = Batch::new(2, &ParamSet::default(), &hover_start(), None).unwrap();
         let err = b
             .set_param("SV_PLATE_TRAVEL", ParamValue::Real(9.0))
-            .unwrap_err();
+            .unwrap_err()
+            .to_string();
         assert!(err.starts_with("SV_PLATE_TRAVEL: "), "{err}");
         assert_eq!(b.params(), &ParamSet::default());
         assert!(matches!(

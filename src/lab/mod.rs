@@ -10,12 +10,14 @@
 //! Depends on: textfile, params, model, control, vehicle, scenario.
 
 mod batch;
+mod error;
 mod metrics;
 mod sim;
 mod spec;
 mod sweep;
 
 pub use batch::{Batch, BatchError, STATE_COLUMNS};
+pub use error::LabError;
 pub use metrics::{Metric, MetricKind};
 pub use sim::{Sim, check_action, check_start, params_from, plate_mode, with_param, with_seed};
 pub use spec::{MAX_RUNS, PlotSpec, Shown, SpecError, Sweep};

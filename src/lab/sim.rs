@@ -5,27 +5,29 @@
 //! beyond its travel, a parameter out of range, a yaw rate beyond the limit are refused as in a
 //! scenario file, and nothing changes.
 
+use super::LabError;
 use super::batch::STATE_COLUMNS;
 use crate::control::PlateMode;
 use crate::model::Divergence;
+use crate::params::ParamError;
 use crate::params::{ParamSet, ParamValue};
-use crate::scenario::rules::{self, MODELS, PLATE_MODES};
-use crate::scenario::{Action, Craft, Start};
+use crate::scenario::rules::{self, MODELS, PLATE_MODES, RuleError};
+use crate::scenario::{Craft, EventAction, Start};
 
 /// `params` with `name` set to `value`, checked against its range and the rules between
 /// parameters.
-pub fn with_param(params: &ParamSet, name: &str, value: ParamValue) -> Result<ParamSet, String> {
+pub fn with_param(params: &ParamSet, name: &str, value: ParamValue) -> Result<ParamSet, LabError> {
     let mut next = params.clone();
-    next.set_by_name(name, value).map_err(|e| e.to_string())?;
+    next.set_by_name(name, value)?;
     match next.conflict() {
-        Some(c) => Err(c.to_string()),
+        Some(c) => Err(c.into()),
         None => Ok(next),
     }
 }
 
 /// `params` with `seed` as `SIM_SEED`.
-pub fn with_seed(params: &ParamSet, seed: i64) -> Result<ParamSet, String> {
-    let s = i32::try_from(seed).map_err(|_| format!("seed {seed} is outside 0 … 2147483647"))?;
+pub fn with_seed(params: &ParamSet, seed: i64) -> Result<ParamSet, LabError> {
+    let s = i32::try_from(seed).map_err(|_| LabError::SeedOutOfRange(seed))?;
     with_param(params, "SIM_SEED", ParamValue::Int(s))
 }
 
@@ -35,7 +37,7 @@ pub fn params_from(
     model: Option<&str>,
     overrides: &[(String, ParamValue)],
     seed: Option<i64>,
-) -> Result<ParamSet, String> {
+) -> Result<ParamSet, LabError> {
     let mut p = ParamSet::default();
     let variant = model
         .map(|m| rules::one_of("model", Some(m), &format!("\"{m}\""), &MODELS))
@@ -48,7 +50,7 @@ pub fn params_from(
             && name == "SIM_MODEL"
             && value.as_f64() != f64::from(v.index())
         {
-            return Err(rules::model_contradiction(&value.to_string(), v));
+            return Err(rules::model_contradiction(&value.to_string(), v).into());
         }
         p = with_param(&p, name, *value)?;
     }
@@ -60,7 +62,7 @@ pub fn params_from(
 
 /// Whether `start` suits `params` (its values finite, above the ground, its plates within
 /// their travel).
-pub fn check_start(params: &ParamSet, start: &Start) -> Result<(), String> {
+pub fn check_start(params: &ParamSet, start: &Start) -> Result<(), RuleError> {
     rules::finite("start.north_m", start.north_m)?;
     rules::finite("start.east_m", start.east_m)?;
     rules::altitude(rules::finite("start.altitude_m", start.altitude_m)?)?;
@@ -73,7 +75,7 @@ pub fn check_start(params: &ParamSet, start: &Start) -> Result<(), String> {
 }
 
 /// Whether a vehicle flying `params` may be told `action`.
-pub fn check_action(params: &ParamSet, action: &Action) -> Result<(), String> {
+pub fn check_action(params: &ParamSet, action: &EventAction) -> Result<(), RuleError> {
     let motors = (params.thrust_min, params.thrust_max);
     let thrusts = |what: &str, t: &[f64; 4]| {
         rules::all_finite(what, t)?;
@@ -82,37 +84,37 @@ pub fn check_action(params: &ParamSet, action: &Action) -> Result<(), String> {
             .try_for_each(|(i, &t)| rules::thrust(what, i, t, motors))
     };
     match *action {
-        Action::Attitude {
+        EventAction::Attitude {
             roll_rad,
             pitch_rad,
         } => rules::all_finite("attitude", &[roll_rad, pitch_rad]),
-        Action::Rates {
+        EventAction::Rates {
             roll_radps,
             pitch_radps,
         } => rules::all_finite("rates", &[roll_radps, pitch_radps]),
-        Action::Position { north_m, east_m } => {
+        EventAction::Position { north_m, east_m } => {
             let given: Vec<f64> = [north_m, east_m].into_iter().flatten().collect();
             rules::all_finite("position", &given)
         }
-        Action::Velocity {
+        EventAction::Velocity {
             north_mps,
             east_mps,
         } => rules::all_finite("velocity", &[north_mps, east_mps]),
-        Action::Altitude(a) => rules::altitude(rules::finite("altitude_m", a)?).map(drop),
-        Action::ClimbRate(c) => rules::finite("climb_rate_mps", c).map(drop),
-        Action::Collective(t) => thrusts("collective", &[t; 4]),
-        Action::Yaw(y) => rules::finite("yaw_rad", y).map(drop),
-        Action::YawRate(r) => rules::yaw_rate(rules::finite("yaw_rate_radps", r)?).map(drop),
-        Action::Plates { ep1_m, ep2_m } => {
+        EventAction::Altitude(a) => rules::altitude(rules::finite("altitude_m", a)?).map(drop),
+        EventAction::ClimbRate(c) => rules::finite("climb_rate_mps", c).map(drop),
+        EventAction::Collective(t) => thrusts("collective", &[t; 4]),
+        EventAction::Yaw(y) => rules::finite("yaw_rad", y).map(drop),
+        EventAction::YawRate(r) => rules::yaw_rate(rules::finite("yaw_rate_radps", r)?).map(drop),
+        EventAction::Plates { ep1_m, ep2_m } => {
             let given: Vec<f64> = [ep1_m, ep2_m].into_iter().flatten().collect();
             rules::all_finite("plates", &given)?;
             given
                 .iter()
                 .try_for_each(|&r| rules::plate(r, params.plate_travel))
         }
-        Action::PlateMode(_) | Action::ClosedLoop => Ok(()),
-        Action::Thrusts(t) => thrusts("thrusts_n", &t),
-        Action::ThrustsSine {
+        EventAction::PlateMode(_) | EventAction::ClosedLoop => Ok(()),
+        EventAction::Thrusts(t) => thrusts("thrusts_n", &t),
+        EventAction::ThrustsSine {
             mean_n,
             amplitude_n,
             ..
@@ -126,7 +128,7 @@ pub fn check_action(params: &ParamSet, action: &Action) -> Result<(), String> {
 }
 
 /// The plate mode a name gives (`manual`, `assist`, `locked`).
-pub fn plate_mode(name: &str) -> Result<PlateMode, String> {
+pub fn plate_mode(name: &str) -> Result<PlateMode, RuleError> {
     rules::one_of(
         "plate_mode",
         Some(name),
@@ -146,7 +148,7 @@ pub struct Sim {
 
 impl Sim {
     /// A vehicle at `start` flying `params`.
-    pub fn new(params: ParamSet, start: Start) -> Result<Sim, String> {
+    pub fn new(params: ParamSet, start: Start) -> Result<Sim, LabError> {
         check_start(&params, &start)?;
         let craft = Craft::new(&params, &start);
         Ok(Sim {
@@ -158,7 +160,7 @@ impl Sim {
     }
 
     /// Starts over from `start` (or the last start), with `seed` as `SIM_SEED` if given.
-    pub fn reset(&mut self, start: Option<Start>, seed: Option<i64>) -> Result<(), String> {
+    pub fn reset(&mut self, start: Option<Start>, seed: Option<i64>) -> Result<(), LabError> {
         let params = match seed {
             Some(s) => with_seed(&self.params, s)?,
             None => self.params.clone(),
@@ -183,23 +185,23 @@ impl Sim {
     }
 
     /// The parameter called `name`, as a number.
-    pub fn param(&self, name: &str) -> Result<f64, String> {
+    pub fn param(&self, name: &str) -> Result<f64, LabError> {
         self.params
             .get_by_name(name)
             .map(ParamValue::as_f64)
-            .ok_or_else(|| format!("unknown parameter '{name}'"))
+            .ok_or_else(|| ParamError::Unknown(name.to_string()).into())
     }
 
     /// Sets a parameter (`SIM_RATE_HZ` and the start-up ones such as `SV_PLATE_MODE` take
     /// effect at the next reset); nothing changes on error.
-    pub fn set_param(&mut self, name: &str, value: ParamValue) -> Result<f64, String> {
+    pub fn set_param(&mut self, name: &str, value: ParamValue) -> Result<f64, LabError> {
         self.params = with_param(&self.params, name, value)?;
         self.craft.reconfigure(&self.params);
         self.param(name)
     }
 
     /// Holds `action` from the next step on, once checked.
-    pub fn apply(&mut self, action: &Action) -> Result<(), String> {
+    pub fn apply(&mut self, action: &EventAction) -> Result<(), LabError> {
         check_action(&self.params, action)?;
         self.craft.apply(action);
         Ok(())
@@ -211,9 +213,9 @@ impl Sim {
     }
 
     /// Steps in `seconds` of simulated time (rounded to the nearest step).
-    pub fn steps_in(&self, seconds: f64) -> Result<u64, String> {
+    pub fn steps_in(&self, seconds: f64) -> Result<u64, LabError> {
         if !(seconds.is_finite() && seconds >= 0.0) {
-            return Err(format!("seconds = {seconds} must be a finite time ≥ 0"));
+            return Err(LabError::BadDuration(seconds));
         }
         Ok((seconds / self.dt_s()).round() as u64)
     }
@@ -248,24 +250,26 @@ mod tests {
         assert_eq!(p.seed, 3);
         let e = check_action(
             &p,
-            &Action::Plates {
+            &EventAction::Plates {
                 ep1_m: Some(0.2),
                 ep2_m: None,
             },
         )
-        .unwrap_err();
+        .unwrap_err()
+        .to_string();
         assert_eq!(
             e,
             "plate position 0.2 m is beyond the travel of ±0.15 m (SV_PLATE_TRAVEL)"
         );
-        let e = params_from(Some("toy"), &[], None).unwrap_err();
+        let e = params_from(Some("toy"), &[], None).unwrap_err().to_string();
         assert_eq!(e, "model must be \"paper\" or \"multibody\", got \"toy\"");
         let e = params_from(
             None,
             &[("SV_PLATE_TRAVEL".into(), ParamValue::Real(9.0))],
             None,
         )
-        .unwrap_err();
+        .unwrap_err()
+        .to_string();
         assert!(e.starts_with("SV_PLATE_TRAVEL: 9 is outside"), "{e}");
     }
 
@@ -288,6 +292,7 @@ mod tests {
         assert!(
             sim.set_param("NOPE", ParamValue::Real(1.0))
                 .unwrap_err()
+                .to_string()
                 .contains("unknown")
         );
     }

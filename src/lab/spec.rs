@@ -7,7 +7,7 @@
 
 use super::metrics::{Metric, MetricKind};
 use crate::params::{ParamSet, index_of};
-use crate::scenario::{COLUMNS, Location, Scenario, ScenarioError, Source};
+use crate::scenario::{COLUMNS, Location, Scenario, ScenarioError, SourceText};
 use rand::{RngExt, SeedableRng};
 use serde::Deserialize;
 use std::collections::BTreeMap;
@@ -210,7 +210,7 @@ impl Sweep {
                 }
                 for (key, how) in &r.draws {
                     keys.push(canonical_key(key));
-                    draws.push(draw_of(key, how).map_err(bad)?);
+                    draws.push(draw_of(origin, key, how)?);
                 }
                 (r.count, r.seed)
             }
@@ -253,7 +253,7 @@ impl Sweep {
 
         let mut metrics = Vec::new();
         for (name, m) in raw.metrics {
-            metrics.push((name.clone(), metric_of(&name, m).map_err(bad)?));
+            metrics.push((name.clone(), metric_of(origin, &name, m)?));
         }
         if metrics.is_empty() {
             return Err(bad(
@@ -322,10 +322,7 @@ impl Sweep {
     pub fn scenario_text(&self, run: usize) -> Result<String, SpecError> {
         let mut doc = self.document.clone();
         for (key, value) in self.keys.iter().zip(&self.runs[run]) {
-            set_path(&mut doc, key, value.clone()).map_err(|message| SpecError::Invalid {
-                origin: self.origin.clone(),
-                message,
-            })?;
+            set_path(&self.origin, &mut doc, key, value.clone())?;
         }
         Ok(toml::to_string(&doc).expect("a TOML table always serialises"))
     }
@@ -369,12 +366,20 @@ fn scenario_of(text: &str, origin: &str) -> Result<String, SpecError> {
 
 fn invalid_at(text: &str, origin: &str, e: &toml::de::Error) -> SpecError {
     let at = match e.span() {
-        Some(span) => Source::new(origin, text).at(span.start),
+        Some(span) => SourceText::new(origin, text).at(span.start),
         None => Location::file(origin),
     };
     SpecError::Invalid {
         origin: at.to_string(),
         message: e.message().trim_end().to_string(),
+    }
+}
+
+/// Something wrong in the sweep file `origin`.
+fn invalid(origin: &str, message: String) -> SpecError {
+    SpecError::Invalid {
+        origin: origin.to_string(),
+        message,
     }
 }
 
@@ -387,7 +392,9 @@ fn canonical_key(key: &str) -> String {
     }
 }
 
-fn draw_of(key: &str, how: &toml::Value) -> Result<Draw, String> {
+/// How `random.key = how` draws its values.
+fn draw_of(origin: &str, key: &str, how: &toml::Value) -> Result<Draw, SpecError> {
+    let bad = |message: String| invalid(origin, message);
     let expected = || {
         format!(
             "random.{key}: expected {{ uniform = [low, high] }}, {{ int = [low, high] }} or \
@@ -395,11 +402,11 @@ fn draw_of(key: &str, how: &toml::Value) -> Result<Draw, String> {
         )
     };
     let toml::Value::Table(t) = how else {
-        return Err(expected());
+        return Err(bad(expected()));
     };
     let (kind, range) = match t.iter().next() {
         Some((k, v)) if t.len() == 1 => (k.as_str(), v),
-        _ => return Err(expected()),
+        _ => return Err(bad(expected())),
     };
     let pair = |v: &toml::Value| -> Option<(f64, f64)> {
         let a = v.as_array()?;
@@ -414,25 +421,25 @@ fn draw_of(key: &str, how: &toml::Value) -> Result<Draw, String> {
             Some((lo, hi)) if lo.is_finite() && hi.is_finite() && lo <= hi => {
                 Ok(Draw::Uniform(lo, hi))
             }
-            _ => Err(format!(
+            _ => Err(bad(format!(
                 "random.{key}: uniform takes [low, high], two finite numbers, low ≤ high"
-            )),
+            ))),
         },
         "int" => match range.as_array().map(Vec::as_slice) {
             Some([toml::Value::Integer(lo), toml::Value::Integer(hi)]) if lo <= hi => {
                 Ok(Draw::Int(*lo, *hi))
             }
-            _ => Err(format!(
+            _ => Err(bad(format!(
                 "random.{key}: int takes [low, high], two integers, low ≤ high"
-            )),
+            ))),
         },
         "choice" => match range.as_array() {
             Some(a) if !a.is_empty() => Ok(Draw::Choice(a.clone())),
-            _ => Err(format!(
+            _ => Err(bad(format!(
                 "random.{key}: choice takes a non-empty list of values"
-            )),
+            ))),
         },
-        _ => Err(expected()),
+        _ => Err(bad(expected())),
     }
 }
 
@@ -447,31 +454,33 @@ impl Draw {
     }
 }
 
-fn metric_of(name: &str, m: RawMetric) -> Result<Metric, String> {
+/// The metric `metrics.name` describes.
+fn metric_of(origin: &str, name: &str, m: RawMetric) -> Result<Metric, SpecError> {
+    let bad = |message: String| Err(invalid(origin, message));
     let column = match (&m.column, m.kind.needs_column()) {
         (Some(c), true) => match COLUMNS.iter().position(|x| x == c) {
             Some(i) if i + 1 < COLUMNS.len() => Some(i),
             _ => {
-                return Err(format!(
+                return bad(format!(
                     "metrics.{name}: no trace column {c} (they are: {})",
                     COLUMNS[..COLUMNS.len() - 1].join(", ")
                 ));
             }
         },
-        (None, true) => return Err(format!("metrics.{name}: {} needs a column", m.kind)),
-        (Some(_), false) => return Err(format!("metrics.{name}: {} takes no column", m.kind)),
+        (None, true) => return bad(format!("metrics.{name}: {} needs a column", m.kind)),
+        (Some(_), false) => return bad(format!("metrics.{name}: {} takes no column", m.kind)),
         (None, false) => None,
     };
     let t_s = match (m.t_s, m.kind == MetricKind::At) {
         (Some(t), true) if t.is_finite() && t >= 0.0 => Some(t),
         (None, true) => {
-            return Err(format!(
+            return bad(format!(
                 "metrics.{name}: at needs t_s, the time to read the column at"
             ));
         }
-        (Some(_), true) => return Err(format!("metrics.{name}: t_s must be a time ≥ 0")),
+        (Some(_), true) => return bad(format!("metrics.{name}: t_s must be a time ≥ 0")),
         (Some(_), false) => {
-            return Err(format!(
+            return bad(format!(
                 "metrics.{name}: only `at` takes t_s (use from_s and to_s)"
             ));
         }
@@ -480,19 +489,19 @@ fn metric_of(name: &str, m: RawMetric) -> Result<Metric, String> {
     let radius_m = match (m.radius_m, m.kind.needs_radius()) {
         (Some(r), true) if r.is_finite() && r > 0.0 => Some(r),
         (None, true) => {
-            return Err(format!(
+            return bad(format!(
                 "metrics.{name}: {} needs radius_m, the distance that counts as there",
                 m.kind
             ));
         }
-        (Some(_), true) => return Err(format!("metrics.{name}: radius_m must be a distance > 0")),
-        (Some(_), false) => return Err(format!("metrics.{name}: {} takes no radius_m", m.kind)),
+        (Some(_), true) => return bad(format!("metrics.{name}: radius_m must be a distance > 0")),
+        (Some(_), false) => return bad(format!("metrics.{name}: {} takes no radius_m", m.kind)),
         (None, false) => None,
     };
     let from_s = m.from_s.unwrap_or(0.0);
     let to_s = m.to_s.unwrap_or(f64::INFINITY);
     if !(from_s >= 0.0 && to_s > from_s) || from_s.is_infinite() {
-        return Err(format!(
+        return bad(format!(
             "metrics.{name}: from_s and to_s must be times with from_s < to_s"
         ));
     }
@@ -508,10 +517,16 @@ fn metric_of(name: &str, m: RawMetric) -> Result<Metric, String> {
 
 /// Puts `value` at the dotted `path` of `doc` (`event.1.plates.ep1_m`: the second event's
 /// `plates` table), making the tables that are missing on the way.
-fn set_path(doc: &mut toml::Table, path: &str, value: toml::Value) -> Result<(), String> {
+fn set_path(
+    origin: &str,
+    doc: &mut toml::Table,
+    path: &str,
+    value: toml::Value,
+) -> Result<(), SpecError> {
+    let bad = |message: String| Err(invalid(origin, message));
     let parts: Vec<&str> = path.split('.').collect();
     if parts.iter().any(|p| p.is_empty()) {
-        return Err(format!(
+        return bad(format!(
             "{path}: not a key path (write it as `table.key` or `event.0.key`)"
         ));
     }
@@ -526,23 +541,23 @@ fn set_path(doc: &mut toml::Table, path: &str, value: toml::Value) -> Result<(),
             toml::Value::Table(t) => t,
             toml::Value::Array(items) => {
                 let Some(&index) = walk.next() else {
-                    return Err(format!(
+                    return bad(format!(
                         "{path}: {part} is a list; name an item by its number, as `{part}.0.…`"
                     ));
                 };
                 let n = items.len();
                 match index.parse::<usize>().ok().and_then(|k| items.get_mut(k)) {
                     Some(toml::Value::Table(t)) => t,
-                    Some(_) => return Err(format!("{path}: {part}.{index} is not a table")),
+                    Some(_) => return bad(format!("{path}: {part}.{index} is not a table")),
                     None => {
-                        return Err(format!(
+                        return bad(format!(
                             "{path}: {part} has items 0 to {} (counted from 0), not {index}",
                             n.saturating_sub(1)
                         ));
                     }
                 }
             }
-            _ => return Err(format!("{path}: {part} is a value, not a table")),
+            _ => return bad(format!("{path}: {part} is a value, not a table")),
         };
     }
     at.insert(last.to_string(), value);
@@ -580,7 +595,7 @@ mod tests {
         let (scenario, params) = s.scenario(3).unwrap();
         assert_eq!(
             scenario.events[1].action,
-            crate::scenario::Action::Plates {
+            crate::scenario::EventAction::Plates {
                 ep1_m: Some(0.1),
                 ep2_m: None
             }

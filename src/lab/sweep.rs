@@ -6,7 +6,7 @@
 
 use super::spec::{PlotSpec, Shown, SpecError, Sweep};
 use crate::params::ParamSet;
-use crate::scenario::{CsvSink, PlotData, Row, ScenarioError, render_svg};
+use crate::scenario::{CsvSink, PlotData, PlotError, Row, ScenarioError, render_svg};
 use plotters::prelude::*;
 use rayon::prelude::*;
 use std::fs;
@@ -296,23 +296,48 @@ fn plot_file_name(p: &PlotSpec) -> String {
     })
 }
 
+/// Why a sweep's plot could not be drawn.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+enum SweepPlotError {
+    /// The plot's x is not a varied key (the sweep file's check refuses that first).
+    #[error("no such key {0}")]
+    NoSuchKey(String),
+    /// The plot's y is not a metric (the sweep file's check refuses that first).
+    #[error("no such metric {0}")]
+    NoSuchMetric(String),
+    /// The key along x takes values that are not numbers.
+    #[error("{0} takes values that are not numbers")]
+    NotNumbers(String),
+    /// No run gave the metric a finite value.
+    #[error("{0} has no finite value to plot")]
+    NothingFinite(String),
+    /// The drawing library's error.
+    #[error(transparent)]
+    Draw(#[from] PlotError),
+}
+
+impl<E: std::error::Error + Send + Sync> From<DrawingAreaErrorKind<E>> for SweepPlotError {
+    fn from(e: DrawingAreaErrorKind<E>) -> SweepPlotError {
+        SweepPlotError::Draw(e.into())
+    }
+}
+
 /// A metric against a varied key, one line per value of the series key.
-fn plot_svg(sweep: &Sweep, results: &[RunResult], p: &PlotSpec) -> Result<String, String> {
+fn plot_svg(sweep: &Sweep, results: &[RunResult], p: &PlotSpec) -> Result<String, SweepPlotError> {
     let key_index = |k: &str| sweep.keys.iter().position(|x| x == k);
-    let xi = key_index(&p.x).ok_or("no such key")?;
+    let xi = key_index(&p.x).ok_or_else(|| SweepPlotError::NoSuchKey(p.x.clone()))?;
     let yi = sweep
         .metrics
         .iter()
         .position(|(n, _)| *n == p.y)
-        .ok_or("no such metric")?;
+        .ok_or_else(|| SweepPlotError::NoSuchMetric(p.y.clone()))?;
     let si = p.series.as_deref().and_then(key_index);
     let number = |v: &toml::Value| v.as_float().or_else(|| v.as_integer().map(|i| i as f64));
     // (series label, points in x order)
     let mut lines: Vec<(String, Vec<(f64, f64)>)> = Vec::new();
     for r in results {
         let values = &sweep.runs[r.run];
-        let x = number(&values[xi])
-            .ok_or_else(|| format!("{} takes values that are not numbers", p.x))?;
+        let x = number(&values[xi]).ok_or_else(|| SweepPlotError::NotNumbers(p.x.clone()))?;
         let label = si.map_or_else(String::new, |s| Shown(&values[s]).to_string());
         let y = r.metrics[yi];
         let line = match lines.iter_mut().find(|(l, _)| *l == label) {
@@ -340,7 +365,7 @@ fn plot_svg(sweep: &Sweep, results: &[RunResult], p: &PlotSpec) -> Result<String
         (a.min(p.1), b.max(p.1))
     });
     if !x0.is_finite() {
-        return Err(format!("{} has no finite value to plot", p.y));
+        return Err(SweepPlotError::NothingFinite(p.y.clone()));
     }
     let pad = |a: f64, b: f64| {
         let d = if b > a {
@@ -355,48 +380,41 @@ fn plot_svg(sweep: &Sweep, results: &[RunResult], p: &PlotSpec) -> Result<String
     let mut svg = String::new();
     {
         let root = SVGBackend::with_string(&mut svg, (720, 440)).into_drawing_area();
-        root.fill(&WHITE).map_err(|e| e.to_string())?;
+        root.fill(&WHITE)?;
         let mut chart = ChartBuilder::on(&root)
             .caption(format!("{} against {}", p.y, p.x), ("sans-serif", 18))
             .margin(12)
             .x_label_area_size(40)
             .y_label_area_size(64)
-            .build_cartesian_2d(x0..x1, y0..y1)
-            .map_err(|e| e.to_string())?;
+            .build_cartesian_2d(x0..x1, y0..y1)?;
         chart
             .configure_mesh()
             .x_desc(p.x.as_str())
             .y_desc(p.y.as_str())
-            .draw()
-            .map_err(|e| e.to_string())?;
+            .draw()?;
         for (i, (label, pts)) in lines.iter().enumerate() {
             let color = Palette99::pick(i).to_rgba();
             let pts: Vec<(f64, f64)> = pts.iter().copied().filter(|p| p.1.is_finite()).collect();
-            let series = chart
-                .draw_series(LineSeries::new(pts.clone(), color.stroke_width(2)))
-                .map_err(|e| e.to_string())?;
+            let series = chart.draw_series(LineSeries::new(pts.clone(), color.stroke_width(2)))?;
             if !label.is_empty() {
                 let name = format!("{} = {label}", p.series.as_deref().unwrap_or(""));
                 series.label(name).legend(move |(x, y)| {
                     PathElement::new(vec![(x, y), (x + 16, y)], color.stroke_width(2))
                 });
             }
-            chart
-                .draw_series(
-                    pts.iter()
-                        .map(|&(x, y)| Circle::new((x, y), 3, color.filled())),
-                )
-                .map_err(|e| e.to_string())?;
+            chart.draw_series(
+                pts.iter()
+                    .map(|&(x, y)| Circle::new((x, y), 3, color.filled())),
+            )?;
         }
         if si.is_some() {
             chart
                 .configure_series_labels()
                 .background_style(WHITE.mix(0.8))
                 .border_style(BLACK)
-                .draw()
-                .map_err(|e| e.to_string())?;
+                .draw()?;
         }
-        root.present().map_err(|e| e.to_string())?;
+        root.present()?;
     }
     Ok(svg)
 }

@@ -4,7 +4,7 @@
 //! ([`crate::lab`], the Python package) flies its setpoints on it, so both fly the same
 //! vehicle the same way. Deterministic: simulated time only, no I/O.
 
-use super::format::{Action, Start};
+use super::format::{EventAction, Start};
 use super::trace::Row;
 use crate::control::{
     ControlOutput, Heading, Horizontal, Measured, PlateMode, PlateSetpoint, Setpoint, Vertical,
@@ -109,10 +109,10 @@ impl Craft {
     }
 
     /// Holds `action` from the next step on.
-    pub fn apply(&mut self, action: &Action) {
+    pub fn apply(&mut self, action: &EventAction) {
         let sp = &mut self.sp;
         match *action {
-            Action::Attitude {
+            EventAction::Attitude {
                 roll_rad,
                 pitch_rad,
             } => {
@@ -121,11 +121,11 @@ impl Craft {
                     pitch_rad,
                 };
             }
-            Action::Rates {
+            EventAction::Rates {
                 roll_radps,
                 pitch_radps,
             } => sp.horizontal = Horizontal::Rates(Vector2::new(roll_radps, pitch_radps)),
-            Action::Position { north_m, east_m } => {
+            EventAction::Position { north_m, east_m } => {
                 if let Some(n) = north_m {
                     self.target_ne.x = n;
                 }
@@ -137,7 +137,7 @@ impl Craft {
                     vel_ff_mps: Vector2::zeros(),
                 };
             }
-            Action::Velocity {
+            EventAction::Velocity {
                 north_mps,
                 east_mps,
             } => {
@@ -146,17 +146,17 @@ impl Craft {
                     accel_ff_mps2: Vector2::zeros(),
                 };
             }
-            Action::Altitude(alt_m) => {
+            EventAction::Altitude(alt_m) => {
                 sp.vertical = Vertical::Altitude {
                     alt_m,
                     climb_ff_mps: 0.0,
                 };
             }
-            Action::ClimbRate(rate) => sp.vertical = Vertical::ClimbRate(rate),
-            Action::Collective(thrust_n) => sp.vertical = Vertical::Collective(thrust_n),
-            Action::Yaw(yaw) => sp.heading = Heading::Angle(yaw),
-            Action::YawRate(rate) => sp.heading = Heading::Rate(rate),
-            Action::Plates { ep1_m, ep2_m } => {
+            EventAction::ClimbRate(rate) => sp.vertical = Vertical::ClimbRate(rate),
+            EventAction::Collective(thrust_n) => sp.vertical = Vertical::Collective(thrust_n),
+            EventAction::Yaw(yaw) => sp.heading = Heading::Angle(yaw),
+            EventAction::YawRate(rate) => sp.heading = Heading::Rate(rate),
+            EventAction::Plates { ep1_m, ep2_m } => {
                 self.plates.mode = PlateMode::Manual;
                 if let Some(r) = ep1_m {
                     self.plates.pos_m[0] = r;
@@ -165,9 +165,9 @@ impl Craft {
                     self.plates.pos_m[1] = r;
                 }
             }
-            Action::PlateMode(mode) => self.plates.mode = mode,
-            Action::Thrusts(t) => self.drive = Drive::Constant(t),
-            Action::ThrustsSine {
+            EventAction::PlateMode(mode) => self.plates.mode = mode,
+            EventAction::Thrusts(t) => self.drive = Drive::Constant(t),
+            EventAction::ThrustsSine {
                 mean_n,
                 amplitude_n,
                 freq_hz,
@@ -181,7 +181,7 @@ impl Craft {
                     phase_rad,
                 };
             }
-            Action::ClosedLoop => {
+            EventAction::ClosedLoop => {
                 if self.open_loop() {
                     // The integrators ran on errors the controller had no say over.
                     self.fl.controller.reset();

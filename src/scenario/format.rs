@@ -110,16 +110,17 @@ pub struct Event {
     /// Time, s; applied at the first step whose start time is at or after it.
     pub t_s: f64,
     /// What happens.
-    pub action: Action,
+    pub action: EventAction,
     /// Where the action is written.
     pub at: Location,
     /// Where its time is written.
     pub t_at: Location,
 }
 
-/// The action of one event.
+/// What an event tells the vehicle to fly from its time on (and what a program applies to a
+/// [`crate::lab::Sim`]); not the failsafe's [`crate::vehicle::failsafe`] action.
 #[derive(Clone, Debug, PartialEq)]
-pub enum Action {
+pub enum EventAction {
     /// Hold a roll and pitch angle (the position loop is off, the vehicle drifts), rad.
     Attitude {
         /// Roll setpoint, rad (positive = right side down).
@@ -191,7 +192,7 @@ impl Scenario {
     /// Parses and checks a scenario written in TOML; `origin` names it in error messages
     /// (`origin:line:column: what is wrong`).
     pub fn from_toml_str(text: &str, origin: &str) -> Result<Scenario, ScenarioError> {
-        let src = Source::new(origin, text);
+        let src = SourceText::new(origin, text);
         let raw: RawScenario = toml::from_str(text).map_err(|e| {
             let mut message = plain_types(e.message());
             match e.span() {
@@ -386,9 +387,9 @@ impl Scenario {
         self.check_timing(rate)?;
         let travel = p.plate_travel;
         let plate_check = |at: &Location, r: f64| {
-            rules::plate(r, travel).map_err(|message| ScenarioError::Invalid {
+            rules::plate(r, travel).map_err(|e| ScenarioError::Invalid {
                 at: at.clone(),
-                message,
+                message: e.to_string(),
             })
         };
         for (r, at) in self.start.plates_m.iter().zip(&self.start.plates_at) {
@@ -396,24 +397,24 @@ impl Scenario {
         }
         let (lo, hi) = (p.thrust_min, p.thrust_max);
         let thrust_check = |at: &Location, what: &str, motor: usize, t: f64| {
-            rules::thrust(what, motor, t, (lo, hi)).map_err(|message| ScenarioError::Invalid {
+            rules::thrust(what, motor, t, (lo, hi)).map_err(|e| ScenarioError::Invalid {
                 at: at.clone(),
-                message,
+                message: e.to_string(),
             })
         };
         for ev in &self.events {
             match &ev.action {
-                Action::Plates { ep1_m, ep2_m } => {
+                EventAction::Plates { ep1_m, ep2_m } => {
                     for r in [ep1_m, ep2_m].into_iter().flatten() {
                         plate_check(&ev.at, *r)?;
                     }
                 }
-                Action::Thrusts(t) => {
+                EventAction::Thrusts(t) => {
                     for (i, &t) in t.iter().enumerate() {
                         thrust_check(&ev.at, "thrusts_n", i, t)?;
                     }
                 }
-                Action::ThrustsSine {
+                EventAction::ThrustsSine {
                     mean_n,
                     amplitude_n,
                     ..
@@ -516,7 +517,7 @@ impl Scenario {
 }
 
 fn param_override(
-    src: &Source,
+    src: &SourceText,
     key: &Spanned<String>,
     value: &Spanned<toml::Value>,
 ) -> Result<ParamOverride, ScenarioError> {
@@ -547,7 +548,7 @@ fn param_override(
     })
 }
 
-fn start(src: &Source, s: &Spanned<RawStart>) -> Result<Start, ScenarioError> {
+fn start(src: &SourceText, s: &Spanned<RawStart>) -> Result<Start, ScenarioError> {
     let r = s.get_ref();
     let opt = |v: &Option<Spanned<f64>>, what: &str| -> Result<f64, ScenarioError> {
         v.as_ref().map_or(Ok(0.0), |v| finite(src, v, what))
@@ -600,7 +601,7 @@ fn start(src: &Source, s: &Spanned<RawStart>) -> Result<Start, ScenarioError> {
     })
 }
 
-fn event(src: &Source, ev: &Spanned<RawEvent>, t_s: f64) -> Result<Event, ScenarioError> {
+fn event(src: &SourceText, ev: &Spanned<RawEvent>, t_s: f64) -> Result<Event, ScenarioError> {
     let e = ev.get_ref();
     let present: [Option<Range<usize>>; 12] = [
         e.attitude.as_ref().map(Spanned::span),
@@ -656,7 +657,7 @@ fn event(src: &Source, ev: &Spanned<RawEvent>, t_s: f64) -> Result<Event, Scenar
             "attitude",
             &[a_ref.roll_rad, a_ref.pitch_rad],
         )?;
-        Action::Attitude {
+        EventAction::Attitude {
             roll_rad: a_ref.roll_rad,
             pitch_rad: a_ref.pitch_rad,
         }
@@ -664,27 +665,27 @@ fn event(src: &Source, ev: &Spanned<RawEvent>, t_s: f64) -> Result<Event, Scenar
         let r = p.get_ref();
         let xs: Vec<f64> = [r.north_m, r.east_m].into_iter().flatten().collect();
         all_finite(src, p.span(), "position", &xs)?;
-        Action::Position {
+        EventAction::Position {
             north_m: r.north_m,
             east_m: r.east_m,
         }
     } else if let Some(v) = &e.velocity {
         let r = v.get_ref();
         all_finite(src, v.span(), "velocity", &[r.north_mps, r.east_mps])?;
-        Action::Velocity {
+        EventAction::Velocity {
             north_mps: r.north_mps,
             east_mps: r.east_mps,
         }
     } else if let Some(v) = &e.altitude_m {
         let alt = rules::altitude(f(v, "altitude_m")?).map_err(|m| src.error(v.span(), m))?;
-        Action::Altitude(alt)
+        EventAction::Altitude(alt)
     } else if let Some(v) = &e.climb_rate_mps {
-        Action::ClimbRate(f(v, "climb_rate_mps")?)
+        EventAction::ClimbRate(f(v, "climb_rate_mps")?)
     } else if let Some(v) = &e.yaw_rad {
-        Action::Yaw(f(v, "yaw_rad")?)
+        EventAction::Yaw(f(v, "yaw_rad")?)
     } else if let Some(v) = &e.yaw_rate_radps {
         let rate = rules::yaw_rate(f(v, "yaw_rate_radps")?).map_err(|m| src.error(v.span(), m))?;
-        Action::YawRate(rate)
+        EventAction::YawRate(rate)
     } else if let Some(p) = &e.plates {
         let r = p.get_ref();
         if r.ep1_m.is_none() && r.ep2_m.is_none() {
@@ -692,15 +693,15 @@ fn event(src: &Source, ev: &Spanned<RawEvent>, t_s: f64) -> Result<Event, Scenar
         }
         let xs: Vec<f64> = [r.ep1_m, r.ep2_m].into_iter().flatten().collect();
         all_finite(src, p.span(), "plates", &xs)?;
-        Action::Plates {
+        EventAction::Plates {
             ep1_m: r.ep1_m,
             ep2_m: r.ep2_m,
         }
     } else if let Some(m) = &e.plate_mode {
-        Action::PlateMode(one_of(src, m, "plate_mode", &rules::PLATE_MODES)?)
+        EventAction::PlateMode(one_of(src, m, "plate_mode", &rules::PLATE_MODES)?)
     } else if let Some(t) = &e.thrusts_n {
         all_finite(src, t.span(), "thrusts_n", t.get_ref())?;
-        Action::Thrusts(*t.get_ref())
+        EventAction::Thrusts(*t.get_ref())
     } else if let Some(s) = &e.thrusts_sine {
         let r = s.get_ref();
         all_finite(src, s.span(), "thrusts_sine.mean_n", &r.mean_n)?;
@@ -715,7 +716,7 @@ fn event(src: &Source, ev: &Spanned<RawEvent>, t_s: f64) -> Result<Event, Scenar
                 ),
             ));
         }
-        Action::ThrustsSine {
+        EventAction::ThrustsSine {
             mean_n: r.mean_n,
             amplitude_n: r.amplitude_n,
             freq_hz: r.freq_hz,
@@ -728,7 +729,7 @@ fn event(src: &Source, ev: &Spanned<RawEvent>, t_s: f64) -> Result<Event, Scenar
                 "closed_loop = false means nothing: open the loop with thrusts_n or thrusts_sine",
             ));
         }
-        Action::ClosedLoop
+        EventAction::ClosedLoop
     } else {
         // `given` has exactly one entry, so one branch above matched.
         return Err(src.error(span, "unrecognised action"));
@@ -747,7 +748,7 @@ mod tests {
 
     #[test]
     fn locations_count_lines_and_characters_from_one() {
-        let src = Source::new("f", "ab\ncdé\nx");
+        let src = SourceText::new("f", "ab\ncdé\nx");
         assert_eq!(src.at(0), Location::at("f", 1, 1));
         assert_eq!(src.at(4), Location::at("f", 2, 2));
         assert_eq!(src.at(6), Location::at("f", 2, 3));

@@ -6,24 +6,9 @@
 use super::ScenarioError;
 use super::craft::Craft;
 use super::format::Scenario;
-use super::trace::{Row, step_at_or_after, steps_per_row};
+use super::trace::{Row, Trace, step_at_or_after, steps_per_row};
 use crate::model::{Divergence, Touchdown};
 use crate::params::ParamSet;
-
-/// A whole run kept in memory (for tests and small scenarios).
-#[derive(Clone, Debug)]
-pub struct Trace {
-    /// The rows at the output rate, first at t = 0, last at the end of the run.
-    pub rows: Vec<Row>,
-    /// Simulation steps taken.
-    pub steps: u64,
-    /// The fixed step, s.
-    pub dt_s: f64,
-    /// The parameters the run used (the base with the scenario's overrides).
-    pub params: ParamSet,
-    /// The touchdowns no real vehicle would survive ([`is_hard`]), in time order.
-    pub hard_touchdowns: Vec<Touchdown>,
-}
 
 /// A touchdown faster than this, m/s, is a crash rather than a landing (a multicopter's legs
 /// take about a metre a second; PX4 lands at 0.7 m/s).
@@ -46,30 +31,9 @@ pub struct Flown {
     pub hard_touchdowns: Vec<Touchdown>,
 }
 
-impl Trace {
-    /// The last row (the state at the end of the run).
-    pub fn last(&self) -> Option<&Row> {
-        self.rows.last()
-    }
-
-    /// The row nearest to time `t_s`.
-    pub fn at(&self, t_s: f64) -> Option<&Row> {
-        nearest_row(&self.rows, t_s)
-    }
-}
-
-/// The row of `rows` (in time order) nearest to time `t_s`, the earlier of two as near.
-pub fn nearest_row(rows: &[Row], t_s: f64) -> Option<&Row> {
-    let i = rows.partition_point(|r| r.t_s < t_s);
-    match (i.checked_sub(1).and_then(|j| rows.get(j)), rows.get(i)) {
-        (Some(a), Some(b)) => Some(if t_s - a.t_s <= b.t_s - t_s { a } else { b }),
-        (a, b) => a.or(b),
-    }
-}
-
 /// The counts a run will produce, known before it starts.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub struct Plan {
+pub struct RunSize {
     /// Simulation steps.
     pub steps: u64,
     /// Trace rows.
@@ -77,21 +41,21 @@ pub struct Plan {
 }
 
 /// How many steps and rows `scenario` gives with `params` (after its overrides).
-pub fn plan(scenario: &Scenario, params: &ParamSet) -> Plan {
+pub fn run_size(scenario: &Scenario, params: &ParamSet) -> RunSize {
     let rate = f64::from(params.rate_hz);
     let steps = step_at_or_after(scenario.duration_s, rate);
     // A row every few steps from step 0 on, and the final state: counted without a pass
     // over the run, which may be long.
     let rows = steps.div_ceil(steps_per_row(rate, scenario.output_rate_hz)) + 1;
-    Plan { steps, rows }
+    RunSize { steps, rows }
 }
 
 /// Runs `scenario` on `params` (the scenario's own overrides applied on top), keeping every
 /// row in memory.
 pub fn run(scenario: &Scenario, params: &ParamSet) -> Result<Trace, ScenarioError> {
     let resolved = scenario.resolve_params(params)?;
-    let plan = plan(scenario, &resolved);
-    let mut rows = Vec::with_capacity(usize::try_from(plan.rows).unwrap_or(0));
+    let size = run_size(scenario, &resolved);
+    let mut rows = Vec::with_capacity(usize::try_from(size.rows).unwrap_or(0));
     let flown = simulate(
         scenario,
         &resolved,
@@ -179,7 +143,7 @@ mod tests {
         let t = run(&s, &ParamSet::default()).unwrap();
         assert_eq!(t.steps, 1000);
         assert_eq!(t.rows.len(), 11);
-        assert_eq!(plan(&s, &t.params).rows, 11);
+        assert_eq!(run_size(&s, &t.params).rows, 11);
         assert!((t.rows[3].t_s - 0.3).abs() < 1e-9);
         assert!((t.rows[10].t_s - 1.0).abs() < 1e-9);
     }
@@ -188,7 +152,7 @@ mod tests {
     fn the_longest_run_is_planned_without_a_pass_over_it() {
         // 10¹² steps: a pass over them would not end within any test's time.
         let s = scenario("duration_s = 1e9\noutput_rate_hz = 50\n");
-        let p = plan(&s, &ParamSet::default());
+        let p = run_size(&s, &ParamSet::default());
         assert_eq!((p.steps, p.rows), (1_000_000_000_000, 50_000_000_001));
     }
 
@@ -199,7 +163,7 @@ mod tests {
         assert_eq!(t.steps, 105);
         let times: Vec<f64> = t.rows.iter().map(|r| r.t_s).collect();
         assert_eq!(times.len(), 4, "{times:?}");
-        assert_eq!(plan(&s, &t.params).rows, 4);
+        assert_eq!(run_size(&s, &t.params).rows, 4);
         assert!((times[3] - 0.105).abs() < 1e-9);
     }
 

@@ -15,17 +15,17 @@ mod output;
 mod raw;
 pub mod rules;
 
-pub(crate) use raw::Source;
+pub(crate) use raw::SourceText;
 mod trace;
 
 pub use craft::Craft;
-pub use format::{Action, DEFAULT_OUTPUT_RATE_HZ, Event, ParamOverride, Scenario, Start};
+pub use format::{DEFAULT_OUTPUT_RATE_HZ, Event, EventAction, ParamOverride, Scenario, Start};
 pub use headless::{
-    Flown, HARD_TOUCHDOWN_MPS, HARD_TOUCHDOWN_TILT_RAD, PROGRESS_EVERY_STEPS, Plan, Trace, is_hard,
-    nearest_row, plan, run, simulate,
+    Flown, HARD_TOUCHDOWN_MPS, HARD_TOUCHDOWN_TILT_RAD, PROGRESS_EVERY_STEPS, RunSize, is_hard,
+    run, run_size, simulate,
 };
-pub use output::{CsvSink, PlotData, csv_header, push_fixed, push_row, render_svg};
-pub use trace::{COLUMNS, DECIMALS, Row};
+pub use output::{CsvSink, PlotData, PlotError, csv_header, push_fixed, push_row, render_svg};
+pub use trace::{COLUMNS, DECIMALS, Row, Trace, nearest_row};
 
 use crate::model::{Divergence, Touchdown};
 use crate::params::{ParamFileError, ParamSet, parse_overlay};
@@ -116,7 +116,7 @@ pub enum ScenarioError {
     },
     /// The plot could not be drawn.
     #[error("cannot draw the plot: {0}")]
-    Plot(String),
+    Plot(#[from] PlotError),
     /// The physics diverged under the scenario's parameters (nothing is written).
     #[error(transparent)]
     Diverged(#[from] Divergence),
@@ -231,7 +231,7 @@ pub fn run_file(
 ) -> Result<RunSummary, ScenarioError> {
     let wall = Instant::now();
     let (scenario, params) = read_scenario(path, params_overlay)?;
-    let plan = plan(&scenario, &params);
+    let size = run_size(&scenario, &params);
 
     if out_dir.exists() && !out_dir.is_dir() {
         return Err(write_error(out_dir)(io::ErrorKind::NotADirectory.into()));
@@ -263,7 +263,7 @@ pub fn run_file(
         let hard_touchdowns = write_outputs(
             &scenario,
             &params,
-            plan,
+            size,
             (&trace, &tmp_trace),
             (&plot, &tmp_plot),
             opts,
@@ -286,11 +286,11 @@ pub fn run_file(
     };
     let wall_s = wall.elapsed().as_secs_f64();
     Ok(RunSummary {
-        sim_duration_s: plan.steps as f64 / f64::from(params.rate_hz),
-        steps: plan.steps,
-        rows: plan.rows,
+        sim_duration_s: size.steps as f64 / f64::from(params.rate_hz),
+        steps: size.steps,
+        rows: size.rows,
         wall_s,
-        real_time_factor: plan.steps as f64 / f64::from(params.rate_hz) / wall_s.max(1e-9),
+        real_time_factor: size.steps as f64 / f64::from(params.rate_hz) / wall_s.max(1e-9),
         trace_csv: trace_path,
         plot_svg: plot_path,
         hard_touchdowns,
@@ -441,7 +441,7 @@ impl From<Divergence> for Halt {
 fn write_outputs(
     scenario: &Scenario,
     params: &ParamSet,
-    plan: Plan,
+    size: RunSize,
     (trace_file, tmp_trace): (&fs::File, &Path),
     (plot_file, tmp_plot): (&fs::File, &Path),
     opts: &RunOptions,
@@ -452,7 +452,7 @@ fn write_outputs(
         scenario.output_decimals,
     )
     .map_err(write_error(tmp_trace))?;
-    let mut bar = Progress::new(opts.progress, plan.steps);
+    let mut bar = Progress::new(opts.progress, size.steps);
     // Checked at each row and at each progress tick, whichever comes first.
     let stop_at = |sim_time_s: f64| {
         let asked = opts
@@ -470,7 +470,7 @@ fn write_outputs(
 
     let (simulated, written) = thread::scope(|s| {
         let writer = s.spawn(move || {
-            let mut plot = PlotData::new(plan.rows);
+            let mut plot = PlotData::new(size.rows);
             for batch in batches {
                 for row in &batch {
                     plot.push(row);
@@ -524,7 +524,7 @@ fn write_outputs(
         || scenario.origin.clone(),
         |n| n.to_string_lossy().into_owned(),
     );
-    let svg = render_svg(plot, &title).map_err(ScenarioError::Plot)?;
+    let svg = render_svg(plot, &title)?;
     (&*plot_file)
         .write_all(svg.as_bytes())
         .map_err(write_error(tmp_plot))?;

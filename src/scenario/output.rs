@@ -430,18 +430,28 @@ fn without_flat_runs(points: &[(f64, f64)], tol: f64) -> Vec<(f64, f64)> {
     kept
 }
 
+/// Why a plot could not be drawn: the drawing library's words (its error type is generic
+/// over the backend, so only its text is kept).
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("{0}")]
+pub struct PlotError(pub String);
+
+impl<E: std::error::Error + Send + Sync> From<DrawingAreaErrorKind<E>> for PlotError {
+    fn from(e: DrawingAreaErrorKind<E>) -> PlotError {
+        PlotError(e.to_string())
+    }
+}
+
 /// Renders the stacked panels (position, attitude, plates, thrusts against time) as SVG.
 /// Text is emitted as SVG `<text>` elements that the viewer's fonts draw, so no font is
 /// needed here.
-pub fn render_svg(mut data: PlotData, title: &str) -> Result<String, String> {
+pub fn render_svg(mut data: PlotData, title: &str) -> Result<String, PlotError> {
     data.finish();
     let mut svg = String::new();
     {
         let root = SVGBackend::with_string(&mut svg, (1100, 1300)).into_drawing_area();
-        root.fill(&WHITE).map_err(|e| e.to_string())?;
-        let root = root
-            .titled(title, ("sans-serif", 22))
-            .map_err(|e| e.to_string())?;
+        root.fill(&WHITE)?;
+        let root = root.titled(title, ("sans-serif", 22))?;
         let areas = root.split_evenly((PANELS.len(), 1));
         let t_end = if data.t_end > 0.0 { data.t_end } else { 1.0 };
         let mut first = 0;
@@ -467,8 +477,7 @@ pub fn render_svg(mut data: PlotData, title: &str) -> Result<String, String> {
                 .margin_right(30)
                 .x_label_area_size(36)
                 .y_label_area_size(70)
-                .build_cartesian_2d(0.0..t_end, (lo - pad)..(hi + pad))
-                .map_err(|e| e.to_string())?;
+                .build_cartesian_2d(0.0..t_end, (lo - pad)..(hi + pad))?;
             // The tick at zero can come out of the key-point arithmetic as −1e−17, which the
             // default formatter writes "-0.0".
             let y_label = |v: &f64| {
@@ -481,14 +490,12 @@ pub fn render_svg(mut data: PlotData, title: &str) -> Result<String, String> {
                 .y_desc(panel.y_label)
                 .y_label_formatter(&y_label)
                 .light_line_style(WHITE.mix(0.0))
-                .draw()
-                .map_err(|e| e.to_string())?;
+                .draw()?;
             for (s, p) in panel.series.iter().zip(pts) {
                 let style = s.color.stroke_width(2);
                 // The legend entry, then the line in pieces between the gaps.
                 chart
-                    .draw_series(LineSeries::new(std::iter::empty(), style))
-                    .map_err(|e| e.to_string())?
+                    .draw_series(LineSeries::new(std::iter::empty(), style))?
                     .label(s.label)
                     .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], style));
                 for piece in p.split(|q| !q.1.is_finite()).filter(|q| !q.is_empty()) {
@@ -497,8 +504,7 @@ pub fn render_svg(mut data: PlotData, title: &str) -> Result<String, String> {
                         chart.draw_series(DashedLineSeries::new(piece, 8, 5, style))
                     } else {
                         chart.draw_series(LineSeries::new(piece, style))
-                    }
-                    .map_err(|e| e.to_string())?;
+                    }?;
                 }
             }
             chart
@@ -506,10 +512,9 @@ pub fn render_svg(mut data: PlotData, title: &str) -> Result<String, String> {
                 .position(SeriesLabelPosition::UpperLeft)
                 .background_style(WHITE.mix(0.8))
                 .border_style(BLACK)
-                .draw()
-                .map_err(|e| e.to_string())?;
+                .draw()?;
         }
-        root.present().map_err(|e| e.to_string())?;
+        root.present()?;
     }
     Ok(svg)
 }

@@ -6,6 +6,7 @@ use super::rules;
 use super::{Location, ScenarioError};
 use serde::Deserialize;
 use std::collections::BTreeMap;
+use std::fmt;
 use std::ops::Range;
 use toml::Spanned;
 
@@ -113,15 +114,16 @@ pub(super) struct RawSine {
 
 // ---------------------------------------------------------------------------------------
 
-/// Turns byte offsets of one source text into `origin:line:column` locations.
-pub(crate) struct Source<'a> {
+/// One input file's text and the name it goes by: turns byte offsets in it into
+/// `origin:line:column` locations.
+pub(crate) struct SourceText<'a> {
     pub(super) origin: &'a str,
     pub(super) text: &'a str,
 }
 
-impl<'a> Source<'a> {
-    pub(crate) fn new(origin: &'a str, text: &'a str) -> Source<'a> {
-        Source { origin, text }
+impl<'a> SourceText<'a> {
+    pub(crate) fn new(origin: &'a str, text: &'a str) -> SourceText<'a> {
+        SourceText { origin, text }
     }
 
     /// The 1-based line and column (in characters) of byte `offset`.
@@ -146,8 +148,8 @@ impl<'a> Source<'a> {
         snippet_at(self.text, &self.at(offset))
     }
 
-    pub(super) fn error(&self, span: Range<usize>, message: impl Into<String>) -> ScenarioError {
-        let mut message = message.into();
+    pub(super) fn error(&self, span: Range<usize>, message: impl fmt::Display) -> ScenarioError {
+        let mut message = message.to_string();
         message.push_str(&self.snippet(span.start));
         ScenarioError::Invalid {
             at: self.span(span),
@@ -182,12 +184,12 @@ pub(super) fn plain_types(message: &str) -> String {
         .replace("a boolean", "true or false")
 }
 
-pub(super) fn finite(src: &Source, v: &Spanned<f64>, what: &str) -> Result<f64, ScenarioError> {
+pub(super) fn finite(src: &SourceText, v: &Spanned<f64>, what: &str) -> Result<f64, ScenarioError> {
     rules::finite(what, *v.get_ref()).map_err(|m| src.error(v.span(), m))
 }
 
 pub(super) fn all_finite(
-    src: &Source,
+    src: &SourceText,
     span: Range<usize>,
     what: &str,
     xs: &[f64],
@@ -197,7 +199,7 @@ pub(super) fn all_finite(
 
 /// The value named by the string in `v`, one of `choices`, or an error listing them.
 pub(super) fn one_of<T: Copy>(
-    src: &Source,
+    src: &SourceText,
     v: &Spanned<toml::Value>,
     what: &str,
     choices: &[(&str, T)],

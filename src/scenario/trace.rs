@@ -1,8 +1,13 @@
 //! The trace's shape: one [`Row`] a sample, its [`COLUMNS`], how many decimals they are
-//! written with, and on which steps events and rows fall.
+//! written with, on which steps events and rows fall, and a whole run's rows kept in memory
+//! ([`Trace`]).
 //!
 //! Shared by the format (which checks a scenario's times and decimals), the headless run
-//! (which fills the rows) and the output (which writes them); depends on none of them.
+//! (which fills the rows) and the output (which writes them); depends on none of them, only
+//! on the parameter set and the plant's touchdowns a [`Trace`] records.
+
+use crate::model::Touchdown;
+use crate::params::ParamSet;
 
 /// One row of the trace: the vehicle's state at `t_s` and what it was flying.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -152,6 +157,42 @@ impl Row {
             self.alt_sp_m,
             self.climb_sp_mps,
         ]
+    }
+}
+
+/// A whole run kept in memory (for tests and small scenarios).
+#[derive(Clone, Debug)]
+pub struct Trace {
+    /// The rows at the output rate, first at t = 0, last at the end of the run.
+    pub rows: Vec<Row>,
+    /// Simulation steps taken.
+    pub steps: u64,
+    /// The fixed step, s.
+    pub dt_s: f64,
+    /// The parameters the run used (the base with the scenario's overrides).
+    pub params: ParamSet,
+    /// The touchdowns no real vehicle would survive ([`super::is_hard`]), in time order.
+    pub hard_touchdowns: Vec<Touchdown>,
+}
+
+impl Trace {
+    /// The last row (the state at the end of the run).
+    pub fn last(&self) -> Option<&Row> {
+        self.rows.last()
+    }
+
+    /// The row nearest to time `t_s`.
+    pub fn at(&self, t_s: f64) -> Option<&Row> {
+        nearest_row(&self.rows, t_s)
+    }
+}
+
+/// The row of `rows` (in time order) nearest to time `t_s`, the earlier of two as near.
+pub fn nearest_row(rows: &[Row], t_s: f64) -> Option<&Row> {
+    let i = rows.partition_point(|r| r.t_s < t_s);
+    match (i.checked_sub(1).and_then(|j| rows.get(j)), rows.get(i)) {
+        (Some(a), Some(b)) => Some(if t_s - a.t_s <= b.t_s - t_s { a } else { b }),
+        (a, b) => a.or(b),
     }
 }
 
