@@ -118,7 +118,7 @@ pub struct Event {
 }
 
 /// What an event tells the vehicle to fly from its time on (and what a program applies to a
-/// [`crate::lab::Sim`]); not the failsafe's [`crate::vehicle::failsafe`] action.
+/// `lab::Sim`); not to be confused with the failsafe's action (`vehicle::failsafe::Action`).
 #[derive(Clone, Debug, PartialEq)]
 pub enum EventAction {
     /// Hold a roll and pitch angle (the position loop is off, the vehicle drifts), rad.
