@@ -1,13 +1,18 @@
-//! The actions a ground station asks of the vehicle beside a mode change: reposition, orbit,
-//! region of interest and the mission's landing in flight; the motor test on the ground.
+//! The actions a ground station asks of the vehicle beyond arming and a mode change: takeoff,
+//! reposition, orbit, region of interest, the mission's start, current item and landing; the
+//! motor test on the ground; failure injection.
 //!
 //! Part of the autopilot (they act on [`Autopilot`]); domain types only, never MAVLink. Each
 //! refusal is a [`Refusal`] the users are told.
 
+use super::failsafe::{Decision, Reason};
+use super::failure::{self, FailureKind, FailureUnit};
 use super::geo::GeoPoint;
 use super::mission::MissionItem;
+use super::navigator::Navigator;
 use super::navigator::orbit::{OrbitRequest, OrbitYaw};
 use super::{AutoMode, Autopilot, FlightMode, Outcome, Refusal, Severity, TargetPoint};
+use crate::control::wrap_pi;
 
 /// The longest motor test, s (PX4's).
 const MOTOR_TEST_MAX_S: f64 = 3.0;
@@ -24,6 +29,107 @@ pub(super) struct MotorTest {
 }
 
 impl Autopilot {
+    pub(super) fn takeoff(&mut self, alt_amsl_m: Option<f64>, yaw_rad: Option<f64>) -> Outcome {
+        let (rel, notice) =
+            match Navigator::takeoff_altitude(alt_amsl_m, &self.commander.home(), &self.params) {
+                Ok(found) => found,
+                Err(why) => return self.deny(why),
+            };
+        if let Some((text, warning)) = notice.map(|n| n.text()) {
+            let severity = if warning {
+                Severity::Critical
+            } else {
+                Severity::Info
+            };
+            self.say(severity, text);
+        }
+        if let Some(y) = yaw_rad {
+            self.nav.target.yaw_rad = wrap_pi(y);
+        }
+        if !self.commander.armed() {
+            if !self.landed() {
+                return self.deny(Refusal::TakeoffDisarmedInAir);
+            }
+            // As PX4 (and QGroundControl, which arms only after this is accepted): the vehicle
+            // waits in AUTO.TAKEOFF and climbs to this altitude as soon as it is armed.
+            self.nav.takeoff_alt_m = rel;
+            self.commander.enter(FlightMode::Auto(AutoMode::Takeoff));
+            self.say(Severity::Info, format!("Takeoff to {rel:.1} m once armed"));
+            return Outcome::Accepted;
+        }
+        // In the air a takeoff never descends: already higher, the vehicle climbs no more
+        // and holds its altitude (as PX4, in its words).
+        let rel = if !self.landed() && rel < self.alt_above_home_m() {
+            self.say(Severity::Critical, "Already higher than takeoff altitude");
+            self.alt_above_home_m()
+        } else {
+            rel
+        };
+        self.start_takeoff(rel);
+        Outcome::Accepted
+    }
+
+    /// Climbs to `alt_rel_m` above home where the vehicle is, in AUTO.TAKEOFF.
+    pub(super) fn start_takeoff(&mut self, alt_rel_m: f64) {
+        let text = self.nav.start_takeoff(alt_rel_m, &self.place());
+        self.commander.enter(FlightMode::Auto(AutoMode::Takeoff));
+        self.say(Severity::Info, text);
+    }
+
+    /// Applies MAV_CMD_INJECT_FAILURE (when SYS_FAILURE_EN allows it) and reacts at once.
+    pub(super) fn inject_failure(&mut self, unit: FailureUnit, kind: FailureKind) -> Outcome {
+        if self.params.failure_en != 1 {
+            return self.deny(Refusal::FailureInjectionDisabled);
+        }
+        let at = self.state().plate_pos_m;
+        match self.failures.inject(unit, kind, [at.x, at.y]) {
+            Ok((severity, text)) => {
+                self.flight.set_failed_motors(self.failures.motor_off);
+                self.say(severity, text);
+                let motor_off = matches!((unit, kind), (FailureUnit::Motor(_), FailureKind::Off));
+                if motor_off && self.commander.armed() && !self.landed() {
+                    self.apply_failsafe(Decision {
+                        reason: Reason::MotorFailure,
+                        action: self.failsafe.actions().motor_failure,
+                    });
+                }
+                Outcome::Accepted
+            }
+            Err(failure::InjectError::Unsupported(text)) => self.unsupported(text),
+            Err(failure::InjectError::NoSuchUnit(text)) => self.deny(Refusal::NoSuchUnit(text)),
+        }
+    }
+
+    pub(super) fn start_mission(&mut self, first: Option<u16>) -> Outcome {
+        if self.nav.mission().mission().is_empty() {
+            return self.deny(Refusal::MissionStartNoMission);
+        }
+        if let Some(seq) = first
+            && let Err(e) = self.nav.start_mission_at(seq)
+        {
+            return self.deny(Refusal::MissionStartItem(e));
+        }
+        if !self.commander.armed() {
+            if let Outcome::Denied(why) = self.set_mode(FlightMode::Auto(AutoMode::Mission)) {
+                return Outcome::Denied(why);
+            }
+            return self.arm(false);
+        }
+        self.set_mode(FlightMode::Auto(AutoMode::Mission))
+    }
+
+    pub(super) fn set_mission_current(&mut self, seq: u16, reset_jumps: bool) -> Outcome {
+        match self.nav.set_mission_current(seq, reset_jumps) {
+            Ok(()) => Outcome::Accepted,
+            // The command's definition: FAILED when the item is out of range.
+            Err(e) => {
+                let why = Refusal::MissionCurrent(e);
+                self.say(Severity::Critical, why.to_string());
+                Outcome::Failed(why)
+            }
+        }
+    }
+
     /// Flies to `target` and holds there (AUTO.LOITER).
     pub(super) fn reposition(
         &mut self,
@@ -31,7 +137,7 @@ impl Autopilot {
         speed_mps: Option<f64>,
         yaw_rad: Option<f64>,
     ) -> Outcome {
-        if !self.arming.armed || self.landed() {
+        if !self.commander.armed() || self.landed() {
             return self.deny(Refusal::RepositionNotFlying);
         }
         let cruise = self.nav.cruise_speed(&self.params);
@@ -41,7 +147,7 @@ impl Autopilot {
             .reposition(&self.frame, &s, target, speed_mps, yaw_rad, cruise)
         {
             Ok(()) => {
-                self.mode = FlightMode::Auto(AutoMode::Loiter);
+                self.commander.enter(FlightMode::Auto(AutoMode::Loiter));
                 Outcome::Accepted
             }
             Err(why) => self.deny(why),
@@ -56,7 +162,7 @@ impl Autopilot {
         yaw: Option<OrbitYaw>,
         center: TargetPoint,
     ) -> Outcome {
-        if !self.arming.armed || self.landed() {
+        if !self.commander.armed() || self.landed() {
             return self.deny(Refusal::OrbitNotFlying);
         }
         if !self.has_position() {
@@ -97,8 +203,9 @@ impl Autopilot {
             center_ne,
             down_m,
         };
-        self.nav.orbit(self.mode, &req, &here, &self.params);
-        self.mode = FlightMode::Orbit;
+        self.nav
+            .orbit(self.commander.mode(), &req, &here, &self.params);
+        self.commander.enter(FlightMode::Orbit);
         Outcome::Accepted
     }
 
@@ -119,7 +226,7 @@ impl Autopilot {
 
     /// Flies the mission from its first DO_LAND_START item on (AUTO.MISSION).
     pub(super) fn land_start(&mut self) -> Outcome {
-        if !self.arming.armed || self.landed() {
+        if !self.commander.armed() || self.landed() {
             return self.deny(Refusal::LandStartNotFlying);
         }
         let Some(seq) = self
@@ -135,7 +242,7 @@ impl Autopilot {
         if let Err(why) = self.nav.set_mission_current(seq as u16, false) {
             return self.deny(Refusal::MissionCurrent(why));
         }
-        if self.mode != FlightMode::Auto(AutoMode::Mission) {
+        if self.commander.mode() != FlightMode::Auto(AutoMode::Mission) {
             self.enter_mode(FlightMode::Auto(AutoMode::Mission));
         }
         self.say(Severity::Info, format!("Landing: mission from item {seq}"));
@@ -157,7 +264,7 @@ impl Autopilot {
         if self.params.mot_test_en == 0 {
             return self.deny(Refusal::MotorTestDisabled);
         }
-        if self.arming.armed || !self.landed() {
+        if self.commander.armed() || !self.landed() {
             return self.deny(Refusal::MotorTestArmed);
         }
         if motor >= 4 {
@@ -175,7 +282,7 @@ impl Autopilot {
     /// The motor thrusts of a running motor test this step, N, counting its time down; none
     /// when no test runs (arming stops one).
     pub(super) fn motor_test_thrusts(&mut self, dt_s: f64) -> Option<[f64; 4]> {
-        if self.arming.armed {
+        if self.commander.armed() {
             self.motor_test = None;
         }
         let t = self.motor_test.as_mut()?;

@@ -1,15 +1,18 @@
-//! The commander: arming and disarming with their pre-arm checks, mode transitions and their
-//! refusals, carrying out the failsafes' decisions, home, and reboots: the typed reasons ([`Refusal`], [`PrearmFailure`]) the
-//! vehicle gives when it says no.
+//! The commander: the arming state machine with its pre-arm checks, the mode and the
+//! transitions it refuses, what a failsafe's decision comes to, and home; and the typed
+//! reasons ([`Refusal`], [`PrearmFailure`]) the vehicle gives when it says no.
 //!
-//! Part of the autopilot (it carries out its commands on [`Autopilot`]); it speaks domain
-//! types only, never MAVLink.
+//! Owns its state and returns decisions, as the navigator, the failsafes and the land
+//! detector do: it is told what it looks at ([`Readiness`], the clock, where the vehicle is)
+//! and the autopilot carries out what it decides. Depends on the vehicle's vocabulary, the
+//! local frame, the failsafes' decisions and the parameters; never on the autopilot or
+//! MAVLink.
 
-use super::failsafe::{self, Action, Decision, Reason};
-use super::geo::GeoPoint;
-use super::navigator::Navigator;
-use super::{AutoMode, Autopilot, FlightMode, Moment, Outcome, Severity};
-use crate::flight::asks_to_leave_ground;
+use super::failsafe::{Action, Decision, Reason};
+use super::geo::{GeoPoint, LocalFrame};
+use super::land::LandEvent;
+use super::{AutoMode, FlightMode, Moment, Severity};
+use crate::params::ParamSet;
 use nalgebra::Vector3;
 
 /// Why the vehicle would not arm without force: the pre-arm checks, which SYS_STATUS also
@@ -179,26 +182,113 @@ pub enum Refusal {
     Request(String),
 }
 
-/// The commander's own state: arming and what follows from it.
-#[derive(Clone, Debug)]
-pub(super) struct Arming {
-    /// The motors are armed.
-    pub armed: bool,
-    /// When the motors were armed (a client's arming).
-    pub armed_at: Moment,
-    /// The vehicle has left the ground since it was armed.
-    pub flown_since_arming: bool,
-    /// Simulation time of the last touchdown, s.
-    pub landed_at_s: f64,
-    /// The physics has diverged and the users have been told; the vehicle is frozen.
-    pub halted: bool,
-    /// Home was set by a command (DO_SET_HOME), so arming leaves it where it is.
-    pub home_by_command: bool,
+/// What the commander's checks look at, taken fresh for each request.
+#[derive(Clone, Copy, Debug)]
+pub(super) struct Readiness {
+    /// The land detector says the vehicle is on the ground.
+    pub landed: bool,
+    /// The GPS gives a fix.
+    pub has_position: bool,
+    /// Sticks have been heard within COM_RC_LOSS_T.
+    pub sticks_fresh: bool,
+    /// Offboard setpoints have been heard within COM_OF_LOSS_T.
+    pub offboard_fresh: bool,
+    /// Charge left, 0 … 1.
+    pub battery_remaining: f64,
+    /// There is no mission.
+    pub mission_empty: bool,
+    /// The mission has something left to fly from the ground.
+    pub mission_can_start_on_ground: bool,
 }
 
-impl Default for Arming {
-    fn default() -> Arming {
-        Arming {
+/// What an accepted arming request comes to.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(super) enum Armed {
+    /// The motors were armed already: nothing changes.
+    Already,
+    /// The motors are armed now; `takeoff` when a takeoff waits for it (AUTO.TAKEOFF on the
+    /// ground) and climbs at once.
+    Now {
+        /// A takeoff is waiting.
+        takeoff: bool,
+    },
+}
+
+/// What an accepted disarming request comes to.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(super) enum Disarmed {
+    /// The motors were disarmed already: nothing changes.
+    Already,
+    /// The motors stop now.
+    Now,
+}
+
+/// What an accepted mode request comes to.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(super) enum ModeChange {
+    /// The vehicle is in that mode already: nothing changes.
+    Already,
+    /// The mode is to be entered.
+    Enter,
+}
+
+/// What a failsafe's decision comes to.
+#[derive(Clone, Debug, PartialEq)]
+pub(super) enum Response {
+    /// Tell the users, and fly on.
+    Tell(Severity, String),
+    /// Tell the users (critical) and enter `mode`, even when already in it: a hold holds
+    /// here, not at an old target.
+    Switch {
+        /// What the users are told.
+        text: String,
+        /// The mode entered.
+        mode: FlightMode,
+    },
+    /// Tell the users (critical) and stop the motors, saying `why`.
+    Terminate {
+        /// What the users are told.
+        text: &'static str,
+        /// What the disarm says.
+        why: &'static str,
+    },
+}
+
+/// Home: where RTL returns to and what relative altitudes refer to.
+#[derive(Clone, Copy, Debug)]
+struct Home {
+    geo: GeoPoint,
+    /// In the local frame, NED, m.
+    ned: Vector3<f64>,
+    /// The heading at home, rad (the boot heading).
+    yaw_rad: f64,
+    /// Set by a command (DO_SET_HOME), so arming leaves it where it is.
+    by_command: bool,
+}
+
+/// The commander's state: the mode, arming and what follows from it, and home.
+#[derive(Clone, Debug)]
+pub(super) struct Commander {
+    mode: FlightMode,
+    /// The motors are armed.
+    armed: bool,
+    /// When the motors were armed (a client's arming).
+    armed_at: Moment,
+    /// The vehicle has left the ground since it was armed.
+    flown_since_arming: bool,
+    /// Simulation time of the last touchdown, s.
+    landed_at_s: f64,
+    /// The physics has diverged and the users have been told; the vehicle is frozen.
+    halted: bool,
+    home: Home,
+}
+
+impl Commander {
+    /// A vehicle booted disarmed in POSCTL, home at `home` (the local frame's origin),
+    /// heading `home_yaw_rad`.
+    pub fn new(home: GeoPoint, home_yaw_rad: f64) -> Commander {
+        Commander {
+            mode: FlightMode::PosCtl,
             armed: false,
             armed_at: Moment {
                 sim_s: 0.0,
@@ -207,294 +297,206 @@ impl Default for Arming {
             flown_since_arming: false,
             landed_at_s: 0.0,
             halted: false,
-            home_by_command: false,
+            home: Home {
+                geo: home,
+                ned: Vector3::zeros(),
+                yaw_rad: home_yaw_rad,
+                by_command: false,
+            },
         }
     }
-}
 
-impl Autopilot {
+    /// The flight mode.
+    pub fn mode(&self) -> FlightMode {
+        self.mode
+    }
+
+    /// True when the motors are armed.
+    pub fn armed(&self) -> bool {
+        self.armed
+    }
+
+    /// True once the physics has diverged: nothing flies until a reboot.
+    pub fn halted(&self) -> bool {
+        self.halted
+    }
+
+    /// Home, as latitude, longitude and AMSL altitude.
+    pub fn home(&self) -> GeoPoint {
+        self.home.geo
+    }
+
+    /// Home in the local frame, NED, m.
+    pub fn home_ned(&self) -> Vector3<f64> {
+        self.home.ned
+    }
+
+    /// The heading at home, rad.
+    pub fn home_yaw_rad(&self) -> f64 {
+        self.home.yaw_rad
+    }
+
     /// Why the vehicle would refuse to arm now without force, if it would: the pre-arm
     /// checks, also what SYS_STATUS reports as MAV_SYS_STATUS_PREARM_CHECK.
-    pub fn prearm_check(&self) -> Result<(), PrearmFailure> {
-        let mission = self.nav.mission();
-        if self.arming.halted {
+    pub fn prearm_check(&self, r: &Readiness) -> Result<(), PrearmFailure> {
+        if self.halted {
             return Err(PrearmFailure::Diverged);
         }
-        if !self.landed() {
+        if !r.landed {
             return Err(PrearmFailure::NotLanded);
         }
-        if self.mode.needs_sticks() && !self.sticks_fresh() {
+        if self.mode.needs_sticks() && !r.sticks_fresh {
             return Err(PrearmFailure::NoSticks(self.mode));
         }
-        if self.mode == FlightMode::Offboard && !self.offboard_fresh() {
+        if self.mode == FlightMode::Offboard && !r.offboard_fresh {
             return Err(PrearmFailure::NoOffboard);
         }
-        if self.mode == FlightMode::Auto(AutoMode::Mission) && !mission.can_start_on_ground() {
-            return Err(if mission.mission().is_empty() {
+        if self.mode == FlightMode::Auto(AutoMode::Mission) && !r.mission_can_start_on_ground {
+            return Err(if r.mission_empty {
                 PrearmFailure::NoMission
             } else {
                 PrearmFailure::NothingLeft
             });
         }
-        if self.battery.remaining() <= 0.05 {
+        if r.battery_remaining <= 0.05 {
             return Err(PrearmFailure::BatteryEmpty);
         }
-        if self.mode.needs_position() && !self.has_position() {
+        if self.mode.needs_position() && !r.has_position {
             return Err(PrearmFailure::NoPosition(self.mode));
         }
         Ok(())
     }
 
-    pub(super) fn arm(&mut self, force: bool) -> Outcome {
-        if self.arming.armed {
-            return Outcome::Accepted;
+    /// Arms at `now` if the checks allow it (`force` skips them, but never a halted
+    /// vehicle's). Home moves to where the vehicle arms on the ground, `pos_ned` (as PX4 sets
+    /// it), unless a command put it somewhere.
+    pub fn arm(
+        &mut self,
+        force: bool,
+        r: &Readiness,
+        now: Moment,
+        pos_ned: Vector3<f64>,
+        frame: &LocalFrame,
+    ) -> Result<Armed, Refusal> {
+        if self.armed {
+            return Ok(Armed::Already);
         }
-        if self.arming.halted {
+        if self.halted {
             // Not even forced: there is no vehicle left to fly.
-            return self.deny(Refusal::Arming(PrearmFailure::Diverged));
+            return Err(Refusal::Arming(PrearmFailure::Diverged));
         }
-        if !force && let Err(why) = self.prearm_check() {
-            return self.deny(Refusal::Arming(why));
+        if !force && let Err(why) = self.prearm_check(r) {
+            return Err(Refusal::Arming(why));
         }
-        self.arming.armed = true;
-        self.arming.armed_at = self.moment();
-        // Home is where the vehicle arms on the ground (as PX4 sets it), unless a command
-        // put it somewhere.
-        if self.landed() && !self.arming.home_by_command && self.has_position() {
-            self.home_ned = self.state().pos_ned;
-            self.home = self.frame.to_geo(&self.home_ned);
+        self.armed = true;
+        self.armed_at = now;
+        if r.landed && !self.home.by_command && r.has_position {
+            self.home.ned = pos_ned;
+            self.home.geo = frame.to_geo(&pos_ned);
         }
-        self.arming.flown_since_arming = false;
-        self.flight.controller.reset();
-        if self.landed() {
-            self.nav.target = self.here();
-        }
-        self.say(Severity::Info, "Armed");
-        if self.mode == FlightMode::Auto(AutoMode::Takeoff) && self.landed() {
-            // The altitude of a takeoff command sent before arming, or MIS_TAKEOFF_ALT.
-            self.start_takeoff(self.nav.takeoff_alt_m);
-        }
-        Outcome::Accepted
+        self.flown_since_arming = false;
+        Ok(Armed::Now {
+            takeoff: self.mode == FlightMode::Auto(AutoMode::Takeoff) && r.landed,
+        })
     }
 
-    pub(super) fn disarm(&mut self, force: bool) -> Outcome {
-        if !self.arming.armed {
-            return Outcome::Accepted;
+    /// Disarms if the vehicle is `landed` (or `force` says so).
+    pub fn disarm(&mut self, force: bool, landed: bool) -> Result<Disarmed, Refusal> {
+        if !self.armed {
+            return Ok(Disarmed::Already);
         }
-        if !self.landed() && !force {
-            return self.deny(Refusal::DisarmInAir);
+        if !landed && !force {
+            return Err(Refusal::DisarmInAir);
         }
-        self.do_disarm("Disarmed");
-        Outcome::Accepted
+        self.armed = false;
+        Ok(Disarmed::Now)
     }
 
-    pub(super) fn do_disarm(&mut self, why: &str) {
-        self.arming.armed = false;
-        self.flight.controller.reset();
-        self.say(Severity::Info, why.to_string());
-        // A mission flown to the end and landed starts over next time (as PX4).
-        if self.landed() {
-            self.nav.rewind_completed_mission();
-        }
+    /// The vehicle stops its own motors (a failsafe, a halt, the auto-disarm).
+    pub fn disarm_now(&mut self) {
+        self.armed = false;
     }
 
-    /// Disarms a landed vehicle once its delay has passed: after a landing COM_DISARM_LAND
-    /// on the vehicle's own clock; before a takeoff COM_DISARM_PRFLT, waiting for the client
-    /// that armed it on both clocks (see [`Moment`]). Not while it is asked to climb.
-    pub(super) fn auto_disarm(&mut self) {
-        if !(self.arming.armed && self.landed()) {
-            return;
+    /// Why a landed vehicle is to disarm now, if its delay has passed: after a landing
+    /// COM_DISARM_LAND on the vehicle's own clock; before a takeoff COM_DISARM_PRFLT, waiting
+    /// for the client that armed it on both clocks (see [`Moment`]). The caller keeps it
+    /// armed while it is asked to climb.
+    pub fn auto_disarm(
+        &self,
+        landed: bool,
+        now: Moment,
+        params: &ParamSet,
+    ) -> Option<&'static str> {
+        if !(self.armed && landed) {
+            return None;
         }
-        let due = if self.arming.flown_since_arming {
-            let delay = self.params.disarm_land;
-            delay >= 0.0 && self.time_s() - self.arming.landed_at_s >= delay
+        let due = if self.flown_since_arming {
+            let delay = params.disarm_land;
+            delay >= 0.0 && now.sim_s - self.landed_at_s >= delay
         } else {
-            let delay = self.params.disarm_prflt;
-            delay >= 0.0 && self.time_since(self.arming.armed_at) >= delay
+            let delay = params.disarm_prflt;
+            delay >= 0.0 && now.since(self.armed_at) >= delay
         };
-        let hover_n = self.flight.plant.airframe().hover_thrust_n();
-        let idle = !asks_to_leave_ground(&self.current_setpoint(), hover_n);
-        if due && idle {
-            self.do_disarm(if self.arming.flown_since_arming {
-                "Disarmed after landing"
-            } else {
-                "Disarmed: no takeoff after arming"
-            });
+        due.then_some(if self.flown_since_arming {
+            "Disarmed after landing"
+        } else {
+            "Disarmed: no takeoff after arming"
+        })
+    }
+
+    /// Notes the land detector's news at simulation time `time_s`.
+    pub fn land_event(&mut self, event: LandEvent, time_s: f64) {
+        match event {
+            LandEvent::Liftoff => self.flown_since_arming = true,
+            LandEvent::Touchdown => self.landed_at_s = time_s,
         }
     }
 
-    /// Switches mode if the vehicle's state allows it.
-    pub(super) fn set_mode(&mut self, mode: FlightMode) -> Outcome {
+    /// Whether the vehicle's state allows switching to `mode`. OFFBOARD before the setpoints
+    /// stream is refused for now only ([`Refusal::is_temporary`]).
+    pub fn check_mode(&self, mode: FlightMode, r: &Readiness) -> Result<ModeChange, Refusal> {
         if mode == self.mode {
-            return Outcome::Accepted;
+            return Ok(ModeChange::Already);
         }
-        if mode.needs_position() && !self.has_position() {
-            return self.deny(Refusal::ModeNeedsPosition(mode));
+        if mode.needs_position() && !r.has_position {
+            return Err(Refusal::ModeNeedsPosition(mode));
         }
-        let mission = self.nav.mission();
         let refusal = match mode {
             FlightMode::Auto(AutoMode::Ready) => Some(Refusal::ReadyNotSelectable),
-            FlightMode::Auto(AutoMode::Mission) if mission.mission().is_empty() => {
+            FlightMode::Auto(AutoMode::Mission) if r.mission_empty => {
                 Some(Refusal::MissionModeNoMission)
             }
             FlightMode::Auto(AutoMode::Mission)
-                if self.arming.armed && self.landed() && !mission.can_start_on_ground() =>
+                if self.armed && r.landed && !r.mission_can_start_on_ground =>
             {
                 Some(Refusal::MissionModeNothingLeft)
             }
-            FlightMode::Offboard if !self.offboard_fresh() => {
-                let why = Refusal::OffboardNoSetpoints;
-                self.say(Severity::Critical, why.to_string());
-                return Outcome::TemporarilyRejected(why);
-            }
-            m if m.needs_sticks() && !self.sticks_fresh() && self.arming.armed => {
+            FlightMode::Offboard if !r.offboard_fresh => Some(Refusal::OffboardNoSetpoints),
+            m if m.needs_sticks() && !r.sticks_fresh && self.armed => {
                 Some(Refusal::ModeNeedsSticks(m))
             }
             _ => None,
         };
-        if let Some(why) = refusal {
-            return self.deny(why);
+        match refusal {
+            Some(why) => Err(why),
+            None => Ok(ModeChange::Enter),
         }
-        self.enter_mode(mode);
-        Outcome::Accepted
     }
 
-    /// Enters `mode`, the navigator setting up its targets (no checks).
-    pub(super) fn enter_mode(&mut self, mode: FlightMode) {
-        let here = self.here();
-        if mode == FlightMode::Offboard {
-            self.inputs.anchor_offboard(here);
-        }
-        let alt = self.alt_above_home_m();
-        let place = Navigator::place(here, self.home_ned, alt);
-        if let Some(text) =
-            self.nav
-                .enter(mode, &place, &self.params, self.arming.armed, self.landed())
-        {
-            self.say(Severity::Info, text);
-        }
+    /// Records `mode` as the mode flown (no checks: the caller checked, or the vehicle
+    /// switches itself).
+    pub fn enter(&mut self, mode: FlightMode) {
         self.mode = mode;
     }
 
-    pub(super) fn set_home(&mut self, use_current: bool, point: GeoPoint) -> Outcome {
-        let new_home = if use_current {
-            self.position_geo()
-        } else {
-            point
-        };
-        if !new_home.is_valid() {
-            return self.deny(Refusal::HomeInvalid);
-        }
-        let ned = self.frame.to_ned(&new_home);
-        if ned.xy().norm() > 100_000.0 || ned.z.abs() > 10_000.0 {
-            return self.deny(Refusal::HomeTooFar);
-        }
-        self.home = new_home;
-        self.home_ned = ned;
-        self.arming.home_by_command = true;
-        self.say(Severity::Info, "Home position set");
-        Outcome::Accepted
-    }
-
-    /// Starts the vehicle again as a reboot of a real autopilot in SITL would: on the ground
-    /// where it booted, disarmed, in POSCTL, battery full, nothing broken, no failsafe, and the
-    /// physics running again if it had diverged. What a real autopilot keeps in its storage
-    /// is kept: the parameters, the mission (to be flown from its first item), the fence and
-    /// the rally points. The simulation clock runs on. Denied while armed, as PX4 does.
-    pub(super) fn reboot(&mut self) -> Outcome {
-        if self.arming.armed {
-            return self.deny(Refusal::RebootArmed);
-        }
-        let mut fresh = Autopilot::new(self.params.clone(), self.frame.origin, self.home_yaw_rad);
-        // The old flight loop carries the clock and the wind's noise sequence on.
-        std::mem::swap(&mut fresh.flight, &mut self.flight);
-        fresh
-            .flight
-            .plant
-            .place(Vector3::zeros(), self.home_yaw_rad);
-        fresh.flight.controller.reset();
-        fresh.flight.controller.reset_plates();
-        fresh.flight.set_failed_motors([false; 4]);
-        fresh.nav.keep_mission_from(&self.nav);
-        fresh.fence = std::mem::take(&mut self.fence);
-        fresh.rally = std::mem::take(&mut self.rally);
-        fresh.events = std::mem::take(&mut self.events);
-        fresh.reboots = self.reboots + 1;
-        fresh.wall_s = self.wall_s;
-        *self = fresh;
-        self.say(Severity::Notice, "Rebooted: disarmed at the boot position");
-        // The simulation's step is the process's, shared by every vehicle it runs and by the
-        // clock that paces them: a new SIM_RATE_HZ waits for svquad itself to start again.
-        let running_hz = (1.0 / self.flight.dt_s()).round();
-        if f64::from(self.params.rate_hz) != running_hz {
-            self.say(
-                Severity::Warning,
-                format!(
-                    "SIM_RATE_HZ {} applies when svquad restarts; the simulation runs on at {running_hz} Hz",
-                    self.params.rate_hz
-                ),
-            );
-        }
-        Outcome::Accepted
-    }
-
-    /// The physics diverged: disarms, and tells the users once. The plant stays frozen at its
-    /// last sane state.
-    #[cold]
-    pub(super) fn halt(&mut self, why: String) {
-        self.arming.halted = true;
-        self.say(
-            Severity::Emergency,
-            format!("Simulation halted: {why}. Reboot the vehicle to fly again"),
-        );
-        if self.arming.armed {
-            self.do_disarm("Disarmed: simulation halted");
-        }
-    }
-
-    /// The failsafes of this step, each carried out before the next is looked at.
-    pub(super) fn failsafes(&mut self, dt_s: f64) {
-        // Nothing acts on a vehicle disarmed or on the ground (see `Failsafe::evaluate`).
-        if !self.arming.armed || self.landed() {
-            return;
-        }
-        let (roll, pitch, _) = self.state().euler();
-        self.failsafe.watch_attitude(self.mode, roll, pitch, dt_s);
-        loop {
-            let mode = self.mode;
-            // Each input's freshness is looked at only in the modes whose failsafe reads it.
-            let offboard = mode == FlightMode::Offboard;
-            let situation = failsafe::Situation {
-                mode,
-                armed: self.arming.armed,
-                landed: self.landed(),
-                landing: self.nav.landing(mode),
-                has_position: self.has_position(),
-                sticks_fresh: !(offboard || mode.needs_sticks()) || self.sticks_fresh(),
-                offboard_fresh: !offboard || self.offboard_fresh(),
-                data_link_lost: matches!(mode, FlightMode::Auto(_) | FlightMode::Offboard)
-                    && self
-                        .inputs
-                        .gcs_heartbeat
-                        .is_some_and(|heard| self.time_since(heard) > self.params.dl_loss_t),
-                battery_remaining: self.battery.remaining(),
-                inside_fence: (!self.fence.is_empty())
-                    .then(|| self.fence.allows(self.state().pos_ned.xy())),
-            };
-            match self.failsafe.evaluate(&situation) {
-                Some(decision) => self.apply_failsafe(decision),
-                None => break,
-            }
-        }
-    }
-
-    /// Carries out a failsafe's decision. A mode that needs a position the vehicle does not
-    /// have becomes AUTO.LAND (it would only be left again at the next step); a battery
-    /// failsafe that would not change the mode, or comes while landing, only warns.
-    pub(super) fn apply_failsafe(&mut self, d: Decision) {
+    /// What a failsafe's decision comes to, if anything. A mode that needs a position the
+    /// vehicle does not have becomes AUTO.LAND (it would only be left again at the next
+    /// step); a battery failsafe that would not change the mode, or comes while landing, only
+    /// warns.
+    pub fn respond(&self, d: Decision, has_position: bool) -> Option<Response> {
         // (The geofence acts only with a fix, so this never changes its mode.)
         let mode = d.action.mode().map(|m| {
-            if m.needs_position() && !self.has_position() {
+            if m.needs_position() && !has_position {
                 FlightMode::Auto(AutoMode::Land)
             } else {
                 m
@@ -504,33 +506,61 @@ impl Autopilot {
         let landing = self.mode == FlightMode::Auto(AutoMode::Land);
         match (d.action, mode) {
             (_, Some(m)) if battery && (landing || m == self.mode) => {
-                self.say(Severity::Warning, d.warn_text());
+                Some(Response::Tell(Severity::Warning, d.warn_text()))
             }
-            (_, Some(m)) => {
-                self.say(Severity::Critical, d.switch_text(m));
-                // Entered even when already in that mode: a hold holds here, not at an old
-                // target.
-                self.enter_mode(m);
-            }
+            (_, Some(m)) => Some(Response::Switch {
+                text: d.switch_text(m),
+                mode: m,
+            }),
             (Action::Terminate, None) => {
                 let (text, why) = d.terminate_texts();
-                self.say(Severity::Critical, text);
-                self.do_disarm(why);
+                Some(Response::Terminate { text, why })
             }
             (Action::Warn, None) => {
                 let severity = match d.reason {
                     Reason::Attitude => Severity::Critical,
                     _ => Severity::Warning,
                 };
-                self.say(severity, d.warn_text());
+                Some(Response::Tell(severity, d.warn_text()))
             }
-            _ => {}
+            _ => None,
         }
     }
 
-    /// Tells the users why `why` was refused, and answers DENIED.
-    pub(super) fn deny(&mut self, why: Refusal) -> Outcome {
-        self.say(Severity::Critical, why.to_string());
-        Outcome::Denied(why)
+    /// Moves home to `point` (DO_SET_HOME), if it is a valid place within reach of the local
+    /// frame's origin; arming leaves it there from now on.
+    pub fn set_home(&mut self, point: GeoPoint, frame: &LocalFrame) -> Result<(), Refusal> {
+        if !point.is_valid() {
+            return Err(Refusal::HomeInvalid);
+        }
+        let ned = frame.to_ned(&point);
+        if ned.xy().norm() > 100_000.0 || ned.z.abs() > 10_000.0 {
+            return Err(Refusal::HomeTooFar);
+        }
+        self.home.geo = point;
+        self.home.ned = ned;
+        self.home.by_command = true;
+        Ok(())
+    }
+
+    /// Whether the vehicle may reboot: not while armed, as PX4.
+    pub fn check_reboot(&self) -> Result<(), Refusal> {
+        if self.armed {
+            return Err(Refusal::RebootArmed);
+        }
+        Ok(())
+    }
+
+    /// The physics diverged: nothing arms again until a reboot.
+    pub fn halt(&mut self) {
+        self.halted = true;
+    }
+}
+
+impl Refusal {
+    /// True when the request may succeed if asked again as it is, once what it waits for
+    /// comes (OFFBOARD once the setpoints stream): MAV_RESULT_TEMPORARILY_REJECTED.
+    pub fn is_temporary(&self) -> bool {
+        matches!(self, Refusal::OffboardNoSetpoints)
     }
 }

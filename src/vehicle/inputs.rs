@@ -10,9 +10,12 @@
 //! 1× nothing changes, and at 30× a client sending at its usual rate is not taken for lost.
 //! A vehicle never told the wall time runs on simulation time alone, as in tests and
 //! headless runs.
+//!
+//! Part of the autopilot: [`Autopilot`] takes what it hears here.
 
 use super::navigator::Target;
-use super::{OffboardSetpoint, Sticks};
+use super::{Autopilot, OffboardSetpoint, Severity, Sticks};
+use crate::params::ParamSet;
 
 /// A moment on both clocks: simulation time, and wall time when the autopilot has been told
 /// it (see the module's documentation).
@@ -133,6 +136,74 @@ impl Inputs {
                 ..Sticks::default()
             },
         }
+    }
+}
+
+impl Autopilot {
+    /// Applies a changed parameter set in flight (gains, limits, airframe, options, failsafe
+    /// actions).
+    pub fn set_params(&mut self, params: ParamSet) {
+        self.flight.reconfigure(&params);
+        self.battery.reconfigure(
+            params.bat_capacity,
+            params.bat_n_cells.max(1) as u32,
+            params.bat_v_charged,
+            params.bat_v_empty,
+        );
+        self.failsafe.configure(&params);
+        self.params = params;
+    }
+
+    /// Notes a ground station's heartbeat (for the data-link failsafe).
+    pub fn gcs_heartbeat(&mut self) {
+        self.inputs.gcs_heartbeat = Some(self.moment());
+        if self.failsafe.data_link_regained() {
+            self.say(Severity::Info, "Data link regained");
+        }
+    }
+
+    /// Takes a stick input.
+    pub fn manual_control(&mut self, sticks: Sticks) {
+        self.inputs.sticks = Some(StickInput {
+            sticks,
+            heard: self.moment(),
+        });
+    }
+
+    /// Takes an offboard setpoint; a non-finite or out-of-range one is refused and changes
+    /// nothing.
+    pub fn offboard_setpoint(&mut self, setpoint: OffboardSetpoint) -> Result<(), SetpointError> {
+        let (now, here) = (self.moment(), self.here());
+        self.inputs.offboard(setpoint, now, here)
+    }
+
+    pub(super) fn offboard_fresh(&self) -> bool {
+        self.inputs
+            .offboard_fresh(self.moment(), self.params.of_loss_t)
+    }
+
+    pub(super) fn sticks_fresh(&self) -> bool {
+        self.inputs
+            .sticks_fresh(self.moment(), self.params.rc_loss_t)
+    }
+
+    /// Tells the autopilot the wall time, s since any fixed origin, for the timers that wait
+    /// for a client (the two clocks of this module's documentation).
+    pub fn set_wall_time(&mut self, wall_s: f64) {
+        self.wall_s = Some(wall_s);
+    }
+
+    /// Now, on both clocks.
+    pub fn moment(&self) -> Moment {
+        Moment {
+            sim_s: self.time_s(),
+            wall_s: self.wall_s,
+        }
+    }
+
+    /// The time since `then`, s, as the slower of the two clocks counts it.
+    pub fn time_since(&self, then: Moment) -> f64 {
+        self.moment().since(then)
     }
 }
 

@@ -1,10 +1,12 @@
 //! The autopilot: one vehicle's flight software, stepped at the fixed rate on simulation time.
 //!
-//! [`Autopilot`] keeps the mode, dispatches commands and runs the step in its order; each job
-//! has its own room, after PX4's seams:
+//! [`Autopilot`] holds the parts, dispatches commands to them, carries out what they decide
+//! and runs the step in its order; each job has its own room, after PX4's seams, and the
+//! parts own their state and return decisions:
 //!
-//! - [`commander`]: arming, pre-arm checks, mode transitions, home, reboots, and the typed
-//!   refusals ([`Refusal`], [`PrearmFailure`]);
+//! - [`commander`]: the mode, arming and its pre-arm checks, mode transitions and their
+//!   refusals, what a failsafe's decision comes to, and home; the typed refusals
+//!   ([`Refusal`], [`PrearmFailure`]);
 //! - [`navigator`]: takeoff, hold, goto, return, land, and the mission executor
 //!   ([`mission`]);
 //! - [`land`]: the land detector;
@@ -12,6 +14,9 @@
 //!   which causes are acted on;
 //! - [`setpoint`]: the controller's setpoint for each mode;
 //! - [`inputs`]: what is heard from outside, and the two clocks ([`Moment`]);
+//! - `actions`: what a ground station asks beyond arming and a mode change (takeoff,
+//!   reposition, orbit, the mission's start, the motor test, failure injection); `uploads`:
+//!   the mission, geofence and rally points it stores; `status`: what the outside reads;
 //! - [`plates`], [`battery`], [`failure`] (injected failures), [`fence`] and [`geo`].
 //!
 //! May depend on the flight loop ([`crate::flight`]) and everything below it (control laws,
@@ -35,6 +40,7 @@ pub mod px4_mode;
 mod setpoint;
 mod status;
 mod types;
+mod uploads;
 
 pub use battery::{Battery, rotor_power_w};
 pub use commander::{PlateError, PrearmFailure, Refusal};
@@ -43,16 +49,16 @@ pub use inputs::{Moment, SetpointError};
 pub use navigator::mission;
 pub use types::*;
 
-use crate::control::{PlateMode, PlateSetpoint, Setpoint, wrap_pi};
+use crate::control::{PlateMode, PlateSetpoint, Setpoint};
 use crate::flight::{FlightLoop, asks_to_leave_ground, down};
 use crate::params::ParamSet;
-use commander::Arming;
-use failsafe::{Decision, Failsafe, Reason};
-use fence::{Fence, FenceZone};
+use commander::{Armed, Commander, Disarmed, ModeChange, Readiness, Response};
+use failsafe::{Decision, Failsafe};
+use fence::Fence;
 use geo::{GeoPoint, LocalFrame};
-use inputs::{Inputs, StickInput};
+use inputs::Inputs;
 use land::{LandDetector, LandEvent};
-use mission::{Effect, Executor, Mission, Progress, RallyPoint, Situation};
+use mission::{Effect, RallyPoint, Situation};
 use nalgebra::Vector3;
 use navigator::{NavEvent, Navigator, Place, Target};
 use setpoint::{Flying, latch_stick_holds};
@@ -64,13 +70,10 @@ pub struct Autopilot {
     flight: FlightLoop,
     /// The local frame's origin: where the vehicle booted (PX4's EKF origin). Fixed.
     frame: LocalFrame,
-    home: GeoPoint,
-    home_ned: Vector3<f64>,
-    home_yaw_rad: f64,
-    mode: FlightMode,
+    /// The mode, arming and home.
+    commander: Commander,
     landed_state: LandedState,
     land: LandDetector,
-    arming: Arming,
     nav: Navigator,
     plates: PlateSetpoint,
     inputs: Inputs,
@@ -111,13 +114,9 @@ impl Autopilot {
             params,
             flight,
             frame: LocalFrame { origin: home },
-            home,
-            home_ned: Vector3::zeros(),
-            home_yaw_rad,
-            mode: FlightMode::PosCtl,
+            commander: Commander::new(home, home_yaw_rad),
             landed_state: LandedState::OnGround,
             land: LandDetector::default(),
-            arming: Arming::default(),
             nav: Navigator::new(home_yaw_rad),
             plates,
             inputs: Inputs::default(),
@@ -133,108 +132,9 @@ impl Autopilot {
         }
     }
 
-    // ----- Missions, geofence and rally points -----
-
-    /// The mission, its current item and how far it has got.
-    pub fn mission(&self) -> &Executor {
-        self.nav.mission()
-    }
-
-    /// The mission's state as MISSION_CURRENT reports it.
-    pub fn mission_state(&self) -> MissionState {
-        match self.nav.mission().progress() {
-            Progress::NoMission => MissionState::NoMission,
-            Progress::NotStarted => MissionState::NotStarted,
-            Progress::Complete => MissionState::Complete,
-            Progress::Started if self.mode == FlightMode::Auto(AutoMode::Mission) => {
-                MissionState::Active
-            }
-            Progress::Started => MissionState::Paused,
-        }
-    }
-
-    /// Replaces the mission, starting at item `current`. In AUTO.MISSION the new mission is
-    /// flown at once from where the vehicle is; an empty one there switches to AUTO.LOITER.
-    pub fn set_mission(&mut self, mission: Mission, current: u16) {
-        let empty = mission.is_empty();
-        self.nav.set_mission(mission, current);
-        if self.mode == FlightMode::Auto(AutoMode::Mission) && empty {
-            self.say(Severity::Info, "Mission cleared, holding");
-            self.enter_mode(FlightMode::Auto(AutoMode::Loiter));
-        }
-    }
-
-    /// Replaces the geofence (an empty list removes it). As PX4's navigator, a zone that home
-    /// violates (an inclusion zone without it, an exclusion zone around it) is dropped, and so
-    /// is one a flying vehicle with a geofence action violates; each drop is told.
-    pub fn set_fence(&mut self, zones: &[FenceZone]) {
-        self.fence = Fence::new(zones, &self.frame);
-        let flying = !self.landed() && self.failsafe.actions().geofence != failsafe::Action::None;
-        let here = flying.then(|| self.state().pos_ned.xy());
-        let (without_home, without_here) = self.fence.drop_invalid(self.home_ned.xy(), here);
-        if without_home > 0 {
-            self.say(
-                Severity::Critical,
-                "Geofence invalid, doesn't contain Home position",
-            );
-        }
-        if without_here > 0 {
-            self.say(
-                Severity::Critical,
-                "Geofence invalid, doesn't contain current vehicle position",
-            );
-        }
-        self.failsafe.fence_replaced();
-    }
-
-    /// Replaces the rally points (stored only: RTL returns home).
-    pub fn set_rally(&mut self, points: Vec<RallyPoint>) {
-        self.rally = points;
-    }
-
-    /// The rally points.
-    pub fn rally(&self) -> &[RallyPoint] {
-        &self.rally
-    }
-
-    /// Takes the indices of the mission items reached since the last call, in order.
-    pub fn take_mission_reached(&mut self) -> Vec<u16> {
-        std::mem::take(&mut self.nav.mission_reached)
-    }
-
-    fn start_mission(&mut self, first: Option<u16>) -> Outcome {
-        if self.nav.mission().mission().is_empty() {
-            return self.deny(Refusal::MissionStartNoMission);
-        }
-        if let Some(seq) = first
-            && let Err(e) = self.nav.start_mission_at(seq)
-        {
-            return self.deny(Refusal::MissionStartItem(e));
-        }
-        if !self.arming.armed {
-            if let Outcome::Denied(why) = self.set_mode(FlightMode::Auto(AutoMode::Mission)) {
-                return Outcome::Denied(why);
-            }
-            return self.arm(false);
-        }
-        self.set_mode(FlightMode::Auto(AutoMode::Mission))
-    }
-
-    fn set_mission_current(&mut self, seq: u16, reset_jumps: bool) -> Outcome {
-        match self.nav.set_mission_current(seq, reset_jumps) {
-            Ok(()) => Outcome::Accepted,
-            // The command's definition: FAILED when the item is out of range.
-            Err(e) => {
-                let why = Refusal::MissionCurrent(e);
-                self.say(Severity::Critical, why.to_string());
-                Outcome::Failed(why)
-            }
-        }
-    }
-
     /// Runs the mission one step (AUTO.MISSION, armed) and applies what it did.
     fn mission_step(&mut self, dt_s: f64) {
-        if self.mode != FlightMode::Auto(AutoMode::Mission) || !self.arming.armed {
+        if self.commander.mode() != FlightMode::Auto(AutoMode::Mission) || !self.commander.armed() {
             self.nav.guidance = None;
             return;
         }
@@ -244,7 +144,7 @@ impl Autopilot {
             yaw_rad: s.euler().2,
             landed: self.landed(),
             frame: self.frame,
-            home: self.home,
+            home: self.commander.home(),
             nav_acc_rad_m: self.params.nav_acc_rad,
             takeoff_alt_m: self.params.takeoff_alt,
             cruise_mps: self.nav.cruise_speed(&self.params),
@@ -269,73 +169,7 @@ impl Autopilot {
         }
     }
 
-    // ----- Parameters and inputs -----
-
-    /// Applies a changed parameter set in flight (gains, limits, airframe, options, failsafe
-    /// actions).
-    pub fn set_params(&mut self, params: ParamSet) {
-        self.flight.reconfigure(&params);
-        self.battery.reconfigure(
-            params.bat_capacity,
-            params.bat_n_cells.max(1) as u32,
-            params.bat_v_charged,
-            params.bat_v_empty,
-        );
-        self.failsafe.configure(&params);
-        self.params = params;
-    }
-
-    /// Notes a ground station's heartbeat (for the data-link failsafe).
-    pub fn gcs_heartbeat(&mut self) {
-        self.inputs.gcs_heartbeat = Some(self.moment());
-        if self.failsafe.data_link_regained() {
-            self.say(Severity::Info, "Data link regained");
-        }
-    }
-
-    /// Takes a stick input.
-    pub fn manual_control(&mut self, sticks: Sticks) {
-        self.inputs.sticks = Some(StickInput {
-            sticks,
-            heard: self.moment(),
-        });
-    }
-
-    /// Takes an offboard setpoint; a non-finite or out-of-range one is refused and changes
-    /// nothing.
-    pub fn offboard_setpoint(&mut self, setpoint: OffboardSetpoint) -> Result<(), SetpointError> {
-        let (now, here) = (self.moment(), self.here());
-        self.inputs.offboard(setpoint, now, here)
-    }
-
-    fn offboard_fresh(&self) -> bool {
-        self.inputs
-            .offboard_fresh(self.moment(), self.params.of_loss_t)
-    }
-
-    fn sticks_fresh(&self) -> bool {
-        self.inputs
-            .sticks_fresh(self.moment(), self.params.rc_loss_t)
-    }
-
-    /// Tells the autopilot the wall time, s since any fixed origin, for the timers that wait
-    /// for a client (see [`inputs`] for the two clocks).
-    pub fn set_wall_time(&mut self, wall_s: f64) {
-        self.wall_s = Some(wall_s);
-    }
-
-    /// Now, on both clocks.
-    pub fn moment(&self) -> Moment {
-        Moment {
-            sim_s: self.time_s(),
-            wall_s: self.wall_s,
-        }
-    }
-
-    /// The time since `then`, s, as the slower of the two clocks counts it.
-    pub fn time_since(&self, then: Moment) -> f64 {
-        self.moment().since(then)
-    }
+    // ----- Where the vehicle is -----
 
     /// True when the land detector says the vehicle is on the ground.
     fn landed(&self) -> bool {
@@ -353,7 +187,11 @@ impl Autopilot {
     }
 
     fn place(&self) -> Place {
-        Navigator::place(self.here(), self.home_ned, self.alt_above_home_m())
+        Navigator::place(
+            self.here(),
+            self.commander.home_ned(),
+            self.alt_above_home_m(),
+        )
     }
 
     // ----- Commands -----
@@ -394,7 +232,7 @@ impl Autopilot {
                 duration_s,
             } => self.motor_test(motor, fraction, duration_s),
             Command::ChangeSpeed { speed_mps } => {
-                self.nav.change_speed(self.mode, speed_mps);
+                self.nav.change_speed(self.commander.mode(), speed_mps);
                 Outcome::Accepted
             }
             Command::SetHome { use_current, point } => self.set_home(use_current, point),
@@ -406,12 +244,6 @@ impl Autopilot {
             }
             Command::Reboot => self.reboot(),
         }
-    }
-
-    /// How many times the vehicle has been rebooted since svquad started: a reboot resets
-    /// what lives outside the vehicle too, such as each link's stream rates.
-    pub fn reboots(&self) -> u32 {
-        self.reboots
     }
 
     /// Refuses a request that the vehicle cannot even express as a [`Command`] (a bad mode
@@ -426,74 +258,244 @@ impl Autopilot {
         Outcome::Unsupported
     }
 
-    fn takeoff(&mut self, alt_amsl_m: Option<f64>, yaw_rad: Option<f64>) -> Outcome {
-        let (rel, notice) = match Navigator::takeoff_altitude(alt_amsl_m, &self.home, &self.params)
-        {
-            Ok(found) => found,
-            Err(why) => return self.deny(why),
-        };
-        if let Some((text, warning)) = notice.map(|n| n.text()) {
-            let severity = if warning {
-                Severity::Critical
-            } else {
-                Severity::Info
-            };
-            self.say(severity, text);
+    // ----- The commander's decisions, carried out -----
+
+    /// Why the vehicle would refuse to arm now without force, if it would: the pre-arm
+    /// checks, also what SYS_STATUS reports as MAV_SYS_STATUS_PREARM_CHECK.
+    pub fn prearm_check(&self) -> Result<(), PrearmFailure> {
+        self.commander.prearm_check(&self.readiness())
+    }
+
+    /// What the commander's checks look at, now.
+    fn readiness(&self) -> Readiness {
+        let mission = self.nav.mission();
+        Readiness {
+            landed: self.landed(),
+            has_position: self.has_position(),
+            sticks_fresh: self.sticks_fresh(),
+            offboard_fresh: self.offboard_fresh(),
+            battery_remaining: self.battery.remaining(),
+            mission_empty: mission.mission().is_empty(),
+            mission_can_start_on_ground: mission.can_start_on_ground(),
         }
-        if let Some(y) = yaw_rad {
-            self.nav.target.yaw_rad = wrap_pi(y);
-        }
-        if !self.arming.armed {
-            if !self.landed() {
-                return self.deny(Refusal::TakeoffDisarmedInAir);
+    }
+
+    fn arm(&mut self, force: bool) -> Outcome {
+        let (r, now, pos_ned) = (self.readiness(), self.moment(), self.state().pos_ned);
+        match self.commander.arm(force, &r, now, pos_ned, &self.frame) {
+            Ok(Armed::Already) => {}
+            Ok(Armed::Now { takeoff }) => {
+                self.flight.controller.reset();
+                if r.landed {
+                    self.nav.target = self.here();
+                }
+                self.say(Severity::Info, "Armed");
+                if takeoff {
+                    // The altitude of a takeoff command sent before arming, or MIS_TAKEOFF_ALT.
+                    self.start_takeoff(self.nav.takeoff_alt_m);
+                }
             }
-            // As PX4 (and QGroundControl, which arms only after this is accepted): the vehicle
-            // waits in AUTO.TAKEOFF and climbs to this altitude as soon as it is armed.
-            self.nav.takeoff_alt_m = rel;
-            self.mode = FlightMode::Auto(AutoMode::Takeoff);
-            self.say(Severity::Info, format!("Takeoff to {rel:.1} m once armed"));
-            return Outcome::Accepted;
+            Err(why) => return self.deny(why),
         }
-        // In the air a takeoff never descends: already higher, the vehicle climbs no more
-        // and holds its altitude (as PX4, in its words).
-        let rel = if !self.landed() && rel < self.alt_above_home_m() {
-            self.say(Severity::Critical, "Already higher than takeoff altitude");
-            self.alt_above_home_m()
-        } else {
-            rel
-        };
-        self.start_takeoff(rel);
         Outcome::Accepted
     }
 
-    /// Climbs to `alt_rel_m` above home where the vehicle is, in AUTO.TAKEOFF.
-    fn start_takeoff(&mut self, alt_rel_m: f64) {
-        let text = self.nav.start_takeoff(alt_rel_m, &self.place());
-        self.mode = FlightMode::Auto(AutoMode::Takeoff);
-        self.say(Severity::Info, text);
-    }
-
-    /// Applies MAV_CMD_INJECT_FAILURE (when SYS_FAILURE_EN allows it) and reacts at once.
-    fn inject_failure(&mut self, unit: FailureUnit, kind: FailureKind) -> Outcome {
-        if self.params.failure_en != 1 {
-            return self.deny(Refusal::FailureInjectionDisabled);
-        }
-        let at = self.state().plate_pos_m;
-        match self.failures.inject(unit, kind, [at.x, at.y]) {
-            Ok((severity, text)) => {
-                self.flight.set_failed_motors(self.failures.motor_off);
-                self.say(severity, text);
-                let motor_off = matches!((unit, kind), (FailureUnit::Motor(_), FailureKind::Off));
-                if motor_off && self.arming.armed && !self.landed() {
-                    self.apply_failsafe(Decision {
-                        reason: Reason::MotorFailure,
-                        action: self.failsafe.actions().motor_failure,
-                    });
-                }
+    fn disarm(&mut self, force: bool) -> Outcome {
+        match self.commander.disarm(force, self.landed()) {
+            Ok(Disarmed::Already) => Outcome::Accepted,
+            Ok(Disarmed::Now) => {
+                self.motors_stopped("Disarmed");
                 Outcome::Accepted
             }
-            Err(failure::InjectError::Unsupported(text)) => self.unsupported(text),
-            Err(failure::InjectError::NoSuchUnit(text)) => self.deny(Refusal::NoSuchUnit(text)),
+            Err(why) => self.deny(why),
+        }
+    }
+
+    /// The vehicle stops its own motors, saying `why`.
+    fn do_disarm(&mut self, why: &str) {
+        self.commander.disarm_now();
+        self.motors_stopped(why);
+    }
+
+    fn motors_stopped(&mut self, why: &str) {
+        self.flight.controller.reset();
+        self.say(Severity::Info, why.to_string());
+        // A mission flown to the end and landed starts over next time (as PX4).
+        if self.landed() {
+            self.nav.rewind_completed_mission();
+        }
+    }
+
+    /// Disarms a landed vehicle once its delay has passed, unless it is asked to climb.
+    fn auto_disarm(&mut self) {
+        let Some(why) = self
+            .commander
+            .auto_disarm(self.landed(), self.moment(), &self.params)
+        else {
+            return;
+        };
+        let hover_n = self.flight.plant.airframe().hover_thrust_n();
+        if !asks_to_leave_ground(&self.current_setpoint(), hover_n) {
+            self.do_disarm(why);
+        }
+    }
+
+    /// Switches mode if the vehicle's state allows it.
+    fn set_mode(&mut self, mode: FlightMode) -> Outcome {
+        match self.commander.check_mode(mode, &self.readiness()) {
+            Ok(ModeChange::Already) => Outcome::Accepted,
+            Ok(ModeChange::Enter) => {
+                self.enter_mode(mode);
+                Outcome::Accepted
+            }
+            Err(why) => self.deny(why),
+        }
+    }
+
+    /// Enters `mode`, the navigator setting up its targets (no checks).
+    fn enter_mode(&mut self, mode: FlightMode) {
+        let here = self.here();
+        if mode == FlightMode::Offboard {
+            self.inputs.anchor_offboard(here);
+        }
+        let (armed, landed) = (self.commander.armed(), self.landed());
+        let place = self.place();
+        if let Some(text) = self.nav.enter(mode, &place, &self.params, armed, landed) {
+            self.say(Severity::Info, text);
+        }
+        self.commander.enter(mode);
+    }
+
+    fn set_home(&mut self, use_current: bool, point: GeoPoint) -> Outcome {
+        let point = if use_current {
+            self.position_geo()
+        } else {
+            point
+        };
+        match self.commander.set_home(point, &self.frame) {
+            Ok(()) => {
+                self.say(Severity::Info, "Home position set");
+                Outcome::Accepted
+            }
+            Err(why) => self.deny(why),
+        }
+    }
+
+    /// Starts the vehicle again as a reboot of a real autopilot in SITL would: on the ground
+    /// where it booted, disarmed, in POSCTL, battery full, nothing broken, no failsafe, and the
+    /// physics running again if it had diverged. What a real autopilot keeps in its storage
+    /// is kept: the parameters, the mission (to be flown from its first item), the fence and
+    /// the rally points. The simulation clock runs on. Denied while armed, as PX4 does.
+    fn reboot(&mut self) -> Outcome {
+        if let Err(why) = self.commander.check_reboot() {
+            return self.deny(why);
+        }
+        let yaw = self.commander.home_yaw_rad();
+        let mut fresh = Autopilot::new(self.params.clone(), self.frame.origin, yaw);
+        // The old flight loop carries the clock and the wind's noise sequence on.
+        std::mem::swap(&mut fresh.flight, &mut self.flight);
+        fresh.flight.plant.place(Vector3::zeros(), yaw);
+        fresh.flight.controller.reset();
+        fresh.flight.controller.reset_plates();
+        fresh.flight.set_failed_motors([false; 4]);
+        fresh.nav.keep_mission_from(&self.nav);
+        fresh.fence = std::mem::take(&mut self.fence);
+        fresh.rally = std::mem::take(&mut self.rally);
+        fresh.events = std::mem::take(&mut self.events);
+        fresh.reboots = self.reboots + 1;
+        fresh.wall_s = self.wall_s;
+        *self = fresh;
+        self.say(Severity::Notice, "Rebooted: disarmed at the boot position");
+        // The simulation's step is the process's, shared by every vehicle it runs and by the
+        // clock that paces them: a new SIM_RATE_HZ waits for svquad itself to start again.
+        let running_hz = (1.0 / self.flight.dt_s()).round();
+        if f64::from(self.params.rate_hz) != running_hz {
+            self.say(
+                Severity::Warning,
+                format!(
+                    "SIM_RATE_HZ {} applies when svquad restarts; the simulation runs on at {running_hz} Hz",
+                    self.params.rate_hz
+                ),
+            );
+        }
+        Outcome::Accepted
+    }
+
+    /// The physics diverged: disarms, and tells the users once. The plant stays frozen at its
+    /// last sane state.
+    #[cold]
+    fn halt(&mut self, why: String) {
+        self.commander.halt();
+        self.say(
+            Severity::Emergency,
+            format!("Simulation halted: {why}. Reboot the vehicle to fly again"),
+        );
+        if self.commander.armed() {
+            self.do_disarm("Disarmed: simulation halted");
+        }
+    }
+
+    /// The failsafes of this step, each carried out before the next is looked at.
+    fn failsafes(&mut self, dt_s: f64) {
+        // Nothing acts on a vehicle disarmed or on the ground (see `Failsafe::evaluate`).
+        if !self.commander.armed() || self.landed() {
+            return;
+        }
+        let (roll, pitch, _) = self.state().euler();
+        let mode = self.commander.mode();
+        self.failsafe.watch_attitude(mode, roll, pitch, dt_s);
+        loop {
+            let mode = self.commander.mode();
+            // Each input's freshness is looked at only in the modes whose failsafe reads it.
+            let offboard = mode == FlightMode::Offboard;
+            let situation = failsafe::Situation {
+                mode,
+                armed: self.commander.armed(),
+                landed: self.landed(),
+                landing: self.nav.landing(mode),
+                has_position: self.has_position(),
+                sticks_fresh: !(offboard || mode.needs_sticks()) || self.sticks_fresh(),
+                offboard_fresh: !offboard || self.offboard_fresh(),
+                data_link_lost: matches!(mode, FlightMode::Auto(_) | FlightMode::Offboard)
+                    && self
+                        .inputs
+                        .gcs_heartbeat
+                        .is_some_and(|heard| self.time_since(heard) > self.params.dl_loss_t),
+                battery_remaining: self.battery.remaining(),
+                inside_fence: (!self.fence.is_empty())
+                    .then(|| self.fence.allows(self.state().pos_ned.xy())),
+            };
+            match self.failsafe.evaluate(&situation) {
+                Some(decision) => self.apply_failsafe(decision),
+                None => break,
+            }
+        }
+    }
+
+    /// Carries out a failsafe's decision as the commander answers it.
+    fn apply_failsafe(&mut self, d: Decision) {
+        match self.commander.respond(d, self.has_position()) {
+            Some(Response::Tell(severity, text)) => self.say(severity, text),
+            Some(Response::Switch { text, mode }) => {
+                self.say(Severity::Critical, text);
+                self.enter_mode(mode);
+            }
+            Some(Response::Terminate { text, why }) => {
+                self.say(Severity::Critical, text);
+                self.do_disarm(why);
+            }
+            None => {}
+        }
+    }
+
+    /// Tells the users why `why` was refused, and answers DENIED (TEMPORARILY_REJECTED when
+    /// it may succeed once what it waits for comes).
+    fn deny(&mut self, why: Refusal) -> Outcome {
+        self.say(Severity::Critical, why.to_string());
+        if why.is_temporary() {
+            Outcome::TemporarilyRejected(why)
+        } else {
+            Outcome::Denied(why)
         }
     }
 
@@ -509,7 +511,8 @@ impl Autopilot {
         let hover_n = self.flight.plant.airframe().hover_thrust_n();
         // Landed, or settled just above the ground on a target there, it idles until asked up.
         let settled = self.landed() || down(self.state());
-        let controlling = self.arming.armed && (!settled || asks_to_leave_ground(&sp, hover_n));
+        let controlling =
+            self.commander.armed() && (!settled || asks_to_leave_ground(&sp, hover_n));
         let plates = self.followed_plates();
         if controlling {
             self.flight.step(&sp, &plates);
@@ -519,24 +522,24 @@ impl Autopilot {
             // Disarmed, or armed and idling on the ground.
             self.flight.step_idle(&plates);
         }
-        if !self.arming.halted
+        if !self.commander.halted()
             && let Some(d) = self.flight.plant.diverged()
         {
             self.halt(d.to_string());
         }
         self.last_ctrl = self.flight.last_output().thrust_cmd_n;
         let thrust_n = self.state().thrust_n;
-        self.battery.step(&thrust_n, dt, self.arming.armed);
+        self.battery.step(&thrust_n, dt, self.commander.armed());
         let (cruise, landed) = (self.nav.cruise_speed(&self.params), self.landed());
         // The flight loop and the navigator are borrowed apart: the state is not copied.
         if let Some(NavEvent::TakeoffComplete) = self.nav.progress(
-            self.mode,
+            self.commander.mode(),
             self.flight.state(),
-            self.home_ned,
+            self.commander.home_ned(),
             landed,
             cruise,
         ) {
-            self.mode = FlightMode::Auto(AutoMode::Loiter);
+            self.commander.enter(FlightMode::Auto(AutoMode::Loiter));
             self.say(Severity::Info, "Takeoff complete, holding");
         }
         self.detect_landing(dt);
@@ -545,29 +548,32 @@ impl Autopilot {
     /// The land detector's step, and what follows from it: the landed state, the hold point
     /// on touchdown, and the auto-disarm.
     fn detect_landing(&mut self, dt_s: f64) {
-        match self
+        let event = self
             .land
-            .update(self.flight.state(), self.arming.armed, dt_s)
-        {
-            Some(LandEvent::Liftoff) => self.arming.flown_since_arming = true,
-            Some(LandEvent::Touchdown) => {
-                self.arming.landed_at_s = self.time_s();
-                self.nav.target = self.here();
-                self.say(Severity::Info, "Landing detected");
-            }
-            None => {}
+            .update(self.flight.state(), self.commander.armed(), dt_s);
+        if let Some(e) = event {
+            self.commander.land_event(e, self.time_s());
         }
-        self.landed_state = self.nav.landed_state(self.mode, self.landed());
+        if event == Some(LandEvent::Touchdown) {
+            self.nav.target = self.here();
+            self.say(Severity::Info, "Landing detected");
+        }
+        self.landed_state = self.nav.landed_state(self.commander.mode(), self.landed());
         self.auto_disarm();
     }
 
     fn setpoint(&mut self) -> Setpoint {
         // The sticks move the stick modes' hold points and the orbit; the rest is read-only.
         let sticks = self.inputs.current_sticks(self.sticks_fresh());
-        if matches!(self.mode, FlightMode::PosCtl | FlightMode::AltCtl) {
+        if matches!(
+            self.commander.mode(),
+            FlightMode::PosCtl | FlightMode::AltCtl
+        ) {
             let here = self.here();
-            latch_stick_holds(&mut self.nav.target, self.mode, &sticks, here);
-        } else if let (FlightMode::Orbit, Some(o)) = (self.mode, self.nav.orbit.as_mut()) {
+            latch_stick_holds(&mut self.nav.target, self.commander.mode(), &sticks, here);
+        } else if let (FlightMode::Orbit, Some(o)) =
+            (self.commander.mode(), self.nav.orbit.as_mut())
+        {
             o.steer(&sticks, self.flight.dt_s(), &self.params);
         }
         self.current_setpoint()
@@ -576,7 +582,7 @@ impl Autopilot {
     /// The controller setpoint for the current mode and inputs.
     fn current_setpoint(&self) -> Setpoint {
         Flying {
-            mode: self.mode,
+            mode: self.commander.mode(),
             nav: &self.nav,
             state: self.state(),
             params: &self.params,
@@ -585,11 +591,6 @@ impl Autopilot {
             offboard: self.inputs.offboard.as_ref(),
         }
         .setpoint()
-    }
-
-    /// The thrust commands of the last step, N.
-    pub fn motor_commands(&self) -> [f64; 4] {
-        self.last_ctrl
     }
 }
 

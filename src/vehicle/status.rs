@@ -33,12 +33,12 @@ impl Autopilot {
 
     /// True when the motors are armed.
     pub fn armed(&self) -> bool {
-        self.arming.armed
+        self.commander.armed()
     }
 
     /// The flight mode.
     pub fn mode(&self) -> FlightMode {
-        self.mode
+        self.commander.mode()
     }
 
     /// On the ground, flying, taking off or landing.
@@ -48,22 +48,22 @@ impl Autopilot {
 
     /// Home: where RTL returns to and what relative altitudes refer to.
     pub fn home(&self) -> GeoPoint {
-        self.home
+        self.commander.home()
     }
 
     /// Home in the local frame, NED, m.
     pub fn home_ned(&self) -> Vector3<f64> {
-        self.home_ned
+        self.commander.home_ned()
     }
 
     /// Altitude above home, m.
     pub fn alt_above_home_m(&self) -> f64 {
-        self.home_ned.z - self.state().pos_ned.z
+        self.commander.home_ned().z - self.state().pos_ned.z
     }
 
     /// Heading at home, rad.
     pub fn home_yaw_rad(&self) -> f64 {
-        self.home_yaw_rad
+        self.commander.home_yaw_rad()
     }
 
     /// The local NED frame (origin where the vehicle booted).
@@ -81,7 +81,7 @@ impl Autopilot {
         self.nav
             .orbit
             .as_ref()
-            .filter(|_| self.mode == FlightMode::Orbit)
+            .filter(|_| self.commander.mode() == FlightMode::Orbit)
     }
 
     /// The region of interest the AUTO modes face, NED, m.
@@ -128,6 +128,17 @@ impl Autopilot {
     /// True when a failsafe is acting.
     pub fn in_failsafe(&self) -> bool {
         self.failsafe.data_link_active()
+    }
+
+    /// How many times the vehicle has been rebooted since svquad started: a reboot resets
+    /// what lives outside the vehicle too, such as each link's stream rates.
+    pub fn reboots(&self) -> u32 {
+        self.reboots
+    }
+
+    /// The thrust commands of the last step, N.
+    pub fn motor_commands(&self) -> [f64; 4] {
+        self.last_ctrl
     }
 
     /// Takes the status messages raised since the last call.

@@ -1,6 +1,7 @@
 //! Autopilot behaviour, flown on the simulated vehicle without any link.
 
 use super::*;
+use mission::Progress;
 use nalgebra::Vector2;
 
 fn zurich() -> GeoPoint {
