@@ -219,7 +219,7 @@ pub(super) enum Armed {
 pub(super) enum Disarmed {
     /// The motors were disarmed already: nothing changes.
     Already,
-    /// The motors stop now.
+    /// The motors are to stop now.
     Now,
 }
 
@@ -400,19 +400,20 @@ impl Commander {
         })
     }
 
-    /// Disarms if the vehicle is `landed` (or `force` says so).
-    pub fn disarm(&mut self, force: bool, landed: bool) -> Result<Disarmed, Refusal> {
+    /// Whether a disarming request is to be carried out: on the ground, or in the air with
+    /// `force`.
+    pub fn check_disarm(&self, force: bool, landed: bool) -> Result<Disarmed, Refusal> {
         if !self.armed {
             return Ok(Disarmed::Already);
         }
         if !landed && !force {
             return Err(Refusal::DisarmInAir);
         }
-        self.armed = false;
         Ok(Disarmed::Now)
     }
 
-    /// The vehicle stops its own motors (a failsafe, a halt, the auto-disarm).
+    /// The motors stop: a disarming request carried out, or the vehicle's own (a failsafe,
+    /// a halt, the auto-disarm).
     pub fn disarm_now(&mut self) {
         self.armed = false;
     }
@@ -564,3 +565,6 @@ impl Refusal {
         matches!(self, Refusal::OffboardNoSetpoints)
     }
 }
+
+#[cfg(test)]
+mod tests;

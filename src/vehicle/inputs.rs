@@ -252,3 +252,6 @@ fn validate_offboard(sp: &OffboardSetpoint) -> Result<(), SetpointError> {
         }
     }
 }
+
+#[cfg(test)]
+mod tests;

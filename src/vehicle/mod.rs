@@ -301,23 +301,19 @@ impl Autopilot {
     }
 
     fn disarm(&mut self, force: bool) -> Outcome {
-        match self.commander.disarm(force, self.landed()) {
+        match self.commander.check_disarm(force, self.landed()) {
             Ok(Disarmed::Already) => Outcome::Accepted,
             Ok(Disarmed::Now) => {
-                self.motors_stopped("Disarmed");
+                self.do_disarm("Disarmed");
                 Outcome::Accepted
             }
             Err(why) => self.deny(why),
         }
     }
 
-    /// The vehicle stops its own motors, saying `why`.
+    /// Stops the motors, saying `why`.
     fn do_disarm(&mut self, why: &str) {
         self.commander.disarm_now();
-        self.motors_stopped(why);
-    }
-
-    fn motors_stopped(&mut self, why: &str) {
         self.flight.controller.reset();
         self.say(Severity::Info, why.to_string());
         // A mission flown to the end and landed starts over next time (as PX4).
@@ -594,5 +590,7 @@ impl Autopilot {
     }
 }
 
+#[cfg(test)]
+mod test_support;
 #[cfg(test)]
 mod tests;

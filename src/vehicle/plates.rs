@@ -70,3 +70,6 @@ impl Autopilot {
         }
     }
 }
+
+#[cfg(test)]
+mod tests;

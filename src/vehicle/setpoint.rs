@@ -348,3 +348,6 @@ pub(super) fn latch_stick_holds(target: &mut Target, mode: FlightMode, st: &Stic
         target.yaw_rad = here.yaw_rad;
     }
 }
+
+#[cfg(test)]
+mod tests;

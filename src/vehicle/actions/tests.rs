@@ -1,12 +1,11 @@
 //! The actions flown on the simulated vehicle: orbit, region of interest, the mission's
 //! landing, CONDITION_YAW in a mission, the motor test.
 
-use super::super::tests::{
-    airborne_at, autopilot, land_item, run, run_until, takeoff_item, waypoint_item, with_mission,
-};
 use super::*;
 use crate::control::wrap_pi;
 use crate::vehicle::mission::{self, YawChange};
+use crate::vehicle::test_support::*;
+use crate::vehicle::{FailureKind, FailureUnit};
 use nalgebra::{Vector2, Vector3};
 
 fn orbit_here(ap: &mut Autopilot, radius_m: f64, speed_mps: f64) -> Outcome {
@@ -226,4 +225,25 @@ fn an_orbit_in_plate_assist_is_flown_with_the_plates_leaning_into_the_turn() {
     }
     // 0.9 m/s² toward the centre needs a steady tilt, and assist moves the plates with it.
     assert!(travel > 0.005, "the plates took part: {travel} m");
+}
+
+#[test]
+fn failure_injection_is_denied_unless_sys_failure_en_allows_it() {
+    let mut ap = airborne_at(5.0);
+    let o = inject(&mut ap, FailureUnit::Gps, FailureKind::Off);
+    assert!(
+        matches!(o, Outcome::Denied(ref t) if t.to_string().contains("SYS_FAILURE_EN")),
+        "{o:?}"
+    );
+    assert!(ap.failures().none());
+    let mut ap = airborne_with_failure_injection(5.0);
+    assert_eq!(
+        inject(&mut ap, FailureUnit::Gps, FailureKind::Stuck),
+        Outcome::Unsupported
+    );
+    assert!(matches!(
+        inject(&mut ap, FailureUnit::Motor(7), FailureKind::Off),
+        Outcome::Denied(_)
+    ));
+    assert!(ap.failures().none());
 }

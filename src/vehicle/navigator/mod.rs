@@ -440,3 +440,6 @@ impl Navigator {
         (effects, false)
     }
 }
+
+#[cfg(test)]
+mod tests;
