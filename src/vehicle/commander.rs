@@ -11,6 +11,7 @@
 use super::failsafe::{Action, Decision, Reason};
 use super::geo::{GeoPoint, LocalFrame};
 use super::land::LandEvent;
+use super::px4_mode::px4_mode;
 use super::{AutoMode, FlightMode, Moment, Severity};
 use crate::params::ParamSet;
 use nalgebra::Vector3;
@@ -26,7 +27,7 @@ pub enum PrearmFailure {
     #[error("vehicle is not landed")]
     NotLanded,
     /// A stick mode without sticks.
-    #[error("{} needs manual control input", .0.name())]
+    #[error("{} needs manual control input", mode_name(.0))]
     NoSticks(FlightMode),
     /// OFFBOARD without setpoints.
     #[error("no offboard setpoints")]
@@ -41,7 +42,7 @@ pub enum PrearmFailure {
     #[error("battery empty")]
     BatteryEmpty,
     /// A position mode without a fix.
-    #[error("{} needs a position fix", .0.name())]
+    #[error("{} needs a position fix", mode_name(.0))]
     NoPosition(FlightMode),
 }
 
@@ -66,6 +67,11 @@ pub enum PlateError {
         /// The travel, m.
         travel: f64,
     },
+}
+
+/// A mode's name in the users' words, as PX4's table says it.
+fn mode_name(mode: &FlightMode) -> &'static str {
+    px4_mode(*mode).name
 }
 
 fn beyond_text(v: f64) -> String {
@@ -99,7 +105,7 @@ pub enum Refusal {
     #[error("Takeoff denied: disarmed in the air")]
     TakeoffDisarmedInAir,
     /// A mode that needs a position, without a fix.
-    #[error("Switching to {} denied: no position fix", .0.name())]
+    #[error("Switching to {} denied: no position fix", mode_name(.0))]
     ModeNeedsPosition(FlightMode),
     /// AUTO.READY is reported, never selected.
     #[error("Mode AUTO.READY cannot be selected")]
@@ -114,7 +120,7 @@ pub enum Refusal {
     #[error("Switching to OFFBOARD rejected: no offboard setpoints")]
     OffboardNoSetpoints,
     /// A stick mode in flight without sticks.
-    #[error("Switching to {} denied: no manual control input", .0.name())]
+    #[error("Switching to {} denied: no manual control input", mode_name(.0))]
     ModeNeedsSticks(FlightMode),
     /// MISSION_START without a mission.
     #[error("Mission start denied: no mission")]

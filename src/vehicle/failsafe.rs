@@ -2,10 +2,11 @@
 //! per cause, decoded once from the parameters, and one [`Failsafe::evaluate`] that picks
 //! the cause to act on.
 //!
-//! Depends on the vehicle's vocabulary ([`FlightMode`]) and the parameter set only; it reads
-//! no clock (the caller says how long each input has been silent) and acts on nothing: the
-//! autopilot carries out the [`Decision`] it returns.
+//! Depends on the vehicle's vocabulary ([`FlightMode`] and PX4's names of the modes) and the
+//! parameter set only; it reads no clock (the caller says how long each input has been
+//! silent) and acts on nothing: the autopilot carries out the [`Decision`] it returns.
 
+use super::px4_mode::px4_mode;
 use super::{AutoMode, FlightMode};
 use crate::params::ParamSet;
 
@@ -381,7 +382,7 @@ impl Failsafe {
 impl Decision {
     /// What the users are told when the decision switches to `mode`.
     pub fn switch_text(&self, mode: FlightMode) -> String {
-        let name = mode.name();
+        let name = px4_mode(mode).name;
         match self.reason {
             Reason::Battery { level, percent } => {
                 format!(
