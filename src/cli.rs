@@ -186,6 +186,11 @@ pub struct RunArgs {
     /// frames are then signed with --signing-key); without it such a page is read-only.
     #[arg(long)]
     pub web_control: bool,
+    /// With --web-control: the token a page must show to command the vehicle (at least 16
+    /// letters, digits, '-' or '_'); served beyond loopback a random one is made and printed
+    /// with the view's address when none is given.
+    #[arg(long, value_name = "TOKEN", requires = "web_control")]
+    pub web_token: Option<String>,
     /// MAVLink 2 signing key file (64 hexadecimal digits): every frame sent is signed and
     /// unsigned or wrongly signed frames are ignored. Without it, signing starts when a
     /// client sends SETUP_SIGNING.

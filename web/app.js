@@ -27,6 +27,7 @@ const page = {
   fps: 0,
   replay: null,
   readOnly: null,
+  mayCommand: true,      // false: the view asks for a token this page did not show
 };
 window.svquad = page;
 
@@ -56,11 +57,13 @@ function onSnapshot(message) {
   if (!s) return;
   page.state = s;
   charts.push(s);
-  const readOnly = s.signing_required && !page.controlWhenSigned;
+  const needsKey = s.signing_required && !page.controlWhenSigned;
+  const readOnly = needsKey || !page.mayCommand;
   if (readOnly !== page.readOnly) {
     page.readOnly = readOnly;
     setReadOnly(readOnly);
-    if (readOnly) showAnswer('read-only: the vehicle requires signed MAVLink (start svquad with --web-control to command it from here)', true);
+    if (!page.mayCommand) showAnswer('read-only: this view needs its token to command (open the address svquad printed at start, with its ?token=)', true);
+    else if (readOnly) showAnswer('read-only: the vehicle requires signed MAVLink (start svquad with --web-control to command it from here)', true);
   }
   const now = performance.now();
   if (now - hudAt < HUD_EVERY_MS) return;
@@ -103,6 +106,8 @@ function onMessage(m) {
       page.mode = m.mode;
       page.vehicles = m.vehicles || 1;
       page.controlWhenSigned = !!m.control_when_signed;
+      // An older svquad sends no may_command: it needed no token.
+      page.mayCommand = m.may_command !== false;
       if (m.mode === 'replay') {
         hideControls();
         showTimeline();
@@ -133,8 +138,14 @@ function onMessage(m) {
   }
 }
 
+// The control token the page was opened with (`?token=…`, as svquad prints its address),
+// passed on to the socket: beyond loopback with --web-control, only a page that shows it
+// commands.
+const TOKEN = new URLSearchParams(location.search).get('token');
+
 function connect() {
-  socket = new WebSocket(`ws://${location.host}/ws`);
+  const query = TOKEN ? `?token=${encodeURIComponent(TOKEN)}` : '';
+  socket = new WebSocket(`ws://${location.host}/ws${query}`);
   socket.onopen = () => {
     page.connected = true;
     $('link-state').textContent = 'connected';

@@ -199,15 +199,21 @@ pub fn run(cfg: RunConfig) -> anyhow::Result<()> {
             let feed = crate::web::feed::Feed::new(vehicles.len());
             let key = cfg.web_control.then(|| cfg.signing_key.clone()).flatten();
             let hub = crate::web::start_hub(inbound, outbound, key, unix_start_us);
+            let token = crate::web::control_token(
+                listener.local_addr()?,
+                cfg.web_control,
+                cfg.web_token.clone(),
+            );
             let addr = crate::web::spawn(
                 listener,
                 crate::web::Source::Live {
                     feed: feed.clone(),
                     hub,
                     control_when_signed: cfg.web_control,
+                    token: token.clone(),
                 },
             )?;
-            view_line = Some(crate::web::banner(addr));
+            view_line = Some(crate::web::banner(addr, token.as_ref()));
             camera = Some(crate::web::feed::Camera::new(feed));
         }
         Ok::<(), anyhow::Error>(())

@@ -64,6 +64,8 @@ pub struct RunConfig {
     pub web: WebChoice,
     /// `--web-control`.
     pub web_control: bool,
+    /// `--web-token`.
+    pub web_token: Option<crate::web::ControlToken>,
 }
 
 /// Where the live view is served.
@@ -127,6 +129,9 @@ pub enum ConfigError {
     /// A bad signing key file.
     #[error("--signing-key: {0}")]
     SigningKey(#[from] crate::mavlink::signing::KeyError),
+    /// `--web-token` is not a usable token.
+    #[error(transparent)]
+    WebToken(#[from] crate::web::TokenError),
     /// The parameter file has a bad line.
     #[error("--params {path}: {source}")]
     ParamsLine {
@@ -411,6 +416,10 @@ impl RunConfig {
                 )),
             },
             web_control: a.web_control,
+            web_token: match &a.web_token {
+                Some(t) => Some(crate::web::ControlToken::parse(t)?),
+                None => None,
+            },
             signing_key: match &a.signing_key {
                 Some(path) => Some(SecretKey::load(path)?),
                 None => None,

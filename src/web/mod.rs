@@ -4,9 +4,11 @@
 //! path and checks every ground station goes through.
 //!
 //! Safe by default: it listens where it is told (loopback unless an address is given),
-//! refuses requests whose Host or Origin is not the address it serves (DNS rebinding), and
-//! leaves the page read-only while the vehicle requires signed MAVLink unless `--web-control`
-//! lets it sign with `--signing-key`. It reaches the vehicles through
+//! refuses requests whose Host is not the address it serves (DNS rebinding) or whose Origin is
+//! not the page's own (scheme and Host, exactly), and leaves the page read-only while the
+//! vehicle requires signed MAVLink unless `--web-control` lets it sign with `--signing-key`;
+//! served beyond loopback with `--web-control`, only a page that shows the view's control
+//! token ([`token`]) commands. It reaches the vehicles through
 //! [`crate::server::links`] (its link) and [`crate::mavlink`]'s codec and dialect, draws what
 //! [`crate::vehicle`]'s read-only accessors show, and replays [`crate::scenario`] traces; the
 //! simulation thread knows only [`feed::Camera`].
@@ -18,9 +20,10 @@ pub mod control;
 pub mod feed;
 mod hub;
 pub mod replay;
+mod token;
 
 use axum::extract::ws::{Message, WebSocket, WebSocketUpgrade};
-use axum::extract::{Request, State};
+use axum::extract::{RawQuery, Request, State};
 use axum::http::{HeaderValue, StatusCode, header};
 use axum::middleware::Next;
 use axum::response::{IntoResponse, Response};
@@ -46,6 +49,8 @@ pub enum Source {
         hub: Arc<Hub>,
         /// `--web-control`: the page may command a vehicle that requires signing.
         control_when_signed: bool,
+        /// When given, only a page that shows it may command (see [`control_token`]).
+        token: Option<ControlToken>,
     },
     /// A recorded run: the replay message, sent once to each page.
     Replay(Arc<str>),
@@ -58,10 +63,39 @@ struct App {
 }
 
 pub use hub::start_hub;
+pub use token::{ControlToken, TokenError};
 
-/// The line svquad prints once the view listens.
-pub fn banner(addr: SocketAddr) -> String {
-    format!("svquad: view at http://{}/", url_host(addr))
+/// The line svquad prints once the view listens: the page's address, with the control token
+/// when commanding needs one.
+pub fn banner(addr: SocketAddr, token: Option<&ControlToken>) -> String {
+    match token {
+        None => format!("svquad: view at http://{}/", url_host(addr)),
+        Some(t) => format!(
+            "svquad: view at http://{}/?{}={} (the token lets a page command the vehicle; from \
+             another machine, put this machine's address in place of the host)",
+            url_host(addr),
+            token::QUERY_KEY,
+            t.as_str()
+        ),
+    }
+}
+
+/// The token a page needs to command through a view served at `addr`: with `--web-control`
+/// (`control`) beyond loopback always (`given`, else a fresh one); `given` on loopback too.
+/// Without `--web-control` the view signs nothing, and nothing is asked.
+pub fn control_token(
+    addr: SocketAddr,
+    control: bool,
+    given: Option<ControlToken>,
+) -> Option<ControlToken> {
+    if !control {
+        return None;
+    }
+    match given {
+        Some(t) => Some(t),
+        None if addr.ip().is_loopback() => None,
+        None => Some(ControlToken::generate()),
+    }
 }
 
 fn url_host(addr: SocketAddr) -> String {
@@ -111,7 +145,7 @@ pub fn serve_replay(path: &std::path::Path, addr: &str) -> anyhow::Result<()> {
             .await
             .map_err(|e| anyhow::anyhow!("--web {at}: cannot listen: {e}"))?;
         let served = spawn(listener, Source::Replay(replay))?;
-        println!("{} (replay of {})", banner(served), path.display());
+        println!("{} (replay of {})", banner(served, None), path.display());
         use std::io::Write as _;
         let _ = std::io::stdout().flush();
         let mut term = tokio::signal::unix::signal(tokio::signal::unix::SignalKind::terminate())?;
@@ -150,6 +184,15 @@ fn host_allowed(served: SocketAddr, host: &str) -> bool {
     }
 }
 
+/// True when a request's Origin is the page's own: the view's scheme and the request's Host,
+/// exactly (a host's name has no case). On an address that answers several Hosts (0.0.0.0),
+/// an Origin naming another of them is another site's page.
+fn same_origin(origin: &str, host: &str) -> bool {
+    origin
+        .strip_prefix("http://")
+        .is_some_and(|h| h.eq_ignore_ascii_case(host))
+}
+
 /// Refuses a request whose Host or Origin is not the address served, and marks every answer
 /// as the page's own (no cache, no sniffing, nothing loaded from elsewhere).
 async fn guard(State(app): State<Arc<App>>, req: Request, next: Next) -> Response {
@@ -171,9 +214,7 @@ async fn guard(State(app): State<Arc<App>>, req: Request, next: Next) -> Respons
         return (StatusCode::FORBIDDEN, text).into_response();
     }
     if let Some(o) = origin
-        && !o
-            .strip_prefix("http://")
-            .is_some_and(|h| host_allowed(app.addr, h))
+        && !same_origin(o, host)
     {
         let text = format!(
             "svquad: refused: Origin '{o}' is not this view's; only the page served at {served} \
@@ -210,10 +251,25 @@ async fn asset(req: Request) -> Response {
     }
 }
 
-async fn websocket(State(app): State<Arc<App>>, ws: WebSocketUpgrade) -> Response {
+async fn websocket(
+    State(app): State<Arc<App>>,
+    RawQuery(query): RawQuery,
+    headers: axum::http::HeaderMap,
+    ws: WebSocketUpgrade,
+) -> Response {
+    // A page commands unless the view asks for a token that it did not show.
+    let may_command = match &app.source {
+        Source::Live { token: Some(t), .. } => t.shown_by(
+            query.as_deref(),
+            headers
+                .get(header::AUTHORIZATION)
+                .and_then(|h| h.to_str().ok()),
+        ),
+        _ => true,
+    };
     ws.max_message_size(MAX_REQUEST_BYTES)
         .max_frame_size(MAX_REQUEST_BYTES)
-        .on_upgrade(move |socket| session(socket, app))
+        .on_upgrade(move |socket| session(socket, app, may_command))
 }
 
 async fn send(socket: &mut WebSocket, v: serde_json::Value) -> bool {
@@ -227,8 +283,8 @@ fn error(id: u64, text: impl Into<String>) -> serde_json::Value {
     json!({"type": "error", "id": id, "error": text.into()})
 }
 
-/// One page's connection.
-async fn session(mut socket: WebSocket, app: Arc<App>) {
+/// One page's connection; `may_command`: it showed the token, or none is needed.
+async fn session(mut socket: WebSocket, app: Arc<App>, may_command: bool) {
     match &app.source {
         Source::Replay(replay) => {
             let hello = json!({"type": "hello", "mode": "replay", "control": false});
@@ -253,11 +309,27 @@ async fn session(mut socket: WebSocket, app: Arc<App>) {
             feed,
             hub,
             control_when_signed,
-        } => live(socket, feed, hub, *control_when_signed).await,
+            ..
+        } => {
+            let access = Access {
+                control_when_signed: *control_when_signed,
+                may_command,
+            };
+            live(socket, feed, hub, access).await
+        }
     }
 }
 
-async fn live(mut socket: WebSocket, feed: &Arc<Feed>, hub: &Arc<Hub>, control_when_signed: bool) {
+/// What one page may do.
+#[derive(Clone, Copy)]
+struct Access {
+    /// `--web-control`: command a vehicle that requires signing.
+    control_when_signed: bool,
+    /// Command at all: it showed the view's token, or the view needs none.
+    may_command: bool,
+}
+
+async fn live(mut socket: WebSocket, feed: &Arc<Feed>, hub: &Arc<Hub>, access: Access) {
     let mut viewer = feed.subscribe();
     let (answers_tx, mut answers) = tokio::sync::mpsc::unbounded_channel::<serde_json::Value>();
     let mut texts = hub.texts();
@@ -265,7 +337,8 @@ async fn live(mut socket: WebSocket, feed: &Arc<Feed>, hub: &Arc<Hub>, control_w
         "type": "hello",
         "mode": "live",
         "vehicles": feed.vehicles(),
-        "control_when_signed": control_when_signed,
+        "control_when_signed": access.control_when_signed,
+        "may_command": access.may_command,
         "can_sign": hub.can_sign(),
         "ops": control::Op::commands(),
     });
@@ -277,7 +350,7 @@ async fn live(mut socket: WebSocket, feed: &Arc<Feed>, hub: &Arc<Hub>, control_w
             msg = socket.recv() => {
                 let Some(Ok(msg)) = msg else { return };
                 let reply = match msg {
-                    Message::Text(t) => request(t.as_str(), &mut viewer, hub, control_when_signed, &answers_tx),
+                    Message::Text(t) => request(t.as_str(), &mut viewer, hub, access, &answers_tx),
                     Message::Binary(_) => Some(error(0, "binary messages are not understood: send a JSON object such as {\"op\":\"arm\"}")),
                     Message::Close(_) => return,
                     _ => None,
@@ -320,7 +393,7 @@ fn request(
     text: &str,
     viewer: &mut Viewer,
     hub: &Arc<Hub>,
-    control_when_signed: bool,
+    access: Access,
     answers: &tokio::sync::mpsc::UnboundedSender<serde_json::Value>,
 ) -> Option<serde_json::Value> {
     let r = match control::Request::parse(text) {
@@ -332,6 +405,13 @@ fn request(
             Ok(()) => json!({"type": "ack", "id": r.id, "op": "select", "result": "ACCEPTED"}),
             Err(e) => error(r.id, e),
         });
+    }
+    if !access.may_command {
+        return Some(error(
+            r.id,
+            "read-only: this view is served beyond loopback with --web-control, and only a page \
+             opened at the address svquad printed at start (with its ?token=) may command",
+        ));
     }
     let index = viewer.selected();
     let snap = viewer.rx.borrow().clone();
@@ -357,7 +437,7 @@ fn request(
             ),
         ));
     }
-    if d.signing_required && !control_when_signed {
+    if d.signing_required && !access.control_when_signed {
         return Some(error(
             r.id,
             "read-only: the vehicle requires signed MAVLink, and the page may command it only \
@@ -417,8 +497,40 @@ mod tests {
         assert!(host_allowed(one, "10.0.0.5:9000"));
         assert!(!host_allowed(one, "10.0.0.6:9000"));
         assert_eq!(
-            banner("0.0.0.0:9000".parse().unwrap()),
+            banner("0.0.0.0:9000".parse().unwrap(), None),
             "svquad: view at http://127.0.0.1:9000/"
+        );
+    }
+
+    #[test]
+    fn only_the_pages_own_origin_may_open_the_socket() {
+        assert!(same_origin("http://127.0.0.1:9000", "127.0.0.1:9000"));
+        assert!(same_origin("http://LOCALHOST:9000", "localhost:9000"));
+        // Served on 0.0.0.0 the Host is allowed, but the page is another address's.
+        assert!(!same_origin("http://203.0.113.9:9000", "127.0.0.1:9000"));
+        assert!(!same_origin("https://127.0.0.1:9000", "127.0.0.1:9000"));
+        assert!(!same_origin("http://127.0.0.1:9001", "127.0.0.1:9000"));
+        assert!(!same_origin("http://127.0.0.1:9000/", "127.0.0.1:9000"));
+        assert!(!same_origin("null", "127.0.0.1:9000"));
+    }
+
+    #[test]
+    fn web_control_beyond_loopback_needs_a_token() {
+        let any: SocketAddr = "0.0.0.0:9000".parse().unwrap();
+        let lo: SocketAddr = "127.0.0.1:9000".parse().unwrap();
+        assert!(control_token(any, true, None).is_some());
+        assert!(control_token(lo, true, None).is_none());
+        assert!(control_token(any, false, None).is_none());
+        let given = ControlToken::parse("0123456789abcdef").unwrap();
+        assert_eq!(control_token(lo, true, Some(given.clone())), Some(given));
+        let t = control_token(any, true, None).unwrap();
+        let line = banner(any, Some(&t));
+        assert!(
+            line.starts_with(&format!(
+                "svquad: view at http://127.0.0.1:9000/?token={}",
+                t.as_str()
+            )),
+            "{line}"
         );
     }
 }

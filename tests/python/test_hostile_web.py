@@ -1,0 +1,164 @@
+"""Hostile pages against the live view: the real binary serving on every address (0.0.0.0),
+met by a raw HTTP client, a WebSocket client (``websockets``) and a real browser (Chromium), all
+on 127.0.0.1.
+
+* The socket opens only for the page's own origin: its scheme and the request's Host, exactly.
+  On 0.0.0.0 the view answers any of the machine's addresses as a Host, so a page served from
+  another address that names this port would otherwise be let in.
+* With ``--web-control`` beyond loopback, the view signs what a page sends: only a page that
+  shows the control token svquad printed at start may command. Without it the page is
+  read-only, whatever its Origin.
+"""
+
+import json
+import re
+import socket
+
+import pytest
+from websockets.sync.client import connect as ws_connect
+
+from test_web_view import browser, view  # noqa: F401 — the browser fixtures
+
+KEY_HEX = "ab" * 32
+TOKEN_IN_BANNER = re.compile(r"^svquad: view at http://127\.0\.0\.1:(\d+)/\?token=([0-9A-Za-z_-]+)")
+NO_PREFLIGHT_DISARM = "COM_DISARM_PRFLT -1\n"
+
+
+def raw_http(port, path, headers):
+    """The status line and first bytes of a GET with exactly these headers."""
+    with socket.create_connection(("127.0.0.1", port), timeout=5) as c:
+        lines = [f"GET {path} HTTP/1.1"] + [f"{k}: {v}" for k, v in headers.items()]
+        c.sendall(("\r\n".join(lines) + "\r\n\r\n").encode())
+        return c.recv(4096).decode(errors="replace")
+
+
+def upgrade_headers(port, origin):
+    return {
+        "Host": f"127.0.0.1:{port}",
+        "Origin": origin,
+        "Connection": "Upgrade",
+        "Upgrade": "websocket",
+        "Sec-WebSocket-Version": "13",
+        "Sec-WebSocket-Key": "dGhlIHNhbXBsZSBub25jZQ==",
+    }
+
+
+def view_port(s):
+    return int(s.web_url.split(":")[2].rstrip("/"))
+
+
+def banner_token(s):
+    """The port and the control token of the view line svquad printed at start."""
+    for line in s.stdout_tail:
+        m = TOKEN_IN_BANNER.match(line)
+        if m:
+            return int(m.group(1)), m.group(2)
+    raise AssertionError(f"no view line with a token\n{s.describe()}")
+
+
+def controlled_sim(sim, tmp_path, *args):
+    key = tmp_path / "key"
+    key.write_text(KEY_HEX + "\n")
+    params = tmp_path / "p.params"
+    params.write_text(NO_PREFLIGHT_DISARM)
+    return sim(
+        "--web", "0.0.0.0:0", "--web-control", "--signing-key", key, "--params", params, *args
+    )
+
+
+def ws_session(port, query="", headers=None):
+    """A WebSocket to the view from the page's own origin (a context manager)."""
+    return ws_connect(
+        f"ws://127.0.0.1:{port}/ws{query}",
+        origin=f"http://127.0.0.1:{port}",
+        additional_headers=headers,
+        open_timeout=10,
+    )
+
+
+def hello(ws):
+    """The first message of a session: the view's hello."""
+    m = json.loads(ws.recv(timeout=10))
+    assert m["type"] == "hello", m
+    return m
+
+
+def answer_to(ws, request_id, timeout_s=10.0):
+    """The view's answer (ack or error) to request ``request_id``; snapshots are skipped."""
+    while True:
+        m = json.loads(ws.recv(timeout=timeout_s))
+        if m["type"] in ("ack", "error") and m.get("id") == request_id:
+            return m
+
+
+def armed_in_snapshot(ws):
+    while True:
+        m = json.loads(ws.recv(timeout=10))
+        if m["type"] == "snapshot" and m["details"]:
+            return m["details"][0]["armed"]
+
+
+def test_a_socket_opened_by_another_addresss_page_on_an_any_address_view_gets_403(sim):
+    s = sim("--web", "0.0.0.0:0")
+    port = view_port(s)
+    foreign = raw_http(port, "/ws", upgrade_headers(port, f"http://203.0.113.9:{port}"))
+    assert foreign.startswith("HTTP/1.1 403") and "Origin" in foreign, foreign
+    # The Host alone is one the view answers, and its own origin opens the socket.
+    page = raw_http(port, "/", {"Host": f"203.0.113.9:{port}", "Connection": "close"})
+    assert page.startswith("HTTP/1.1 200"), page
+    own = raw_http(port, "/ws", upgrade_headers(port, f"http://127.0.0.1:{port}"))
+    assert own.startswith("HTTP/1.1 101"), own
+    other_scheme = raw_http(port, "/ws", upgrade_headers(port, f"https://127.0.0.1:{port}"))
+    assert other_scheme.startswith("HTTP/1.1 403"), other_scheme
+
+
+def test_web_control_beyond_loopback_arms_only_with_the_token_printed_at_start(sim, tmp_path):
+    s = controlled_sim(sim, tmp_path)
+    port, token = banner_token(s)
+    assert port == view_port(s)
+    assert len(token) >= 16, token
+    wrong_token = token[:-1] + ("0" if token[-1] != "0" else "1")
+    with ws_session(port) as bare, ws_session(port, "?token=" + wrong_token) as wrong:
+        for ws, request_id in ((bare, 1), (wrong, 2)):
+            assert hello(ws)["may_command"] is False
+            ws.send(json.dumps({"id": request_id, "op": "arm"}))
+            refused = answer_to(ws, request_id)
+            assert refused["type"] == "error" and "token" in refused["error"], refused
+        assert armed_in_snapshot(bare) is False
+    with ws_session(port, "?token=" + token) as ok:
+        assert hello(ok)["may_command"] is True
+        ok.send(json.dumps({"id": 3, "op": "arm"}))
+        assert answer_to(ok, 3)["result"] == "ACCEPTED"
+
+
+def test_the_token_may_come_as_a_bearer_header_and_a_given_one_is_checked(sim, tmp_path):
+    token = "a-token-of-our-own_0123"
+    s = controlled_sim(sim, tmp_path, "--web-token", token)
+    port, printed = banner_token(s)
+    assert printed == token
+    with ws_session(port, headers={"Authorization": f"Bearer {token}"}) as ws:
+        assert hello(ws)["may_command"] is True
+
+
+def test_a_short_web_token_stops_the_start_saying_why(sim, tmp_path):
+    from conftest import SimStartError
+
+    with pytest.raises(SimStartError) as e:
+        controlled_sim(sim, tmp_path, "--web-token", "short")
+    assert "at least 16" in str(e.value), e.value
+
+
+def test_the_page_opened_at_the_printed_address_commands_and_one_without_the_token_cannot(
+    sim, view, tmp_path  # noqa: F811 — the fixture imported above
+):
+    s = controlled_sim(sim, tmp_path)
+    port, token = banner_token(s)
+    bare = view(f"http://127.0.0.1:{port}/")
+    bare.wait("document.querySelector('button[data-op=arm]').disabled === true", 10)
+    assert "token" in bare.page.inner_text("#answer")
+    page = view(f"http://127.0.0.1:{port}/?token={token}")
+    page.wait("document.querySelector('button[data-op=arm]').disabled === false", 10)
+    page.page.click("button[data-op=arm]")
+    assert page.wait_answer("arm")["result"] == "ACCEPTED"
+    page.wait("window.svquad.state.armed === true", 10)
+    assert page.errors == [], page.errors
