@@ -13,6 +13,7 @@ on 127.0.0.1.
 import json
 import re
 import socket
+import time
 
 import pytest
 from websockets.sync.client import connect as ws_connect
@@ -56,14 +57,13 @@ def banner_token(s):
     raise AssertionError(f"no view line with a token\n{s.describe()}")
 
 
-def controlled_sim(sim, tmp_path, *args):
+def controlled_sim(sim, tmp_path, *args, web="0.0.0.0:0"):
+    """A vehicle that requires signing, its view at ``web`` with --web-control."""
     key = tmp_path / "key"
     key.write_text(KEY_HEX + "\n")
     params = tmp_path / "p.params"
     params.write_text(NO_PREFLIGHT_DISARM)
-    return sim(
-        "--web", "0.0.0.0:0", "--web-control", "--signing-key", key, "--params", params, *args
-    )
+    return sim("--web", web, "--web-control", "--signing-key", key, "--params", params, *args)
 
 
 def ws_session(port, query="", headers=None):
@@ -162,3 +162,69 @@ def test_the_page_opened_at_the_printed_address_commands_and_one_without_the_tok
     assert page.wait_answer("arm")["result"] == "ACCEPTED"
     page.wait("window.svquad.state.armed === true", 10)
     assert page.errors == [], page.errors
+
+
+class Answers:
+    """A page's socket read as it comes: every ack and error kept by request id (the first one
+    of each), every STATUSTEXT kept in order."""
+
+    def __init__(self, ws):
+        self.ws = ws
+        self.by_id = {}
+        self.texts = []
+
+    def _pump(self, deadline, waiting_for):
+        remaining = deadline - time.monotonic()
+        assert remaining > 0, f"no {waiting_for}: answers {self.by_id}, texts {self.texts}"
+        m = json.loads(self.ws.recv(timeout=remaining))
+        if m["type"] in ("ack", "error"):
+            self.by_id.setdefault(m.get("id"), m)
+        elif m["type"] == "text":
+            self.texts.append(m["text"])
+
+    def until_answered(self, request_id, timeout_s=15.0):
+        deadline = time.monotonic() + timeout_s
+        while request_id not in self.by_id:
+            self._pump(deadline, f"answer to request {request_id}")
+        return self.by_id[request_id]
+
+    def until_text(self, pattern, timeout_s=10.0):
+        deadline = time.monotonic() + timeout_s
+        start = len(self.texts)
+        while not any(re.search(pattern, t) for t in self.texts[start:]):
+            self._pump(deadline, f"text matching {pattern!r}")
+
+
+def test_a_command_lost_on_the_way_is_told_so_and_never_takes_a_later_ones_answer(
+    sim, tmp_path
+):
+    """A ground station re-keys the vehicle while the view still signs with the old key: the
+    view's ARM is lost (ignored as wrongly signed). Once the key is back, the next answer to an
+    ARM is that ARM's, never the lost one's, and the lost one is told it went unanswered."""
+    from test_signing import OTHER_KEY, fresh_timestamp, open_link, sign_with
+
+    key = bytes.fromhex(KEY_HEX)
+    s = controlled_sim(sim, tmp_path, web="127.0.0.1:0")  # on loopback: no token asked
+    gcs = open_link(s, key)
+    with ws_session(view_port(s)) as ws:
+        hello(ws)
+        page = Answers(ws)
+        gcs.mav.setup_signing_send(1, 1, list(OTHER_KEY), fresh_timestamp(gcs))
+        page.until_text("Signing key installed")
+        ws.send(json.dumps({"id": 1, "op": "arm"}))  # signed with the old key: ignored
+        # The view answers a plate setpoint once it has queued it, so the ARM before it is
+        # queued too, ahead of anything the ground station sends from now on.
+        ws.send(json.dumps({"id": 10, "op": "plates", "ep1_m": 0.0}))
+        assert page.until_answered(10)["result"] == "SENT"
+        sign_with(gcs, OTHER_KEY, link_id=2)
+        gcs.mav.signing.timestamp = fresh_timestamp(gcs)
+        gcs.mav.setup_signing_send(1, 1, list(key), fresh_timestamp(gcs))
+        page.until_text("Signing key installed")
+        ws.send(json.dumps({"id": 2, "op": "arm"}))
+        lost = page.until_answered(1)
+        assert lost["type"] == "error" and "no answer" in lost["error"], page.by_id
+        if 2 in page.by_id:  # sent while 1 was in flight: refused, not sent
+            assert page.by_id[2]["type"] == "error" and "busy" in page.by_id[2]["error"]
+        ws.send(json.dumps({"id": 3, "op": "arm"}))
+        accepted = page.until_answered(3)
+        assert accepted["type"] == "ack" and accepted["result"] == "ACCEPTED", page.by_id
