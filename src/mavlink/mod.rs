@@ -313,18 +313,22 @@ impl Node {
 
     /// Handles one inbound frame from link `link` with its signature block, if it had one.
     /// Whatever the services and the autopilot had to say about it is in the outbox after.
-    pub fn receive(&mut self, link: LinkId, frame: Frame, signature: Option<Signature>) {
-        self.dispatch(link, frame, signature);
+    /// Returns true when the frame vouches for its sender: it passed the signing check, signed
+    /// with the key when one is installed (an exempt unsigned RADIO_STATUS vouches for no
+    /// one), so that a link may send to the address it came from.
+    pub fn receive(&mut self, link: LinkId, frame: Frame, signature: Option<Signature>) -> bool {
+        let vouched = self.dispatch(link, frame, signature);
         self.say_events();
+        vouched
     }
 
-    fn dispatch(&mut self, link: LinkId, frame: Frame, signature: Option<Signature>) {
+    fn dispatch(&mut self, link: LinkId, frame: Frame, signature: Option<Signature>) -> bool {
         if link >= self.links.len() {
-            return;
+            return false;
         }
         if let Frame::Malformed { .. } = frame {
             self.counters.malformed += 1;
-            return;
+            return false;
         }
         let may_be_unsigned = matches!(
             frame,
@@ -333,11 +337,22 @@ impl Node {
                 ..
             }
         );
+        // Read before the frame is handled: a SETUP_SIGNING may change it.
+        let required = self.signing.required();
         match self.signing.check(may_be_unsigned, signature.as_ref()) {
             Verdict::Accept => {}
-            Verdict::Unsigned => return self.unsigned_notice(),
-            Verdict::BadSignature | Verdict::Stale => return,
+            Verdict::Unsigned => {
+                self.unsigned_notice();
+                return false;
+            }
+            Verdict::BadSignature | Verdict::Stale => return false,
         }
+        self.route(link, frame);
+        !required || signature.is_some()
+    }
+
+    /// Hands a frame that passed the signing check to whom it is for.
+    fn route(&mut self, link: LinkId, frame: Frame) {
         if let Some((sys, comp)) = frame.raw_target()
             && !self.for_us(sys, comp)
         {

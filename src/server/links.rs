@@ -5,6 +5,11 @@
 //! radio); outbound bytes arrive per link on two queues: telemetry (bounded, dropped when the
 //! link is congested) and replies (never dropped). Every link sends to every peer that spoke
 //! to it recently, plus its configured peer.
+//!
+//! A UDP source address proves nothing (anyone can write it), so a UDP link sends to a peer
+//! only once the simulation has vouched for it ([`LinkSender::admit`]): one of its frames
+//! passed the signing check, which with signing on means it was validly signed. A spoofed
+//! source then gets no telemetry, and cannot take the place of a real ground station.
 
 use crate::mavlink::codec::{Decoder, Frame};
 use crate::mavlink::signing::Signature;
@@ -49,6 +54,8 @@ pub struct Inbound {
     pub raw: Option<Vec<u8>>,
     /// Its MAVLink 2 signature block, if it was signed.
     pub signature: Option<Signature>,
+    /// The address it came from, on a UDP link (to admit it as a peer once vouched for).
+    pub peer: Option<SocketAddr>,
 }
 
 /// Counts shared between the link tasks and the simulation.
@@ -69,6 +76,7 @@ pub struct Stats {
 pub struct LinkSender {
     telemetry: mpsc::Sender<Arc<[u8]>>,
     replies: mpsc::UnboundedSender<Arc<[u8]>>,
+    admissions: mpsc::UnboundedSender<SocketAddr>,
     stats: Arc<Stats>,
 }
 
@@ -85,25 +93,36 @@ impl LinkSender {
             self.stats.telemetry_dropped.fetch_add(1, Ordering::Relaxed);
         }
     }
+
+    /// Vouches for `peer`: a frame of its passed the signing check, so a UDP link sends to it
+    /// from now on (until it falls silent). Sent before the replies to that frame, and taken
+    /// before them, so that they reach it. Other links have no use for it.
+    pub fn admit(&self, peer: SocketAddr) {
+        let _ = self.admissions.send(peer);
+    }
 }
 
 struct Outbound {
     telemetry: mpsc::Receiver<Arc<[u8]>>,
     replies: mpsc::UnboundedReceiver<Arc<[u8]>>,
+    admissions: mpsc::UnboundedReceiver<SocketAddr>,
 }
 
 fn channels(stats: &Arc<Stats>) -> (LinkSender, Outbound) {
     let (tt, tr) = mpsc::channel(TELEMETRY_QUEUE);
     let (rt, rr) = mpsc::unbounded_channel();
+    let (at, ar) = mpsc::unbounded_channel();
     (
         LinkSender {
             telemetry: tt,
             replies: rt,
+            admissions: at,
             stats: stats.clone(),
         },
         Outbound {
             telemetry: tr,
             replies: rr,
+            admissions: ar,
         },
     )
 }
@@ -126,9 +145,17 @@ impl InboundSink {
         }
     }
 
-    /// Frames `bytes` on `decoder` and queues what they hold. A datagram (`whole`) is framed
-    /// on its own, to its end; stream bytes may end inside a frame that the next ones finish.
-    fn deliver(&self, link: usize, decoder: &mut Decoder, bytes: &[u8], whole: bool) {
+    /// Frames `bytes` on `decoder` and queues what they hold. A datagram (`whole`, from UDP
+    /// source `peer`) is framed on its own, to its end; stream bytes may end inside a frame
+    /// that the next ones finish.
+    fn deliver(
+        &self,
+        link: usize,
+        decoder: &mut Decoder,
+        bytes: &[u8],
+        whole: bool,
+        peer: Option<SocketAddr>,
+    ) {
         self.stats
             .bytes_in
             .fetch_add(bytes.len() as u64, Ordering::Relaxed);
@@ -145,6 +172,7 @@ impl InboundSink {
                 frame,
                 raw,
                 signature,
+                peer,
             };
             if let Err(TrySendError::Full(_)) = self.tx.try_send(ev) {
                 self.stats.inbound_dropped.fetch_add(1, Ordering::Relaxed);
@@ -171,7 +199,7 @@ impl LocalInbound {
     /// Queues the whole frames in `bytes` for the simulation, as one datagram.
     pub fn deliver(&self, bytes: &[u8]) {
         self.sink
-            .deliver(self.link, &mut Decoder::new(), bytes, true);
+            .deliver(self.link, &mut Decoder::new(), bytes, true, None);
     }
 }
 
@@ -259,22 +287,21 @@ async fn udp_task(
     loop {
         tokio::select! {
             biased;
+            // Before the replies: a reply follows the admission of the peer it answers.
+            a = out.admissions.recv() => match a {
+                Some(peer) => admit(&mut peers, peer, Instant::now()),
+                None => return,
+            },
             b = out.replies.recv() => match b {
                 Some(b) => send_all(&b, &peers, &sock),
                 None => return,
             },
             r = sock.recv_from(&mut buf) => {
                 let Ok((n, from)) = r else { continue };
-                if !peers.contains_key(&from) && peers.len() >= MAX_PEERS {
-                    // Forget the peer heard from longest ago.
-                    if let Some(old) = peers.iter().min_by_key(|(_, t)| **t).map(|(a, _)| *a) {
-                        peers.remove(&old);
-                    }
-                }
-                peers.insert(from, Instant::now());
                 // A datagram holds whole frames: a fresh decoder per datagram keeps a bad
-                // datagram from holding back the next one.
-                sink.deliver(link, &mut Decoder::new(), &buf[..n], true);
+                // datagram from holding back the next one. Its source becomes a peer only
+                // when the simulation vouches for it.
+                sink.deliver(link, &mut Decoder::new(), &buf[..n], true, Some(from));
             }
             b = out.telemetry.recv() => match b {
                 Some(b) => send_all(&b, &peers, &sock),
@@ -282,6 +309,18 @@ async fn udp_task(
             },
         }
     }
+}
+
+/// Takes `peer` as heard from at `now`; a new one past [`MAX_PEERS`] takes the place of the
+/// peer heard from longest ago.
+fn admit(peers: &mut HashMap<SocketAddr, Instant>, peer: SocketAddr, now: Instant) {
+    if !peers.contains_key(&peer)
+        && peers.len() >= MAX_PEERS
+        && let Some(old) = peers.iter().min_by_key(|(_, t)| **t).map(|(a, _)| *a)
+    {
+        peers.remove(&old);
+    }
+    peers.insert(peer, now);
 }
 
 /// Splits a batch of whole frames into datagrams of at most about 1400 bytes, never
@@ -384,7 +423,7 @@ async fn tcp_conn(
         loop {
             match rd.read(&mut buf).await {
                 Ok(0) | Err(_) => return,
-                Ok(n) => sink.deliver(link, &mut decoder, &buf[..n], false),
+                Ok(n) => sink.deliver(link, &mut decoder, &buf[..n], false, None),
             }
         }
     });
@@ -483,6 +522,68 @@ mod tests {
             let got = tokio::time::timeout(Duration::from_secs(20), read_all).await;
             assert_eq!(got, Ok(true), "the connection closed, or no reply");
         });
+    }
+
+    #[test]
+    fn a_datagram_comes_with_its_source_and_an_admitted_source_is_sent_to() {
+        let rt = tokio::runtime::Builder::new_current_thread()
+            .enable_all()
+            .build()
+            .unwrap_or_else(|e| panic!("{e}"));
+        rt.block_on(async {
+            let (tx, inbound) = std::sync::mpsc::sync_channel(64);
+            let sink = InboundSink::new(tx, Arc::new(Stats::default()), false);
+            let any = "127.0.0.1:0".parse().unwrap_or_else(|e| panic!("{e}"));
+            let (at, link) = spawn_udp(any, UdpRole::Server, 0, sink)
+                .await
+                .unwrap_or_else(|e| panic!("{e}"));
+            let client = UdpSocket::bind(any).await.unwrap_or_else(|e| panic!("{e}"));
+            let mut frame = Vec::new();
+            crate::mavlink::codec::encode(
+                &mut frame,
+                crate::mavlink::dialect::mavlink_core::MavHeader {
+                    system_id: 255,
+                    component_id: 190,
+                    sequence: 0,
+                },
+                &crate::mavlink::dialect::MavMessage::HEARTBEAT(Default::default()),
+            );
+            client
+                .send_to(&frame, at)
+                .await
+                .unwrap_or_else(|e| panic!("{e}"));
+            // Its frame is delivered, with where it came from; the link sends to it once the
+            // simulation vouches for it (test_hostile_peers.py: and not before).
+            let ev = tokio::task::spawn_blocking(move || inbound.recv())
+                .await
+                .unwrap_or_else(|e| panic!("{e}"))
+                .unwrap_or_else(|e| panic!("{e}"));
+            let from = client.local_addr().unwrap_or_else(|e| panic!("{e}"));
+            assert_eq!(ev.peer, Some(from));
+            link.admit(from);
+            link.send(b"REPLY", true);
+            let mut buf = [0u8; 64];
+            let n = tokio::time::timeout(Duration::from_secs(10), client.recv(&mut buf))
+                .await
+                .unwrap_or_else(|e| panic!("{e}"))
+                .unwrap_or_else(|e| panic!("{e}"));
+            assert_eq!(&buf[..n], b"REPLY");
+        });
+        // A full table of peers makes room for a new one by the peer heard from longest ago.
+        let t0 = Instant::now();
+        let mut peers = HashMap::new();
+        let addr = |p: u16| SocketAddr::from(([127, 0, 0, 1], p));
+        for p in 0..MAX_PEERS as u16 {
+            admit(
+                &mut peers,
+                addr(1000 + p),
+                t0 + Duration::from_millis(u64::from(p)),
+            );
+        }
+        admit(&mut peers, addr(1000), t0 + Duration::from_secs(1));
+        admit(&mut peers, addr(9999), t0 + Duration::from_secs(2));
+        assert_eq!(peers.len(), MAX_PEERS);
+        assert!(peers.contains_key(&addr(1000)) && !peers.contains_key(&addr(1001)));
     }
 
     #[test]

@@ -348,19 +348,27 @@ impl Runner {
         };
         let target = ev.frame.target_system();
         let mut last = None;
+        let mut vouched = false;
         for &(vi, local) in served {
             let addressed = target == 0 || target == self.vehicles[vi].node.sysid();
             if addressed && let Some(prev) = last.replace((vi, local)) {
                 let node = &mut self.vehicles[prev.0].node;
                 node.set_wall_time(wall_s);
-                node.receive(prev.1, ev.frame.clone(), ev.signature.clone());
+                vouched |= node.receive(prev.1, ev.frame.clone(), ev.signature.clone());
             }
         }
         // The last (usually the only) recipient takes the frame without a copy.
         if let Some((vi, local)) = last {
             let node = &mut self.vehicles[vi].node;
             node.set_wall_time(wall_s);
-            node.receive(local, ev.frame, ev.signature);
+            vouched |= node.receive(local, ev.frame, ev.signature);
+        }
+        // A UDP source is sent to only once a vehicle vouched for it (see links).
+        if vouched
+            && let Some(peer) = ev.peer
+            && let Some(t) = self.transports.get(ev.link)
+        {
+            t.admit(peer);
         }
     }
 

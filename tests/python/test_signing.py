@@ -249,14 +249,19 @@ def test_with_a_key_file_every_frame_the_vehicle_sends_is_signed_with_that_key(
     assert conn.mav.signing.goodsig_count >= len(msgs)
 
     # The same frames do not check out against another key: the signature is really made with
-    # the key of the file (and pymavlink really checks it).
-    other = open_link(s, OTHER_KEY, link_id=2)
-    msgs = vehicle_frames(other, 1.0)
-    assert msgs and all(is_signed_frame(m) for m in msgs)
-    assert not any(m.get_signed() for m in msgs), "frames verified with a key the vehicle lacks"
+    # the key of the file (and pymavlink really checks it). (A peer that signs with another
+    # key is sent nothing at all, test_hostile_peers.py: the frames are checked here.)
+    other = dialect.MAVLink(None)
+    other.signing.secret_key = OTHER_KEY
+    other.signing.allow_unsigned_callback = accept_all
+    checked = [other.parse_char(bytes(m.get_msgbuf())) for m in msgs]
+    assert checked and all(is_signed_frame(m) for m in checked)
+    assert not any(m.get_signed() for m in checked), "frames verified with a key the vehicle lacks"
 
-    # Signed commands are obeyed (the wrongly signed heartbeats of `other` were ignored, so
-    # the summary counts them; everything `conn` sent was accepted).
+    # Signed commands are obeyed (a heartbeat signed with another key is ignored, so the
+    # summary counts it; everything `conn` sent was accepted).
+    heartbeat = dialect.MAVLink_heartbeat_message(6, 8, 0, 0, 4, 3)
+    conn.write(Encoder(dialect, OTHER_KEY, link_id=2).frame(heartbeat))
     ack = signed_arm(conn, True)
     assert ack.result == dialect.MAV_RESULT_ACCEPTED
     s.stop()
