@@ -7,6 +7,12 @@
 //! honoured when no key is installed yet (first use, on the loopback-only default links) or
 //! when it is itself signed with the current key; an all-zero key turns signing off.
 //!
+//! Timestamps are 48-bit and bounded: neither SETUP_SIGNING nor a signed frame moves the
+//! newest timestamp more than [`NEW_STREAM_WINDOW`] past the vehicle's clock, so that no value (`initial_timestamp = u64::MAX`) locks new streams out or
+//! overflows; a correctly signed SETUP_SIGNING then always gets through. Installing the key
+//! already installed keeps every stream's last timestamp, so that a re-key opens no window for
+//! replays; a new key forgets them (frames signed with the old one no longer check out).
+//!
 //! Sans-IO and deterministic: the local timestamp is the boot's Unix time (given from
 //! outside) plus simulation time. The hashing is mavlink-core's.
 
@@ -20,6 +26,8 @@ const EPOCH_2015_US: u64 = 1_420_070_400_000_000;
 /// A new stream whose timestamp is further than this behind the newest seen is refused
 /// (10 µs units: one minute).
 const NEW_STREAM_WINDOW: u64 = 6_000_000;
+/// The largest timestamp a signature block holds (48 bits).
+const MAX_TIMESTAMP: u64 = (1 << 48) - 1;
 /// Streams remembered; only validly signed frames create one.
 const MAX_STREAMS: usize = 256;
 /// Bytes of a signature block: link id, 48-bit timestamp, 48-bit signature.
@@ -171,6 +179,8 @@ pub struct Signing {
     next_out: u64,
     /// Timestamp at boot (10 µs units since 2015).
     boot: u64,
+    /// The vehicle's clock as last told (boot plus simulation time, by [`Signing::sign`]).
+    clock: u64,
     counters: SigningCounters,
 }
 
@@ -189,6 +199,7 @@ impl Signing {
             newest: boot,
             next_out: boot,
             boot,
+            clock: boot,
             counters: SigningCounters::default(),
         }
     }
@@ -235,30 +246,48 @@ impl Signing {
         let stream = sig.stream();
         match self.streams.get(&stream) {
             Some(&last) if stamp <= last => return Verdict::Stale,
-            None if stamp + NEW_STREAM_WINDOW < self.newest => return Verdict::Stale,
+            None if stamp.saturating_add(NEW_STREAM_WINDOW) < self.newest => {
+                return Verdict::Stale;
+            }
             None if self.streams.len() >= MAX_STREAMS => return Verdict::Stale,
             _ => {}
         }
         self.streams.insert(stream, stamp);
-        self.newest = self.newest.max(stamp);
+        self.newest = self.newest.max(stamp.min(self.furthest()));
         Verdict::Accept
     }
 
+    /// The furthest the newest timestamp may be moved now: a new stream's window past the
+    /// vehicle's clock, within 48 bits. Past its own clock, not past the newest timestamp:
+    /// repeated far timestamps would otherwise move it a window further each time.
+    fn furthest(&self) -> u64 {
+        self.clock
+            .saturating_add(NEW_STREAM_WINDOW)
+            .min(MAX_TIMESTAMP)
+    }
+
     /// Installs `key` (all zeros: signing off) and moves the timestamps up to
-    /// `initial_timestamp`, as SETUP_SIGNING asks. The caller decides whether the message
-    /// may change the key (it passed [`Signing::check`]: signed with the current key, or no
-    /// key was installed).
+    /// `initial_timestamp`, as SETUP_SIGNING asks, but never past [`Signing::furthest`]. The
+    /// caller decides whether the message may change the key (it passed [`Signing::check`]:
+    /// signed with the current key, or no key was installed). The same key again keeps the
+    /// streams' last timestamps: a frame seen before stays a replay.
     pub fn setup(&mut self, key: [u8; 32], initial_timestamp: u64) {
-        self.key = (key != [0; 32]).then_some(SecretKey(key));
-        self.streams.clear();
-        self.newest = self.newest.max(initial_timestamp);
-        self.next_out = self.next_out.max(initial_timestamp);
+        let key = (key != [0; 32]).then_some(SecretKey(key));
+        if key != self.key {
+            self.streams.clear();
+        }
+        self.key = key;
+        let initial = initial_timestamp.min(self.furthest());
+        self.newest = self.newest.max(initial);
+        self.next_out = self.next_out.max(initial);
     }
 
     /// Signs the unsigned MAVLink 2 frame at `buf[start..]` in place (it gains the signed
     /// flag, a new CRC and its signature block), from link `link_id` at simulation time
     /// `sim_us` since boot. Nothing happens without a key.
     pub fn sign(&mut self, buf: &mut Vec<u8>, start: usize, link_id: u8, sim_us: u64) {
+        let now = self.boot.saturating_add(sim_us / 10).min(MAX_TIMESTAMP);
+        self.clock = self.clock.max(now);
         let Some(key) = &self.key else {
             return;
         };
@@ -272,8 +301,8 @@ impl Signing {
         frame[2] |= 0x01;
         let crc = calculate_crc(&frame[1..crc_at], MavMessage::extra_crc(msg_id));
         frame[crc_at..crc_at + 2].copy_from_slice(&crc.to_le_bytes());
-        let stamp = self.next_out.max(self.boot + sim_us / 10);
-        self.next_out = stamp + 1;
+        let stamp = self.next_out.max(now).min(MAX_TIMESTAMP);
+        self.next_out = stamp.saturating_add(1);
         buf.push(link_id);
         buf.extend_from_slice(&stamp.to_le_bytes()[..6]);
         let mut raw = MAVLinkV2MessageRaw::new();
@@ -373,6 +402,46 @@ mod tests {
         assert_eq!(s.next_out, timestamp_of_unix_us(BOOT_US) + 1_000);
         s.setup([0; 32], 0);
         assert!(!s.required());
+    }
+
+    #[test]
+    fn setup_with_the_largest_timestamp_neither_overflows_nor_locks_new_streams_out() {
+        let mut vehicle = Signing::new(Some(key(7)), BOOT_US);
+        let mut gcs = Signing::new(Some(key(7)), BOOT_US);
+        vehicle.setup([7; 32], u64::MAX);
+        // Signing goes on, within 48 bits, without a panic (debug builds check overflow).
+        for _ in 0..3 {
+            let mut b = Vec::new();
+            b.extend(signed_heartbeat(&mut vehicle, 0, 1_000));
+            assert_eq!(b.len(), 12 + 13 + b[1] as usize);
+        }
+        assert!(vehicle.next_out <= MAX_TIMESTAMP + 1);
+        // A ground station with a true clock opens a new stream: accepted.
+        let sig = signature_of(&signed_heartbeat(&mut gcs, 4, 2_000)).unwrap();
+        assert_eq!(vehicle.check(false, Some(&sig)), Verdict::Accept);
+        // Setting it again moves it no further; a SETUP_SIGNING signed with the key, from a
+        // true clock on a new stream, still gets through and installs its key.
+        vehicle.setup([7; 32], u64::MAX);
+        let mut recovering = Signing::new(Some(key(7)), BOOT_US);
+        let sig = signature_of(&signed_heartbeat(&mut recovering, 6, 3_000)).unwrap();
+        assert_eq!(vehicle.check(false, Some(&sig)), Verdict::Accept);
+        vehicle.setup([9; 32], timestamp_of_unix_us(BOOT_US));
+        let mut fresh = Signing::new(Some(key(9)), BOOT_US);
+        let sig = signature_of(&signed_heartbeat(&mut fresh, 6, 4_000)).unwrap();
+        assert_eq!(vehicle.check(false, Some(&sig)), Verdict::Accept);
+    }
+
+    #[test]
+    fn installing_the_same_key_again_keeps_replays_out() {
+        let mut vehicle = Signing::new(Some(key(7)), BOOT_US);
+        let mut gcs = Signing::new(Some(key(7)), BOOT_US);
+        let seen = signature_of(&signed_heartbeat(&mut gcs, 2, 1_000)).unwrap();
+        assert_eq!(vehicle.check(false, Some(&seen)), Verdict::Accept);
+        vehicle.setup([7; 32], 0);
+        assert_eq!(vehicle.check(false, Some(&seen)), Verdict::Stale);
+        // A new key forgets the streams; the old key's frames no longer check out anyway.
+        vehicle.setup([8; 32], 0);
+        assert_eq!(vehicle.check(false, Some(&seen)), Verdict::BadSignature);
     }
 
     #[test]

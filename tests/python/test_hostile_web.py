@@ -140,12 +140,18 @@ def test_the_token_may_come_as_a_bearer_header_and_a_given_one_is_checked(sim, t
         assert hello(ws)["may_command"] is True
 
 
-def test_a_short_web_token_stops_the_start_saying_why(sim, tmp_path):
-    from conftest import SimStartError
+def test_a_short_web_token_stops_the_start_saying_why(tmp_path):
+    import subprocess
 
-    with pytest.raises(SimStartError) as e:
-        controlled_sim(sim, tmp_path, "--web-token", "short")
-    assert "at least 16" in str(e.value), e.value
+    from conftest import binary_path
+
+    run = subprocess.run(
+        [str(binary_path()), "--web", "0.0.0.0:0", "--web-control", "--web-token", "short",
+         "--gcs", "off", "--api", "off", "--tcp", "off", "--state-dir", str(tmp_path)],
+        capture_output=True, text=True, timeout=30,
+    )
+    assert run.returncode != 0, run
+    assert "--web-token" in run.stderr and "at least 16" in run.stderr, run.stderr
 
 
 def test_the_page_opened_at_the_printed_address_commands_and_one_without_the_token_cannot(
