@@ -4,6 +4,11 @@
 //!
 //! Owns the flight recorder ([`crate::ulog::FlightRecorder`]) whose files it serves. Logs are
 //! numbered from 0 in the order of their names (their date and time), as PX4 numbers them.
+//! A log is only what svquad wrote there: a regular file (no symlink, in a day folder that is
+//! no symlink either) that begins as svquad's ULog files do, and that no process is writing
+//! (the writer holds a lock on the file it writes). LOG_ERASE deletes exactly the logs listed,
+//! never a file of someone else's, one reached through a link, or another svquad's flight in
+//! progress.
 //! Reads the files when asked; a download goes out a few chunks per step so that a large log
 //! does not crowd the link.
 
@@ -12,7 +17,16 @@ use super::dialect::{
 };
 use super::outbox::{Dest, Outbox};
 use crate::ulog::FlightRecorder;
-use std::path::PathBuf;
+use std::io::Read as _;
+use std::path::{Path, PathBuf};
+
+/// The start of every ULog file.
+const ULOG_MAGIC: &[u8] = b"ULog\x01\x12\x35";
+/// The information message svquad's flight recorder writes in each log's header
+/// (`sys_os_name` = `svquad`, crate::ulog), as its bytes: key then value.
+const SVQUAD_MARK: &[u8] = b"char[6] sys_os_namesvquad";
+/// The head of a file looked at for the mark: the header's formats come before it.
+const HEAD_BYTES: u64 = 64 * 1024;
 
 /// LOG_DATA's payload, bytes.
 const CHUNK: usize = 90;
@@ -45,14 +59,18 @@ impl Service {
         }
     }
 
-    /// The complete logs, in order: every `.ulg` under the directory but the one being
-    /// written.
+    /// The complete logs, in order: every `.ulg` svquad wrote in a day folder of the
+    /// directory ([`is_complete_svquad_log`]) but the one being written.
     fn logs(&self) -> Vec<PathBuf> {
         let mut found = Vec::new();
         let Ok(days) = std::fs::read_dir(self.recorder.dir()) else {
             return found;
         };
         for day in days.flatten() {
+            // A link to a folder elsewhere is not followed (DirEntry's type is the link's).
+            if !day.file_type().is_ok_and(|t| t.is_dir()) {
+                continue;
+            }
             let Ok(files) = std::fs::read_dir(day.path()) else {
                 continue;
             };
@@ -60,6 +78,8 @@ impl Service {
                 let path = f.path();
                 if path.extension().is_some_and(|e| e == "ulg")
                     && Some(path.as_path()) != self.recorder.current()
+                    && f.file_type().is_ok_and(|t| t.is_file())
+                    && is_complete_svquad_log(&path)
                 {
                     found.push(path);
                 }
@@ -122,7 +142,7 @@ impl Service {
         self.transfer = None;
     }
 
-    /// LOG_ERASE: every complete log is deleted.
+    /// LOG_ERASE: every log listed is deleted (and nothing else).
     pub fn erase(&mut self) {
         self.transfer = None;
         for path in self.logs() {
@@ -157,6 +177,30 @@ impl Service {
             }
         }
     }
+}
+
+/// True when `path` is a regular file (not a link) that begins as svquad's logs do and that
+/// no process holds locked for writing.
+fn is_complete_svquad_log(path: &Path) -> bool {
+    let Ok(meta) = std::fs::symlink_metadata(path) else {
+        return false;
+    };
+    if !meta.file_type().is_file() {
+        return false;
+    }
+    let Ok(file) = std::fs::File::open(path) else {
+        return false;
+    };
+    // The writer's lock is exclusive: a shared one is refused while a flight is written.
+    if file.try_lock_shared().is_err() {
+        return false;
+    }
+    let mut head = Vec::new();
+    let read = (&file).take(HEAD_BYTES).read_to_end(&mut head);
+    let _ = file.unlock();
+    read.is_ok()
+        && head.starts_with(ULOG_MAGIC)
+        && head.windows(SVQUAD_MARK.len()).any(|w| w == SVQUAD_MARK)
 }
 
 fn entry(id: u16, num_logs: u16, size: u32, time_utc: u32) -> MavMessage {

@@ -71,6 +71,11 @@ impl LogWriter {
     /// Creates (or truncates) `path` for writing.
     pub fn create(&self, path: &Path) -> std::io::Result<LogFile> {
         let file = std::fs::File::create(path)?;
+        // Held until the file is closed: the log service (of this svquad or another sharing
+        // the folder) lists and erases no file that is locked, a flight still being written.
+        if let Err(e) = file.try_lock() {
+            tracing::warn!("flight log {} not locked: {e}", path.display());
+        }
         let id = self.next.fetch_add(1, Ordering::Relaxed);
         self.send(Job::Open(id, file))?;
         Ok(LogFile {
