@@ -174,6 +174,11 @@ pub struct RunArgs {
     /// Start fresh: delete the saved parameters in the state directory first.
     #[arg(long)]
     pub wipe: bool,
+    /// Open the links at once, the estimator still to level itself and pass its GPS checks
+    /// (about 10 s), as a PX4 SITL just powered on. By default svquad first runs each vehicle
+    /// on the ground until its estimator has converged, so clients meet it ready to arm.
+    #[arg(long)]
+    pub cold_start: bool,
     /// Mission file to load at start: a QGC `.plan` (mission, geofence, rally points) or a
     /// `QGC WPL 110` waypoint file.
     #[arg(long, value_name = "FILE")]

@@ -21,7 +21,7 @@ fn load(path: &Path) -> Scenario {
 
 /// Runs one of the paper scenarios through the library.
 fn paper(name: &str) -> Trace {
-    scenario::run(&load(&paper_file(name)), &ParamSet::default()).unwrap_or_else(|e| panic!("{e}"))
+    scenario::run(&load(&paper_file(name)), &ParamSet::headless()).unwrap_or_else(|e| panic!("{e}"))
 }
 
 fn at(trace: &Trace, t_s: f64) -> Row {
@@ -465,7 +465,7 @@ fn a_scenario_whose_physics_diverges_is_an_error_and_writes_nothing() {
         );
         // The same run through the library (no files) fails the same way.
         let scenario = Scenario::from_toml_str(&text, "inline").unwrap();
-        let again = scenario::run(&scenario, &ParamSet::default()).expect_err("diverges");
+        let again = scenario::run(&scenario, &ParamSet::headless()).expect_err("diverges");
         assert_eq!(again.to_string(), msg);
     }
 }
@@ -647,13 +647,13 @@ fn sv_plate_mode_sets_the_plate_mode_at_the_start() {
     let text = "duration_s = 3\n[params]\nSV_PLATE_MODE = 1\n[start]\naltitude_m = 10\n\
                 [[event]]\nt_s = 1\nattitude = { roll_rad = 0.4 }\n";
     let s = Scenario::from_toml_str(text, "assist.toml").unwrap();
-    let t = scenario::run(&s, &ParamSet::default()).unwrap();
+    let t = scenario::run(&s, &ParamSet::headless()).unwrap();
     // Assist moves EP1 toward the side the vehicle rolls to (eqs 57–58); manual keeps it at 0.
     let ep1 = at(&t, 3.0).plates_m[0];
     assert!(ep1 > 0.05, "EP1 at {ep1} m after 2 s of roll");
     let manual = text.replace("SV_PLATE_MODE = 1", "SV_PLATE_MODE = 0");
     let s = Scenario::from_toml_str(&manual, "manual.toml").unwrap();
-    let t = scenario::run(&s, &ParamSet::default()).unwrap();
+    let t = scenario::run(&s, &ParamSet::headless()).unwrap();
     assert!(at(&t, 3.0).plates_m[0].abs() < 1e-6);
 }
 
@@ -727,7 +727,7 @@ fn every_paper_scenario_parses_and_runs() {
             "{}",
             path.display()
         );
-        let t = scenario::run(&s, &ParamSet::default()).unwrap_or_else(|e| panic!("{e}"));
+        let t = scenario::run(&s, &ParamSet::headless()).unwrap_or_else(|e| panic!("{e}"));
         let last = t.last().expect("rows");
         assert!((last.t_s - s.duration_s).abs() < 1e-9, "{}", path.display());
         assert!(
@@ -1138,7 +1138,7 @@ fn a_sine_on_motors_one_and_two_rolls_pitches_and_drifts() {
 /// Runs a scenario given as text.
 fn run_text(text: &str) -> Trace {
     let s = Scenario::from_toml_str(text, "inline.toml").unwrap_or_else(|e| panic!("{e}"));
-    scenario::run(&s, &ParamSet::default()).unwrap_or_else(|e| panic!("{e}"))
+    scenario::run(&s, &ParamSet::headless()).unwrap_or_else(|e| panic!("{e}"))
 }
 
 #[test]

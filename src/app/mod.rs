@@ -124,6 +124,22 @@ async fn open_link(
 }
 
 /// Binds every link, prints where each listens, and runs the vehicles until SIGINT or SIGTERM.
+/// Longest a vehicle's estimator is given to converge before the links open, s of simulation
+/// time (it takes about EKF2_REQ_GPS_H, 10 s, by default).
+const SETTLE_MAX_S: f64 = 60.0;
+
+/// Lets every vehicle's estimator converge, unpaced, on every core, before the links open
+/// (unless `--cold-start`).
+fn settle(nodes: &mut [Node]) {
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let per = nodes.len().div_ceil(cores).max(1);
+    std::thread::scope(|scope| {
+        for chunk in nodes.chunks_mut(per) {
+            scope.spawn(move || chunk.iter_mut().for_each(|n| n.settle(SETTLE_MAX_S)));
+        }
+    });
+}
+
 pub fn run(cfg: RunConfig) -> anyhow::Result<()> {
     let rt = tokio::runtime::Builder::new_multi_thread()
         .worker_threads(1)
@@ -145,6 +161,10 @@ pub fn run(cfg: RunConfig) -> anyhow::Result<()> {
     let nodes = (0..cfg.count)
         .map(|i| cfg.node_of(i, unix_start_us, &log_writer))
         .collect::<anyhow::Result<Vec<Node>>>()?;
+    let mut nodes = nodes;
+    if !cfg.cold_start {
+        settle(&mut nodes);
+    }
     let mut view_line = None;
     let mut camera = None;
     rt.block_on(async {

@@ -66,6 +66,8 @@ pub struct RunConfig {
     pub web_control: bool,
     /// `--web-token`.
     pub web_token: Option<crate::web::ControlToken>,
+    /// `--cold-start`: the links open before the estimator has converged.
+    pub cold_start: bool,
 }
 
 /// Where the live view is served.
@@ -400,6 +402,7 @@ impl RunConfig {
             tlog: a.tlog.clone(),
             state_dir: a.state_dir.clone(),
             wipe: a.wipe,
+            cold_start: a.cold_start,
             log_dir: a.log_dir.clone(),
             mission: match &a.mission {
                 Some(path) => Some((

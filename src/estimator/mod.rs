@@ -38,6 +38,12 @@ const TILT_ALIGNED_VAR: f64 = {
 };
 /// The fake position's noise on the ground, m (EKF2 uses 0.5 m before takeoff).
 const FAKE_POS_NOISE_GROUND_M: f64 = 0.5;
+/// The attitude's standard deviation a warm start assumes, rad (about 1°).
+const WARM_ATT_SD_RAD: f64 = 0.02;
+/// The gyro and accelerometer bias standard deviations a warm start assumes (learnt), rad/s
+/// and m/s².
+const WARM_GYRO_BIAS_SD: f64 = 1e-3;
+const WARM_ACCEL_BIAS_SD: f64 = 0.02;
 /// The random walk of a secondary height source's bias, m/√s.
 const HEIGHT_BIAS_NSD: f64 = 0.05;
 
@@ -274,6 +280,42 @@ impl Estimator {
         }
     }
 
+    /// Starts the filter warm at `at` (a vehicle that starts in the air: a scenario's or a
+    /// program's hover start), as if it had flown there a long while with every source fused:
+    /// aligned, GPS checks passed and GPS fused, the sensors' biases learnt, the variances at
+    /// their converged size.
+    pub fn start_at(&mut self, time_us: u64, at: &Estimate) {
+        self.x = Nominal {
+            q: at.attitude,
+            v: at.vel_ned,
+            p: at.pos_ned,
+            gyro_bias: at.gyro_bias,
+            accel_bias: at.accel_bias,
+        };
+        let c = self.config;
+        let mut p = Cov::zeros();
+        for k in 0..3 {
+            p[(ATT + k, ATT + k)] = WARM_ATT_SD_RAD * WARM_ATT_SD_RAD;
+            p[(VEL + k, VEL + k)] = c.gps_vel_noise * c.gps_vel_noise;
+            p[(POS + k, POS + k)] = c.gps_pos_noise * c.gps_pos_noise;
+            p[(GYRO_BIAS + k, GYRO_BIAS + k)] = WARM_GYRO_BIAS_SD * WARM_GYRO_BIAS_SD;
+            p[(filter::ACCEL_BIAS + k, filter::ACCEL_BIAS + k)] =
+                WARM_ACCEL_BIAS_SD * WARM_ACCEL_BIAS_SD;
+        }
+        self.p = p;
+        self.time_us = time_us;
+        self.last_imu_us = time_us;
+        self.last_hor_fuse_us = time_us;
+        self.last_hgt_fuse_us = time_us;
+        self.gps_good_since_us = Some(time_us.saturating_sub(c.req_gps_h_us));
+        self.status.initialised = true;
+        self.status.tilt_aligned = true;
+        self.status.yaw_aligned = true;
+        self.status.gps_checks_passed = true;
+        self.status.gps_fused = true;
+        self.in_air = true;
+    }
+
     /// Tells the estimator whether the vehicle is flying (the land detector's verdict): it
     /// chooses the fake position's noise, as in EKF2.
     pub fn set_in_air(&mut self, in_air: bool) {
@@ -474,6 +516,7 @@ impl Estimator {
         // filter's time on the estimated velocity.
         let valid_us = g.time_us.saturating_sub(c.gps_delay_us);
         let lag_s = now.saturating_sub(valid_us) as f64 * 1e-6;
+        let vel = g.vel_ned;
         let pos = ned + self.x.v * lag_s;
         let r_pos_h = c.gps_pos_noise.max(g.eph_m).powi(2);
         let r_pos_v = (1.5 * c.gps_pos_noise).max(g.epv_m).powi(2);
@@ -487,7 +530,7 @@ impl Estimator {
         }
         if !self.status.gps_fused {
             // Starting (or restarting) GPS fusion: position and velocity reset to the fix.
-            self.reset_horizontal_to(&pos, &g.vel_ned, r_pos_h, r_vel);
+            self.reset_horizontal_to(&pos, &vel, r_pos_h, r_vel);
             self.status.gps_fused = true;
             self.gps_pos_rejected_since_us = None;
             if self.gps_height_enabled() {
@@ -506,7 +549,7 @@ impl Estimator {
                 let t = filter::test_direct(
                     &self.p,
                     VEL + i,
-                    g.vel_ned[i] - self.x.v[i],
+                    vel[i] - self.x.v[i],
                     r_vel,
                     c.gps_vel_gate,
                 );
@@ -516,7 +559,7 @@ impl Estimator {
             self.status.test_ratios.vel = ratios.iter().cloned().fold(0.0, f64::max);
             if self.status.test_ratios.vel <= 1.0 {
                 for i in 0..3 {
-                    self.observe(VEL + i, g.vel_ned[i], self.x.v[i], r_vel, f64::INFINITY);
+                    self.observe(VEL + i, vel[i], self.x.v[i], r_vel, f64::INFINITY);
                 }
             }
         }
@@ -544,7 +587,7 @@ impl Estimator {
                 let since = *self.gps_pos_rejected_since_us.get_or_insert(now);
                 // Rejected for too long: EKF2 trusts the GPS over itself and resets to it.
                 if now.saturating_sub(since) >= c.noaid_timeout_us {
-                    self.reset_horizontal_to(&pos, &g.vel_ned, r_pos_h, r_vel);
+                    self.reset_horizontal_to(&pos, &vel, r_pos_h, r_vel);
                     self.gps_pos_rejected_since_us = None;
                 }
             }

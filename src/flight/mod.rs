@@ -1,16 +1,23 @@
-//! The flight loop: the plant and the controller stepped together at the fixed rate.
+//! The flight loop: the plant, the sensors and estimator, and the controller stepped together
+//! at the fixed rate.
 //!
-//! Synchronous and deterministic: no sockets, no OS clock. May depend on [`crate::control`],
-//! [`crate::model`] and [`crate::params`] only. Both the headless scenario runner and the
-//! autopilot drive a [`FlightLoop`].
+//! Synchronous and deterministic: no sockets, no OS clock. Both the headless scenario runner
+//! and the autopilot drive a [`FlightLoop`]. It flies on the truth until
+//! [`FlightLoop::start_sensing`] gives it sensors and an estimator (EKF2_EN = 1); from then
+//! on [`FlightLoop::state`] is the estimate and [`FlightLoop::truth`] the plant's state.
 //!
-//! Depends on: params, model, control.
+//! Depends on: params, model, control, sensors, estimator.
+
+mod sensing;
+
+pub use sensing::Sensing;
 
 use crate::control::{
     ControlOutput, Controller, ControllerConfig, Measured, PlateSetpoint, Setpoint, Vertical,
 };
 use crate::model::{Airframe, ModelOptions, Plant, PlantInput, PlantState, Variant};
 use crate::params::ParamSet;
+use crate::sensors::Home;
 
 /// Altitude above which a vehicle that has left the ground counts as flying, m; an
 /// altitude target above it asks a vehicle resting on the ground to take off.
@@ -56,6 +63,8 @@ pub struct FlightLoop {
     last: ControlOutput,
     /// Motors that give no thrust whatever they are commanded (an injected failure).
     failed_motors: [bool; 4],
+    /// The sensors and the estimator, when the vehicle flies on its estimate.
+    sensing: Option<Box<Sensing>>,
 }
 
 impl FlightLoop {
@@ -72,6 +81,37 @@ impl FlightLoop {
             controller: Controller::new(ControllerConfig::from_params(params)),
             last: ControlOutput::default(),
             failed_motors: [false; 4],
+            sensing: None,
+        }
+    }
+
+    /// From now on the vehicle flies on the estimate of the sensors and estimator `params`
+    /// describe (its local frame centred on `home`), started where the plant is now. Call it
+    /// after placing the plant.
+    pub fn start_sensing(&mut self, params: &ParamSet, home: Home) {
+        self.sensing = Some(Box::new(Sensing::new(params, home, self.plant.state())));
+    }
+
+    /// From now on the vehicle flies on the truth.
+    pub fn stop_sensing(&mut self) {
+        self.sensing = None;
+    }
+
+    /// The sensors and the estimator, when the vehicle flies on its estimate.
+    pub fn sensing(&self) -> Option<&Sensing> {
+        self.sensing.as_deref()
+    }
+
+    /// The same, to inject failures into.
+    pub fn sensing_mut(&mut self) -> Option<&mut Sensing> {
+        self.sensing.as_deref_mut()
+    }
+
+    /// Samples the sensors at the plant's new state and updates the estimate.
+    #[inline]
+    fn sense(&mut self) {
+        if let Some(s) = &mut self.sensing {
+            s.sense(self.plant.state());
         }
     }
 
@@ -108,9 +148,19 @@ impl FlightLoop {
         self.plant.dt_s()
     }
 
-    /// The plant's true state.
+    /// The state the vehicle flies on: the estimate once sensing has started (the plant's
+    /// state with the estimated position, velocity, attitude and rates), the truth before.
     #[inline]
     pub fn state(&self) -> &PlantState {
+        match &self.sensing {
+            Some(s) => s.known(),
+            None => self.plant.state(),
+        }
+    }
+
+    /// The plant's true state.
+    #[inline]
+    pub fn truth(&self) -> &PlantState {
         self.plant.state()
     }
 
@@ -121,14 +171,15 @@ impl FlightLoop {
 
     /// One closed-loop step: the controller flies `sp` and `plates`, then the plant moves.
     pub fn step(&mut self, sp: &Setpoint, plates: &PlateSetpoint) -> &ControlOutput {
-        // What the controller measures: the plant's truth.
-        let measured = Measured::from(self.plant.state());
+        // What the controller measures: the estimate, or the truth without sensing.
+        let measured = Measured::from(self.state());
         let dt = self.plant.dt_s();
         self.last = self.controller.update(sp, plates, &measured, dt);
         self.plant.step(&PlantInput {
             thrust_cmd_n: self.motor_input(self.last.thrust_cmd_n),
             plate_force_n: self.last.plate_force_n,
         });
+        self.sense();
         &self.last
     }
 
@@ -146,7 +197,7 @@ impl FlightLoop {
     /// a motor test), the flight integrators held at zero and the plates driven.
     pub fn step_motors(&mut self, thrust_n: [f64; 4], plates: &PlateSetpoint) -> &ControlOutput {
         self.controller.reset();
-        let s = self.plant.state();
+        let s = self.state();
         let hold = Setpoint::hold(s.pos_ned, s.euler().2);
         self.step_open_loop(thrust_n, &hold, plates)
     }
@@ -159,7 +210,7 @@ impl FlightLoop {
         sp: &Setpoint,
         plates: &PlateSetpoint,
     ) -> &ControlOutput {
-        let measured = Measured::from(self.plant.state());
+        let measured = Measured::from(self.state());
         let dt = self.plant.dt_s();
         let out = self.controller.update(sp, plates, &measured, dt);
         self.last = ControlOutput {
@@ -170,6 +221,7 @@ impl FlightLoop {
             thrust_cmd_n: self.motor_input(thrust_n),
             plate_force_n: out.plate_force_n,
         });
+        self.sense();
         &self.last
     }
 }

@@ -38,7 +38,7 @@ pub fn params_from(
     overrides: &[(String, ParamValue)],
     seed: Option<i64>,
 ) -> Result<ParamSet, LabError> {
-    let mut p = ParamSet::default();
+    let mut p = ParamSet::headless();
     let variant = model
         .map(|m| rules::one_of("model", Some(m), &format!("\"{m}\""), &MODELS))
         .transpose()?;

@@ -176,7 +176,7 @@ impl Sweep {
         let raw: RawSpec = toml::from_str(text).map_err(|e| invalid_at(text, origin, &e))?;
         // The scenario as written must be valid before any value of it is swept.
         Scenario::from_toml_str(scenario_text, scenario_origin)?
-            .resolve_params(&ParamSet::default())?;
+            .resolve_params(&ParamSet::headless())?;
         let document: toml::Table =
             toml::from_str(scenario_text).map_err(|e| SpecError::Invalid {
                 origin: scenario_origin.to_string(),
@@ -313,7 +313,7 @@ impl Sweep {
         let origin = format!("{} (run {run})", self.scenario_origin);
         let scenario = Scenario::from_toml_str(&text, &origin).map_err(run_error)?;
         let params = scenario
-            .resolve_params(&ParamSet::default())
+            .resolve_params(&ParamSet::headless())
             .map_err(run_error)?;
         Ok((scenario, params))
     }

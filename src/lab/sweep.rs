@@ -77,7 +77,7 @@ pub fn run_range(
 pub fn run_one(sweep: &Sweep, run: usize) -> Result<RunResult, SpecError> {
     let (scenario, _) = sweep.scenario(run)?;
     // The base the scenario's own overrides go on, as `svquad scenario` without --params.
-    let (rows, status) = match crate::scenario::run(&scenario, &ParamSet::default()) {
+    let (rows, status) = match crate::scenario::run(&scenario, &ParamSet::headless()) {
         Ok(trace) => (trace.rows, "ok".to_string()),
         Err(ScenarioError::Diverged(d)) => (Vec::new(), d.to_string()),
         Err(source) => {

@@ -668,6 +668,11 @@ impl Node {
         self.ap.set_wall_time(wall_s);
     }
 
+    /// Lets the vehicle's estimator converge before any link opens ([`Autopilot::settle`]).
+    pub fn settle(&mut self, max_s: f64) {
+        self.ap.settle(max_s);
+    }
+
     /// One fixed step: the autopilot and plant move, then the services queue what is due.
     pub fn step(&mut self) {
         self.ap.step();

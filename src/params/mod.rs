@@ -174,6 +174,18 @@ pub fn index_of(name: &str) -> Option<usize> {
 }
 
 impl ParamSet {
+    /// The defaults the headless tools (`svquad scenario`, sweeps, `Sim`, `Batch`, the
+    /// environments) start from: the table's, but flying on the plant's truth (EKF2_EN = 0),
+    /// the paper's assumption. A scenario's `[params]` or a program's parameters set
+    /// EKF2_EN = 1 to fly on the estimate; `svquad run` starts from the table's defaults, on
+    /// the estimate, as PX4 SITL does.
+    pub fn headless() -> ParamSet {
+        ParamSet {
+            ekf2_en: 0,
+            ..ParamSet::default()
+        }
+    }
+
     /// The current value of parameter `index` (its position in [`DEFS`]).
     pub fn get(&self, index: usize) -> Option<ParamValue> {
         DEFS.get(index).map(|d| (d.get)(self))

@@ -214,6 +214,7 @@ declare_params! {
     sim_gps_epv "SIM_GPS_EPV": f64 = 1.78, [0.01, 100.0], "m", "Vertical accuracy the GPS reports with a fix (PX4 SensorGpsSim: 1.78).";
 
     // --- The estimator (PX4's EKF2 names and defaults; see docs/estimator.md) ---
+    ekf2_en "EKF2_EN": i32 = 1, [0, 1], "", "1 = the vehicle flies on the EKF's estimate from its simulated sensors (PX4 SITL); 0 = on the plant's truth, as the paper assumes. This and the other SIM_ sensor and EKF2_ parameters take effect at reboot.";
     ekf2_predict_us "EKF2_PREDICT_US": i32 = 10000, [1000, 20000], "us", "Target interval of the EKF prediction on the down-sampled IMU (100 Hz).";
     ekf2_gyr_noise "EKF2_GYR_NOISE": f64 = 0.015, [0.0001, 0.1], "rad/s", "Rate gyro noise the covariance prediction assumes.";
     ekf2_acc_noise "EKF2_ACC_NOISE": f64 = 0.35, [0.01, 1.0], "m/s^2", "Accelerometer noise the covariance prediction assumes.";

@@ -56,6 +56,9 @@ impl Craft {
         if start.plates_m != [0.0; 2] {
             fl.plant.set_plates(Vector2::from(start.plates_m));
         }
+        if params.ekf2_en == 1 {
+            fl.start_sensing(params, crate::sensors::Home::PX4_SITL);
+        }
         let sp = Setpoint::hold(start_pos, start.yaw_rad);
         let hover_n = fl.plant.airframe().hover_thrust_n();
         Craft {
@@ -264,7 +267,8 @@ impl Craft {
 }
 
 fn row(fl: &FlightLoop, out: &ControlOutput, sp: &Setpoint, open_loop: bool) -> Row {
-    let s = fl.state();
+    // The trace records what the vehicle did, not what it thought it did.
+    let s = fl.truth();
     let [roll, pitch, yaw]: [f64; 3] = s.angles.rad.into();
     let nan2 = [f64::NAN; 2];
     let (pos_sp, vel_sp) = match sp.horizontal {

@@ -137,10 +137,62 @@ mod tests {
         Scenario::from_toml_str(text, "test").unwrap()
     }
 
+    /// The paper's EP1 15 cm step, on the truth as the file says or on the estimate.
+    fn ep1_step_15cm(ekf2_en: i32) -> Trace {
+        let text = include_str!("../../scenarios/paper/ep1_step_15cm.toml")
+            .replace("EKF2_EN = 0", &format!("EKF2_EN = {ekf2_en}"));
+        run(&scenario(&text), &ParamSet::headless()).unwrap()
+    }
+
+    /// A trace's rows, written out (NaN setpoints compare equal this way, unlike as floats).
+    fn bits(t: &Trace) -> String {
+        format!("{:?}", t.rows)
+    }
+
+    /// Mean roll over the last `seconds` of a trace, rad.
+    fn steady_roll(t: &Trace, seconds: f64) -> f64 {
+        let end = t.last().unwrap().t_s;
+        let rows: Vec<f64> = t
+            .rows
+            .iter()
+            .filter(|r| r.t_s > end - seconds)
+            .map(|r| r.roll_rad)
+            .collect();
+        rows.iter().sum::<f64>() / rows.len() as f64
+    }
+
+    #[test]
+    fn the_paper_ep1_step_keeps_its_steady_roll_with_the_estimator_in_the_loop() {
+        let truth = ep1_step_15cm(0);
+        let estimated = ep1_step_15cm(1);
+        let (r_truth, r_est) = (steady_roll(&truth, 3.0), steady_roll(&estimated, 3.0));
+        assert!((r_truth - 0.160).abs() < 0.01, "on the truth: {r_truth}");
+        assert!((r_est - 0.160).abs() < 0.01, "on the estimate: {r_est}");
+        // The estimator is in the loop: the flight is not the truth's.
+        assert_ne!(bits(&truth), bits(&estimated));
+    }
+
+    #[test]
+    fn with_sensors_and_the_estimator_the_same_seed_gives_the_same_flight() {
+        let text = "duration_s = 20\n[start]\naltitude_m = 10\n[params]\nEKF2_EN = 1\n";
+        let a = run(&scenario(text), &ParamSet::headless()).unwrap();
+        let b = run(&scenario(text), &ParamSet::headless()).unwrap();
+        assert_eq!(bits(&a), bits(&b));
+        let other = text.replace("EKF2_EN = 1", "EKF2_EN = 1\nSIM_SEED = 2");
+        let c = run(&scenario(&other), &ParamSet::headless()).unwrap();
+        assert_ne!(bits(&a), bits(&c), "another seed, other noise");
+        // Hovering on the estimate holds its place within the estimate's error.
+        let last = c.last().unwrap();
+        assert!(
+            (last.alt_m - 10.0).abs() < 0.5 && last.pos_ned_m[0].abs() < 0.5,
+            "{last:?}"
+        );
+    }
+
     #[test]
     fn rows_come_at_the_output_rate_and_include_both_ends() {
         let s = scenario("duration_s = 1\noutput_rate_hz = 10\n[start]\naltitude_m = 5\n");
-        let t = run(&s, &ParamSet::default()).unwrap();
+        let t = run(&s, &ParamSet::headless()).unwrap();
         assert_eq!(t.steps, 1000);
         assert_eq!(t.rows.len(), 11);
         assert_eq!(run_size(&s, &t.params).rows, 11);
@@ -152,14 +204,14 @@ mod tests {
     fn the_longest_run_is_planned_without_a_pass_over_it() {
         // 10¹² steps: a pass over them would not end within any test's time.
         let s = scenario("duration_s = 1e9\noutput_rate_hz = 50\n");
-        let p = run_size(&s, &ParamSet::default());
+        let p = run_size(&s, &ParamSet::headless());
         assert_eq!((p.steps, p.rows), (1_000_000_000_000, 50_000_000_001));
     }
 
     #[test]
     fn an_odd_duration_still_ends_with_the_final_state() {
         let s = scenario("duration_s = 0.105\noutput_rate_hz = 20\n[start]\naltitude_m = 5\n");
-        let t = run(&s, &ParamSet::default()).unwrap();
+        let t = run(&s, &ParamSet::headless()).unwrap();
         assert_eq!(t.steps, 105);
         let times: Vec<f64> = t.rows.iter().map(|r| r.t_s).collect();
         assert_eq!(times.len(), 4, "{times:?}");
@@ -170,7 +222,7 @@ mod tests {
     #[test]
     fn a_hover_start_holds_its_altitude() {
         let s = scenario("duration_s = 5\n[start]\naltitude_m = 10\nnorth_m = 3\n");
-        let t = run(&s, &ParamSet::default()).unwrap();
+        let t = run(&s, &ParamSet::headless()).unwrap();
         let last = t.last().unwrap();
         assert!((last.alt_m - 10.0).abs() < 0.01 && (last.pos_ned_m[0] - 3.0).abs() < 0.01);
     }
@@ -185,7 +237,7 @@ mod tests {
             )
         };
         let winds = |gust_std: f64| -> Vec<[f64; 3]> {
-            let t = run(&scenario(&text(gust_std)), &ParamSet::default()).unwrap();
+            let t = run(&scenario(&text(gust_std)), &ParamSet::headless()).unwrap();
             t.rows.iter().map(|r| r.wind_ned_mps).collect()
         };
         let constant = [3.0, 0.0, -0.5];

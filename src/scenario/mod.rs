@@ -6,7 +6,7 @@
 //! is deterministic and file-free; only [`run_file`] touches the disk and the wall clock.
 //! The file format is documented in the README ("Headless scenarios").
 //!
-//! Depends on: textfile, params, model, control, flight.
+//! Depends on: textfile, params, model, control, sensors, flight.
 
 mod craft;
 mod format;
@@ -312,14 +312,14 @@ pub fn read_scenario(
     let text = read(path)?;
     let scenario = Scenario::from_toml_str(&text, &path.display().to_string())?;
     let base = match params_overlay {
-        None => ParamSet::default(),
+        None => ParamSet::headless(),
         Some(p) => {
             let text = read(p)?;
             let in_file = |source| ScenarioError::ParamFile {
                 path: p.to_path_buf(),
                 source,
             };
-            let base = parse_overlay(&text, &ParamSet::default()).map_err(in_file)?;
+            let base = parse_overlay(&text, &ParamSet::headless()).map_err(in_file)?;
             scenario.check_overlay(&text).map_err(in_file)?;
             base
         }

@@ -103,6 +103,13 @@ pub struct Home {
 }
 
 impl Home {
+    /// PX4 SITL's default home, beside Zurich: where a vehicle is when nothing says where.
+    pub const PX4_SITL: Home = Home {
+        lat_deg: 47.397742,
+        lon_deg: 8.545594,
+        alt_amsl_m: 488.0,
+    };
+
     /// The geodetic position of a local NED offset (a spherical Earth, as PX4's SITL
     /// sensors project).
     pub fn to_geo(&self, ned: &Vector3<f64>) -> (f64, f64, f64) {

@@ -19,6 +19,16 @@ pub struct GeoPoint {
     pub alt_amsl_m: f64,
 }
 
+impl From<GeoPoint> for crate::sensors::Home {
+    fn from(p: GeoPoint) -> crate::sensors::Home {
+        crate::sensors::Home {
+            lat_deg: p.lat_deg,
+            lon_deg: p.lon_deg,
+            alt_amsl_m: p.alt_amsl_m,
+        }
+    }
+}
+
 impl GeoPoint {
     /// True when every coordinate is finite and latitude/longitude are in range.
     pub fn is_valid(&self) -> bool {
@@ -32,9 +42,9 @@ impl GeoPoint {
 
 /// The default home: PX4 SITL's, beside Zurich, heading north (the `--home` default).
 pub const DEFAULT_HOME: GeoPoint = GeoPoint {
-    lat_deg: 47.397742,
-    lon_deg: 8.545594,
-    alt_amsl_m: 488.0,
+    lat_deg: crate::sensors::Home::PX4_SITL.lat_deg,
+    lon_deg: crate::sensors::Home::PX4_SITL.lon_deg,
+    alt_amsl_m: crate::sensors::Home::PX4_SITL.alt_amsl_m,
 };
 
 /// The local frame: NED metres around a reference point on the ground.

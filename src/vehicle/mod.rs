@@ -23,11 +23,12 @@
 //! plant, parameters); speaks domain types ([`Command`], [`FlightMode`], [`OffboardSetpoint`])
 //! and never MAVLink, which translates to and from them above.
 //!
-//! Depends on: params, model, control, flight.
+//! Depends on: params, model, control, flight, sensors.
 
 mod actions;
 mod battery;
 pub mod commander;
+mod estimation;
 pub mod failsafe;
 mod failure;
 pub mod fence;
@@ -99,6 +100,7 @@ impl Autopilot {
     pub fn new(params: ParamSet, home: GeoPoint, home_yaw_rad: f64) -> Autopilot {
         let mut flight = FlightLoop::new(&params);
         flight.plant.place(Vector3::zeros(), home_yaw_rad);
+        estimation::start(&mut flight, &params, home);
         let plates = PlateSetpoint {
             mode: PlateMode::from_index(params.plate_mode),
             pos_m: [0.0; 2],
@@ -391,6 +393,8 @@ impl Autopilot {
         // The old flight loop carries the clock and the wind's noise sequence on.
         std::mem::swap(&mut fresh.flight, &mut self.flight);
         fresh.flight.plant.place(Vector3::zeros(), yaw);
+        // The sensors and the estimator start again too, cold, with the parameters in force.
+        estimation::start(&mut fresh.flight, &fresh.params, fresh.frame.origin);
         fresh.flight.controller.reset();
         fresh.flight.controller.reset_plates();
         fresh.flight.set_failed_motors([false; 4]);

@@ -15,7 +15,12 @@ impl Autopilot {
         self.flight.plant.state().time_s
     }
 
-    /// The true state of the vehicle.
+    /// The plant's true state; [`Autopilot::state`] is what the vehicle knows of it.
+    pub fn truth(&self) -> &PlantState {
+        self.flight.truth()
+    }
+
+    /// The state the vehicle flies on: its estimate (the truth when EKF2_EN = 0).
     #[inline]
     pub fn state(&self) -> &PlantState {
         self.flight.state()

@@ -11,8 +11,12 @@ pub(super) fn zurich() -> GeoPoint {
     geo::DEFAULT_HOME
 }
 
+/// A vehicle at the default home on the default parameters, flying on its estimate, as a
+/// ground station meets it: its estimator has converged.
 pub(super) fn autopilot() -> Autopilot {
-    Autopilot::new(ParamSet::default(), zurich(), 0.0)
+    let mut ap = Autopilot::new(ParamSet::default(), zurich(), 0.0);
+    ap.settle(60.0);
+    ap
 }
 
 pub(super) fn run(ap: &mut Autopilot, seconds: f64) {
@@ -37,8 +41,22 @@ pub(super) fn run_until(
     cond(ap)
 }
 
+/// A vehicle at the default home flying on the plant's truth (EKF2_EN = 0): for what the
+/// commander decides whatever the estimate, where the estimate's noise would only blur it.
+pub(super) fn autopilot_on_truth() -> Autopilot {
+    let params = ParamSet {
+        ekf2_en: 0,
+        ..ParamSet::default()
+    };
+    Autopilot::new(params, zurich(), 0.0)
+}
+
 pub(super) fn airborne_at(alt: f64) -> Autopilot {
-    let mut ap = autopilot();
+    airborne(autopilot(), alt)
+}
+
+/// `ap` armed, taken off to `alt` above home and holding there.
+pub(super) fn airborne(mut ap: Autopilot, alt: f64) -> Autopilot {
     assert_eq!(ap.command(Command::Arm { force: false }), Outcome::Accepted);
     assert_eq!(
         ap.command(Command::Takeoff {
@@ -95,7 +113,11 @@ pub(super) fn with_mission(items: Vec<mission::MissionItem>) -> Autopilot {
 
 /// A vehicle hovering at `alt` m with failure injection allowed.
 pub(super) fn airborne_with_failure_injection(alt: f64) -> Autopilot {
-    let mut ap = airborne_at(alt);
+    with_failure_injection(airborne_at(alt))
+}
+
+/// `ap` with failure injection allowed (SYS_FAILURE_EN = 1).
+pub(super) fn with_failure_injection(mut ap: Autopilot) -> Autopilot {
     let params = ParamSet {
         failure_en: 1,
         ..ap.params().clone()

@@ -22,6 +22,7 @@ fn in_wind_a_vehicle_on_the_ground_stays_where_it_is() {
         (p.drag_lin, p.wind_n, p.model, p.gust_std) = (0.5, 10.0, model, gust_std);
         (p.disarm_prflt, p.disarm_land) = (-1.0, -1.0);
         let mut ap = Autopilot::new(p, zurich(), 0.0);
+        ap.settle(60.0);
         if armed {
             assert_eq!(ap.command(Command::Arm { force: false }), Outcome::Accepted);
         }
@@ -43,9 +44,9 @@ fn in_wind_a_vehicle_on_the_ground_stays_where_it_is() {
             );
             assert!(run_until(&mut ap, 30.0, |a| a.landed_state() == LandedState::OnGround));
         }
-        let before = ap.state().pos_ned;
+        let before = ap.truth().pos_ned;
         run(&mut ap, 10.0);
-        let s = ap.state();
+        let s = ap.truth();
         let moved = (s.pos_ned - before).xy().norm();
         let case = (model, gust_std, armed, after_landing);
         assert!(

@@ -298,7 +298,8 @@ fn offboard_needs_a_stream_and_falls_back_when_it_stops() {
 
 #[test]
 fn without_gps_the_vehicle_descends_level_lands_and_refuses_position_modes() {
-    let mut ap = airborne_with_failure_injection(10.0);
+    // On the truth: on the estimate a level descent drifts with the tilt error.
+    let mut ap = with_failure_injection(airborne(autopilot_on_truth(), 10.0));
     let start = ap.state().pos_ned;
     assert_eq!(
         inject(&mut ap, FailureUnit::Gps, FailureKind::Off),
@@ -392,8 +393,9 @@ fn fly_north_and_land(ap: &mut Autopilot, north_m: f64) {
 fn home_is_where_the_vehicle_arms_unless_a_command_set_it() {
     let mut ap = autopilot();
     fly_north_and_land(&mut ap, 30.0);
-    // Landed 30 m north; home is still the first launch point until the next arming.
-    assert!(ap.home_ned().norm() < 1e-9);
+    // Landed 30 m north; home is still the first launch point until the next arming (where
+    // the estimate put the vehicle then: the boot point within the GPS's noise).
+    assert!(ap.home_ned().norm() < 0.5, "{:?}", ap.home_ned());
     assert_eq!(ap.command(Command::Arm { force: false }), Outcome::Accepted);
     let here = ap.state().pos_ned;
     assert!((here.x - 30.0).abs() < 0.5, "{here:?}");
@@ -619,7 +621,7 @@ fn a_failed_motor_terminates_the_flight_and_the_vehicle_falls_to_the_ground() {
         "{events:?}"
     );
     assert!(run_until(&mut ap, 10.0, |a| a.landed_state() == LandedState::OnGround));
-    let s = ap.state();
+    let s = ap.truth();
     assert!(s.pos_ned.iter().all(|v| v.is_finite()) && s.pos_ned.z.abs() < 0.1);
 }
 
@@ -813,10 +815,10 @@ fn a_diverging_physics_halts_the_vehicle_disarmed_and_says_why() {
             .any(|e| e.text == "Disarmed: simulation halted")
     );
     // Frozen where it was, telling nothing more, and it cannot be armed again.
-    let frozen = *ap.state();
+    let frozen = *ap.truth();
     run(&mut ap, 1.0);
-    assert_eq!(ap.state().pos_ned, frozen.pos_ned);
-    assert_eq!(ap.state().attitude, frozen.attitude);
+    assert_eq!(ap.truth().pos_ned, frozen.pos_ned);
+    assert_eq!(ap.truth().attitude, frozen.attitude);
     assert!((ap.time_s() - frozen.time_s - 1.0).abs() < 1e-9);
     assert!(ap.take_events().is_empty());
     let crate::mavlink::dialect::MavMessage::HEARTBEAT(hb) =
