@@ -120,10 +120,15 @@ fn flight_loop(model: i32, seconds: f64) -> String {
 
 /// `n` paper-model vehicles flown together for `seconds` on `threads` threads, each flying a
 /// target of its own that moves every 5 s, with EP1 moving: the line, and vehicle-steps/s.
-fn batch(n: usize, seconds: f64, threads: usize) -> Result<(String, f64), BenchError> {
+fn batch(
+    n: usize,
+    seconds: f64,
+    threads: usize,
+    sensing: Sensing,
+) -> Result<(String, f64), BenchError> {
     use crate::lab::Batch;
     use crate::scenario::{EventAction, Start};
-    let params = ParamSet::default();
+    let params = sensing.params(ParamSet::headless());
     let start = Start::new(0.0, 0.0, 10.0, 0.0, [0.0; 2], "bench");
     let mut b = Batch::new(n.max(1), &params, &start, Some(threads))?;
     let per_leg = (5.0 * f64::from(params.rate_hz)).round() as u64;
@@ -165,8 +170,9 @@ fn batch(n: usize, seconds: f64, threads: usize) -> Result<(String, f64), BenchE
     }
     let vsteps = (b.len() as u64 * steps) as f64 / wall;
     let line = format!(
-        "batch of {} flying, paper, {threads} thread(s) {:>12.0} vehicle-steps/s {:>8.2}x real time ({:.0} ns per vehicle-step)",
+        "batch of {} flying, paper{}, {threads} thread(s) {:>12.0} vehicle-steps/s {:>8.2}x real time ({:.0} ns per vehicle-step)",
         b.len(),
+        sensing.label(),
         vsteps,
         seconds / wall,
         1e9 / vsteps
@@ -193,8 +199,35 @@ fn encode_outbox(node: &mut Node, bytes: &mut Vec<u8>) -> u64 {
 /// One complete vehicle as `svquad run` steps it, without sockets: a ground station on one
 /// link arms it, takes off and sends it to a new point every 5 s (DO_REPOSITION), beating
 /// its heartbeat at 1 Hz; the default telemetry streams are built and encoded.
-fn vehicle(seconds: f64) -> Result<String, BenchError> {
-    vehicle_with(seconds, None).map(|(line, _)| line)
+fn vehicle(seconds: f64, sensing: Sensing) -> Result<String, BenchError> {
+    vehicle_with(seconds, None, sensing).map(|(line, _)| line)
+}
+
+/// What a benchmark's vehicles fly on.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Sensing {
+    /// The plant's truth (EKF2_EN = 0).
+    Truth,
+    /// Simulated sensors and the EKF (EKF2_EN = 1), the estimator converged before the clock
+    /// starts, as `svquad run` lets it.
+    Ekf,
+}
+
+impl Sensing {
+    fn params(self, base: ParamSet) -> ParamSet {
+        ParamSet {
+            ekf2_en: i32::from(self == Sensing::Ekf),
+            ..base
+        }
+    }
+
+    /// What a line says of it.
+    fn label(self) -> &'static str {
+        match self {
+            Sensing::Truth => "",
+            Sensing::Ekf => " + sensors + EKF",
+        }
+    }
 }
 
 /// What the benchmarks' ground station sends at step `k`: a heartbeat every second; at the
@@ -248,8 +281,13 @@ fn check_flew(node: &Node, steps: u64, per_second: u64) -> Result<(), BenchError
 fn vehicle_with(
     seconds: f64,
     mut camera: Option<&mut dyn crate::server::pacing::Observer>,
+    sensing: Sensing,
 ) -> Result<(String, f64), BenchError> {
-    let mut node = Node::new(NodeConfig::default());
+    let mut node = Node::new(NodeConfig {
+        params: sensing.params(ParamSet::default()),
+        ..NodeConfig::default()
+    });
+    node.settle(SETTLE_MAX_S);
     let link = node.add_link();
     let dt = node.autopilot().flight().dt_s();
     let steps = (seconds / dt).round() as u64;
@@ -272,7 +310,12 @@ fn vehicle_with(
     Ok((
         format!(
             "{}, {:.0} frames/s of simulation",
-            rtf_line("one vehicle, autopilot + telemetry", steps, seconds, wall),
+            rtf_line(
+                &format!("one vehicle{}, autopilot + telemetry", sensing.label()),
+                steps,
+                seconds,
+                wall
+            ),
             frames as f64 / seconds
         ),
         wall,
@@ -323,7 +366,7 @@ fn view(seconds: f64) -> Result<String, BenchError> {
         camera: Camera::new(feed),
         spent_s: 0.0,
     };
-    let (_, wall_s) = vehicle_with(seconds, Some(&mut camera))?;
+    let (_, wall_s) = vehicle_with(seconds, Some(&mut camera), Sensing::Truth)?;
     stop.store(true, Ordering::Relaxed);
     let (snapshots, bytes) = reader.join().unwrap_or((0, 0));
     Ok(format!(
@@ -390,6 +433,8 @@ fn fleet(n: usize, seconds: f64) -> Result<String, BenchError> {
             }
         })
         .collect();
+    // On the estimate, as `svquad run` flies them, each converged before the clock starts.
+    crate::server::pacing::step_all_of(&mut fleet, |m| m.node.settle(SETTLE_MAX_S));
     let dt = fleet
         .first()
         .map_or(1e-3, |m| m.node.autopilot().flight().dt_s());
@@ -418,6 +463,10 @@ fn fleet(n: usize, seconds: f64) -> Result<String, BenchError> {
     ))
 }
 
+/// Longest a benchmark's vehicle is given for its estimator to converge before the clock
+/// starts, s of simulation time.
+const SETTLE_MAX_S: f64 = 60.0;
+
 /// Runs every measurement and returns the report, one figure per line.
 pub fn run(cfg: &BenchConfig) -> Result<String, BenchError> {
     let wanted = |w| cfg.only.is_empty() || cfg.only.contains(&w);
@@ -429,7 +478,8 @@ pub fn run(cfg: &BenchConfig) -> Result<String, BenchError> {
         let _ = writeln!(out, "{}", flight_loop(1, cfg.seconds));
     }
     if wanted(Workload::Vehicle) {
-        let _ = writeln!(out, "{}", vehicle(cfg.seconds)?);
+        let _ = writeln!(out, "{}", vehicle(cfg.seconds, Sensing::Truth)?);
+        let _ = writeln!(out, "{}", vehicle(cfg.seconds, Sensing::Ekf)?);
     }
     if wanted(Workload::View) {
         let _ = writeln!(out, "{}", view(cfg.seconds)?);
@@ -439,12 +489,14 @@ pub fn run(cfg: &BenchConfig) -> Result<String, BenchError> {
     }
     if wanted(Workload::Batch) {
         let cores = std::thread::available_parallelism().map_or(1, usize::from);
-        for &n in &cfg.batches {
-            let one = batch(n, cfg.fleet_seconds, 1)?;
-            let _ = writeln!(out, "{}", one.0);
-            if cores > 1 {
-                let all = batch(n, cfg.fleet_seconds, cores)?;
-                let _ = writeln!(out, "{} ({:.2}x one thread)", all.0, all.1 / one.1);
+        for sensing in [Sensing::Truth, Sensing::Ekf] {
+            for &n in &cfg.batches {
+                let one = batch(n, cfg.fleet_seconds, 1, sensing)?;
+                let _ = writeln!(out, "{}", one.0);
+                if cores > 1 {
+                    let all = batch(n, cfg.fleet_seconds, cores, sensing)?;
+                    let _ = writeln!(out, "{} ({:.2}x one thread)", all.0, all.1 / one.1);
+                }
             }
         }
     }

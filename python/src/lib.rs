@@ -187,6 +187,12 @@ impl Sim {
         self.inner.state().to_vec().into_pyarray(py)
     }
 
+    /// What the vehicle knows of its state, as `state()`: its estimate when it flies on
+    /// sensors and an estimator (`EKF2_EN` 1), else the truth.
+    fn estimate<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        self.inner.estimate().to_vec().into_pyarray(py)
+    }
+
     /// The state as a dict of column name to value.
     fn state_dict<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         let d = PyDict::new(py);
@@ -394,16 +400,13 @@ impl Batch {
 
     /// Every vehicle's state: an (n, len(COLUMNS)) float array.
     fn state<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
-        let n = self.inner.len();
-        let inner = &self.inner;
-        let flat = py.detach(|| {
-            let mut out = vec![0.0; n * STATE_COLUMNS];
-            inner.states_into(&mut out);
-            out
-        });
-        let a = Array2::from_shape_vec((n, STATE_COLUMNS), flat)
-            .map_err(|e| value_error(e.to_string()))?;
-        Ok(a.into_pyarray(py))
+        self.rows(py, lab::Batch::states_into)
+    }
+
+    /// What every vehicle knows of its state, as `state()`: its estimate when it flies on
+    /// sensors and an estimator (`EKF2_EN` 1), else the truth.
+    fn estimate<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        self.rows(py, lab::Batch::estimates_into)
     }
 
     /// Which vehicles' physics diverged (a bool per vehicle).
@@ -598,6 +601,24 @@ impl Batch {
 }
 
 impl Batch {
+    /// An (n, len(COLUMNS)) array filled by `fill` (the GIL released).
+    fn rows<'py>(
+        &self,
+        py: Python<'py>,
+        fill: fn(&lab::Batch, &mut [f64]),
+    ) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        let n = self.inner.len();
+        let inner = &self.inner;
+        let flat = py.detach(|| {
+            let mut out = vec![0.0; n * STATE_COLUMNS];
+            fill(inner, &mut out);
+            out
+        });
+        let a = Array2::from_shape_vec((n, STATE_COLUMNS), flat)
+            .map_err(|e| value_error(e.to_string()))?;
+        Ok(a.into_pyarray(py))
+    }
+
     fn command(&mut self, actions: Vec<EventAction>) -> PyResult<()> {
         self.inner.command(&actions).map_err(value_error)
     }

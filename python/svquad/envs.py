@@ -20,6 +20,11 @@ or by several on Ray actors (:class:`RayVectorEnv`):
 
 Both act at 50 Hz (``control_hz``), 20 physics steps of 1 ms per action.
 
+Both fly on the plant's truth, as the paper assumes, unless made with ``sensors=True``: then
+each vehicle has PX4 SITL's simulated IMU, barometer, magnetometer and GPS and flies on its
+EKF's estimate (``EKF2_EN`` 1), and the observation is that estimate, noisy as an onboard
+policy would see it; rewards and ends are still judged on the truth.
+
 Action, ``Box(-1, 1, (5,))``: roll and pitch setpoints (times ``max_tilt_rad``, 0.35 rad
 Hover, 0.6 rad Reposition), climb rate (times 2 m/s), EP1 and EP2 setpoints (times the travel,
 ``SV_PLATE_TRAVEL``, 0.15 m); yaw is held at 0.
@@ -83,14 +88,20 @@ class _Task:
         control_hz: float = 50.0,
         model: _Model = "paper",
         threads: Optional[int] = None,
+        sensors: bool = False,
     ) -> None:
         self.batch = Batch(
             n,
             model=model,
-            params={"SIM_GUST_STD": self.gusts_mps, "SIM_DRAG_LIN": self.drag_lin},
+            params={
+                "SIM_GUST_STD": self.gusts_mps,
+                "SIM_DRAG_LIN": self.drag_lin,
+                "EKF2_EN": 1 if sensors else 0,
+            },
             start={"altitude_m": ALTITUDE_M},
             threads=threads,
         )
+        self.sensors = sensors
         self.n = n
         rate_hz = self.batch.param("SIM_RATE_HZ")
         self.steps_per_action = max(1, round(rate_hz / control_hz))
@@ -127,6 +138,9 @@ class _Task:
         return a
 
     def observe(self, state: Floats) -> Observations:
+        """The observation of ``state`` (the truth), or with sensors of the estimate."""
+        if self.sensors:
+            state = self.batch.estimate()
         obs = np.empty((self.n, OBS_SIZE), dtype=np.float32)
         obs[:, 0:3] = state[:, _POS] - self.target
         obs[:, 3:6] = state[:, _VEL]
@@ -230,8 +244,10 @@ class _SingleEnv(gym.Env[Observations, Actions]):
     metadata: dict[str, Any] = {"render_modes": []}
     _task_class: type[_Task] = _Task
 
-    def __init__(self, control_hz: float = 50.0, model: _Model = "paper") -> None:
-        self.task = self._task_class(1, control_hz=control_hz, model=model)
+    def __init__(
+        self, control_hz: float = 50.0, model: _Model = "paper", sensors: bool = False
+    ) -> None:
+        self.task = self._task_class(1, control_hz=control_hz, model=model, sensors=sensors)
         self.observation_space, self.action_space = _spaces(self.task)
 
     def reset(
@@ -265,10 +281,13 @@ class _BatchVectorEnv(VectorEnv[Observations, Actions, npt.NDArray[Any]]):
         control_hz: float = 50.0,
         model: _Model = "paper",
         threads: Optional[int] = None,
+        sensors: bool = False,
         **kwargs: Any,
     ) -> None:
         self.num_envs = num_envs
-        self.task = self._task_class(num_envs, control_hz=control_hz, model=model, threads=threads)
+        self.task = self._task_class(
+            num_envs, control_hz=control_hz, model=model, threads=threads, sensors=sensors
+        )
         self.single_observation_space, self.single_action_space = _spaces(self.task)
         self.observation_space = gym.vector.utils.batch_space(self.single_observation_space, num_envs)
         self.action_space = gym.vector.utils.batch_space(self.single_action_space, num_envs)

@@ -44,6 +44,8 @@ const WARM_ATT_SD_RAD: f64 = 0.02;
 /// and m/s².
 const WARM_GYRO_BIAS_SD: f64 = 1e-3;
 const WARM_ACCEL_BIAS_SD: f64 = 0.02;
+/// The velocity uncertainty an accelerometer's saturation adds, m/s (an impact's worth).
+const CLIP_VEL_SD: f64 = 10.0;
 /// The random walk of a secondary height source's bias, m/√s.
 const HEIGHT_BIAS_NSD: f64 = 0.05;
 
@@ -164,6 +166,8 @@ pub struct Status {
     pub pos_horiz_accuracy_m: f64,
     /// Vertical position accuracy (1σ), m.
     pub pos_vert_accuracy_m: f64,
+    /// Predictions through which the accelerometer saturated, since the start.
+    pub accel_clipped_count: u32,
 }
 
 impl Status {
@@ -219,6 +223,8 @@ pub struct Estimator {
     delta_vel: nalgebra::Vector3<f64>,
     delta_t: f64,
     last_gyro: Vector3<f64>,
+    /// An accelerometer sample since the last prediction saturated.
+    clipped: bool,
     // Alignment.
     accel_sum: Vector3<f64>,
     accel_count: u32,
@@ -261,6 +267,7 @@ impl Estimator {
             delta_vel: Vector3::zeros(),
             delta_t: 0.0,
             last_gyro: Vector3::zeros(),
+            clipped: false,
             accel_sum: Vector3::zeros(),
             accel_count: 0,
             last_mag: None,
@@ -388,6 +395,7 @@ impl Estimator {
         };
         self.status.imu_ok = true;
         self.last_imu_us = imu.time_us;
+        self.clipped |= imu.accel_clipped;
         self.last_gyro = gyro;
         if !self.status.initialised {
             self.accel_sum += accel;
@@ -418,6 +426,15 @@ impl Estimator {
         let r = *self.x.q.to_rotation_matrix().matrix();
         let dv_world = filter::predict_state(&mut self.x, &dtheta, &dvel, dt, self.config.gravity);
         filter::predict_covariance(&mut self.p, &r, &dv_world, dt, &self.config.process);
+        if std::mem::take(&mut self.clipped) {
+            // The accelerometer saturated: the velocity change it missed is unknown, so the
+            // velocity is let go to be caught by the next GPS fix rather than gated out
+            // (EKF2 likewise inflates its process noise on clipping).
+            for k in 0..3 {
+                self.p[(VEL + k, VEL + k)] += CLIP_VEL_SD * CLIP_VEL_SD;
+            }
+            self.status.accel_clipped_count += 1;
+        }
         self.delta_angle = Vector3::zeros();
         self.delta_vel = Vector3::zeros();
         self.delta_t = 0.0;

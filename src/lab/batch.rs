@@ -192,13 +192,27 @@ impl Batch {
     /// # Panics
     /// If `out` is not exactly that long.
     pub fn states_into(&self, out: &mut [f64]) {
+        self.rows_into(out, Craft::row);
+    }
+
+    /// [`Batch::states_into`] with what each vehicle knows of its state in place of the
+    /// truth ([`Craft::estimated_row`]): its estimate when it flies on sensors and an
+    /// estimator (EKF2_EN = 1).
+    ///
+    /// # Panics
+    /// If `out` is not exactly `len() × STATE_COLUMNS` long.
+    pub fn estimates_into(&self, out: &mut [f64]) {
+        self.rows_into(out, Craft::estimated_row);
+    }
+
+    fn rows_into(&self, out: &mut [f64], row_of: fn(&Craft) -> crate::scenario::Row) {
         assert_eq!(out.len(), self.len() * STATE_COLUMNS, "one row per vehicle");
         let crafts = &self.crafts;
         let mut fill = move || {
             out.par_chunks_mut(STATE_COLUMNS)
                 .zip(crafts.par_iter())
                 .with_min_len(MIN_PER_THREAD)
-                .for_each(|(row, craft)| row.copy_from_slice(&craft.row().values()));
+                .for_each(|(row, craft)| row.copy_from_slice(&row_of(craft).values()));
         };
         match &self.pool {
             Some(p) => p.install(fill),

@@ -238,6 +238,12 @@ impl Sim {
     pub fn state(&self) -> [f64; STATE_COLUMNS] {
         self.craft.row().values()
     }
+
+    /// What the vehicle knows of its state, in the same columns: its estimate when it flies
+    /// on sensors and an estimator (EKF2_EN = 1), else the truth.
+    pub fn estimate(&self) -> [f64; STATE_COLUMNS] {
+        self.craft.estimated_row().values()
+    }
 }
 
 #[cfg(test)]

@@ -176,9 +176,9 @@ pub fn index_of(name: &str) -> Option<usize> {
 impl ParamSet {
     /// The defaults the headless tools (`svquad scenario`, sweeps, `Sim`, `Batch`, the
     /// environments) start from: the table's, but flying on the plant's truth (EKF2_EN = 0),
-    /// the paper's assumption. A scenario's `[params]` or a program's parameters set
-    /// EKF2_EN = 1 to fly on the estimate; `svquad run` starts from the table's defaults, on
-    /// the estimate, as PX4 SITL does.
+    /// the paper's assumption, whatever the table's default. A scenario's `[params]` or a
+    /// program's parameters set EKF2_EN = 1 to fly on the estimate; `svquad run` starts from
+    /// the table's defaults (EKF2_EN 0 for now; PX4 SITL flies on its estimate).
     pub fn headless() -> ParamSet {
         ParamSet {
             ekf2_en: 0,

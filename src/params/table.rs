@@ -182,11 +182,13 @@ declare_params! {
     sim_gyr_noise "SIM_GYR_NOISE": f64 = 1.8665e-4, [0.0, 0.1], "rad/s/sqrt(Hz)", "Gyro white noise density (PX4 SITL's Gazebo iris IMU).";
     sim_gyr_rw "SIM_GYR_RW": f64 = 3.8785e-5, [0.0, 0.01], "rad/s^2/sqrt(Hz)", "Gyro bias random walk.";
     sim_gyr_bias_tc "SIM_GYR_BIAS_TC": f64 = 1000.0, [0.0, 100000.0], "s", "Gyro bias correlation time (0 = a pure random walk).";
-    sim_gyr_bias_on "SIM_GYR_BIAS_ON": f64 = 8.7e-3, [0.0, 0.5], "rad/s", "Standard deviation of the gyro turn-on bias (drawn once per axis).";
+    sim_gyr_bias_on "SIM_GYR_BIAS_ON": f64 = 0.0, [0.0, 0.5], "rad/s", "Standard deviation of the gyro turn-on bias (drawn once per axis); 0 as in PX4's gz x500, whose calibrated IMU has none (Gazebo classic's iris drew 0.0087).";
     sim_acc_noise "SIM_ACC_NOISE": f64 = 1.86e-3, [0.0, 1.0], "m/s^2/sqrt(Hz)", "Accelerometer white noise density (PX4 SITL's Gazebo iris IMU).";
     sim_acc_rw "SIM_ACC_RW": f64 = 6.0e-3, [0.0, 0.1], "m/s^3/sqrt(Hz)", "Accelerometer bias random walk.";
     sim_acc_bias_tc "SIM_ACC_BIAS_TC": f64 = 300.0, [0.0, 100000.0], "s", "Accelerometer bias correlation time (0 = a pure random walk).";
-    sim_acc_bias_on "SIM_ACC_BIAS_ON": f64 = 0.196, [0.0, 2.0], "m/s^2", "Standard deviation of the accelerometer turn-on bias (drawn once per axis).";
+    sim_acc_bias_on "SIM_ACC_BIAS_ON": f64 = 0.0, [0.0, 2.0], "m/s^2", "Standard deviation of the accelerometer turn-on bias (drawn once per axis); 0 as in PX4's gz x500, whose calibrated IMU has none (Gazebo classic's iris drew 0.196, a 1 deg tilt error at rest).";
+    sim_gyr_range "SIM_GYR_RANGE": f64 = 34.9, [1.0, 100.0], "rad/s", "Gyro full-scale range per axis (2000 deg/s, as PX4's usual IMUs): faster rates read as this.";
+    sim_acc_range "SIM_ACC_RANGE": f64 = 156.9, [10.0, 1000.0], "m/s^2", "Accelerometer full-scale range per axis (16 g, as PX4's usual IMUs): an impact reads as this.";
     sim_baro_rate "SIM_BARO_RATE": i32 = 20, [1, 200], "Hz", "Barometer sample rate (PX4 SensorBaroSim: 20 Hz).";
     sim_baro_noise "SIM_BARO_NOISE": f64 = 1.0, [0.0, 100.0], "Pa", "Barometer white noise, RMS (PX4 SensorBaroSim: 1 Pa).";
     sim_baro_drift "SIM_BARO_DRIFT": f64 = 0.0, [-10.0, 10.0], "Pa/s", "Barometer pressure drift rate (PX4 SensorBaroSim: none).";
@@ -214,7 +216,7 @@ declare_params! {
     sim_gps_epv "SIM_GPS_EPV": f64 = 1.78, [0.01, 100.0], "m", "Vertical accuracy the GPS reports with a fix (PX4 SensorGpsSim: 1.78).";
 
     // --- The estimator (PX4's EKF2 names and defaults; see docs/estimator.md) ---
-    ekf2_en "EKF2_EN": i32 = 1, [0, 1], "", "1 = the vehicle flies on the EKF's estimate from its simulated sensors (PX4 SITL); 0 = on the plant's truth, as the paper assumes. This and the other SIM_ sensor and EKF2_ parameters take effect at reboot.";
+    ekf2_en "EKF2_EN": i32 = 0, [0, 1], "", "1 = the vehicle flies on the EKF's estimate from its simulated sensors (PX4 SITL); 0 = on the plant's truth, as the paper assumes (the default until the client suites are adapted to the estimate). This and the other SIM_ sensor and EKF2_ parameters take effect at reboot.";
     ekf2_predict_us "EKF2_PREDICT_US": i32 = 10000, [1000, 20000], "us", "Target interval of the EKF prediction on the down-sampled IMU (100 Hz).";
     ekf2_gyr_noise "EKF2_GYR_NOISE": f64 = 0.015, [0.0001, 0.1], "rad/s", "Rate gyro noise the covariance prediction assumes.";
     ekf2_acc_noise "EKF2_ACC_NOISE": f64 = 0.35, [0.01, 1.0], "m/s^2", "Accelerometer noise the covariance prediction assumes.";

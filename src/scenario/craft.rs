@@ -10,7 +10,7 @@ use crate::control::{
     ControlOutput, Heading, Horizontal, Measured, PlateMode, PlateSetpoint, Setpoint, Vertical,
 };
 use crate::flight::{FlightLoop, asks_to_leave_ground, down};
-use crate::model::{Divergence, Touchdown};
+use crate::model::{Divergence, PlantState, Touchdown};
 use crate::params::ParamSet;
 use nalgebra::{Vector2, Vector3};
 use std::f64::consts::TAU;
@@ -248,27 +248,31 @@ impl Craft {
     }
 
     /// The trace row of the state now: what the last step flew, or before the first step
-    /// what the first will fly.
+    /// what the first will fly. It records what the vehicle did (the truth), not what it
+    /// thought it did.
     pub fn row(&self) -> Row {
+        self.row_of(self.fl.truth())
+    }
+
+    /// The same row with the state the vehicle knows in place of the truth: its estimate
+    /// when it flies on sensors and an estimator (EKF2_EN = 1), the truth otherwise.
+    pub fn estimated_row(&self) -> Row {
+        self.row_of(self.fl.state())
+    }
+
+    fn row_of(&self, s: &PlantState) -> Row {
         if self.steps == 0 {
             let mut c = self.fl.controller.clone();
             let m = Measured::from(self.fl.state());
             let out = c.update(&self.sp, &self.plates, &m, self.fl.dt_s());
-            row(&self.fl, &out, &self.sp, self.idles() || self.open_loop())
+            row(s, &out, &self.sp, self.idles() || self.open_loop())
         } else {
-            row(
-                &self.fl,
-                self.fl.last_output(),
-                &self.last_sp,
-                self.last_open,
-            )
+            row(s, self.fl.last_output(), &self.last_sp, self.last_open)
         }
     }
 }
 
-fn row(fl: &FlightLoop, out: &ControlOutput, sp: &Setpoint, open_loop: bool) -> Row {
-    // The trace records what the vehicle did, not what it thought it did.
-    let s = fl.truth();
+fn row(s: &PlantState, out: &ControlOutput, sp: &Setpoint, open_loop: bool) -> Row {
     let [roll, pitch, yaw]: [f64; 3] = s.angles.rad.into();
     let nan2 = [f64::NAN; 2];
     let (pos_sp, vel_sp) = match sp.horizontal {

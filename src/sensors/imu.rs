@@ -23,6 +23,9 @@ pub struct ImuSample {
     pub gyro_rad_s: Option<Vector3<f64>>,
     /// Specific force, FRD, m/s².
     pub accel_m_s2: Option<Vector3<f64>>,
+    /// The accelerometer read its full range on some axis (SIM_ACC_RANGE): what it gave
+    /// is less than what the body felt, as at an impact.
+    pub accel_clipped: bool,
 }
 
 /// The figures of one inertial channel.
@@ -34,6 +37,8 @@ pub(crate) struct ChannelSpec {
     pub random_walk: f64,
     /// Bias correlation time, s (0: a pure random walk).
     pub bias_tau_s: f64,
+    /// Full-scale range, ± unit per axis: a reading beyond it saturates.
+    pub range: f64,
     /// Standard deviation of the turn-on bias, unit.
     pub turn_on_std: f64,
 }
@@ -50,6 +55,9 @@ struct Channel {
     bias: Vector3<f64>,
     failure: Failure,
     last: Vector3<f64>,
+    range: f64,
+    /// The last reading saturated on some axis.
+    clipped: bool,
 }
 
 impl Channel {
@@ -73,6 +81,8 @@ impl Channel {
             bias: Vector3::zeros(),
             failure: Failure::Ok,
             last: Vector3::zeros(),
+            range: spec.range,
+            clipped: false,
         }
     }
 
@@ -87,7 +97,9 @@ impl Channel {
             };
         }
         let white = self.noise.gauss3(self.white_std);
-        let reading = truth + self.turn_on_bias + self.bias + white;
+        let raw = truth + self.turn_on_bias + self.bias + white;
+        let reading = raw.map(|v| v.clamp(-self.range, self.range));
+        self.clipped = raw != reading;
         match self.failure {
             Failure::Off => None,
             Failure::Stuck => Some(self.last),
@@ -128,12 +140,14 @@ impl Imu {
             random_walk: params.sim_gyr_rw,
             bias_tau_s: params.sim_gyr_bias_tc,
             turn_on_std: params.sim_gyr_bias_on,
+            range: params.sim_gyr_range,
         };
         let accel = ChannelSpec {
             noise_density: params.sim_acc_noise,
             random_walk: params.sim_acc_rw,
             bias_tau_s: params.sim_acc_bias_tc,
             turn_on_std: params.sim_acc_bias_on,
+            range: params.sim_acc_range,
         };
         Imu {
             schedule,
@@ -163,6 +177,7 @@ impl Imu {
             dt_s: self.schedule.period_s(),
             gyro_rad_s: gyro,
             accel_m_s2: accel,
+            accel_clipped: accel.is_some() && self.accel.clipped,
         })
     }
 

@@ -159,7 +159,12 @@ fn gyro_allan_deviation_at_one_second_is_its_noise_density() {
 
 #[test]
 fn turn_on_biases_spread_as_their_parameter_across_seeds() {
-    let base = ParamSet::default();
+    // Gazebo classic's iris figures (the default is none, as PX4's gz x500).
+    let base = ParamSet {
+        sim_gyr_bias_on: 8.7e-3,
+        sim_acc_bias_on: 0.196,
+        ..ParamSet::default()
+    };
     let (mut gyro, mut accel) = (Vec::new(), Vec::new());
     for seed in 0..400 {
         let imu = Imu::new(&base, seed);

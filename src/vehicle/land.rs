@@ -56,7 +56,9 @@ impl LandDetector {
             self.ground_time_s = 0.0;
         }
         if self.landed {
-            if alt_m > AIRBORNE_ALT_M || (!on_ground && armed && climb_mps > LIFTOFF_CLIMB_MPS) {
+            // Off the ground first: on the estimate, a vehicle standing still can read a few
+            // decimetres up.
+            if !on_ground && (alt_m > AIRBORNE_ALT_M || (armed && climb_mps > LIFTOFF_CLIMB_MPS)) {
                 self.landed = false;
                 return Some(LandEvent::Liftoff);
             }

@@ -14,7 +14,11 @@ pub(super) fn zurich() -> GeoPoint {
 /// A vehicle at the default home on the default parameters, flying on its estimate, as a
 /// ground station meets it: its estimator has converged.
 pub(super) fn autopilot() -> Autopilot {
-    let mut ap = Autopilot::new(ParamSet::default(), zurich(), 0.0);
+    let params = ParamSet {
+        ekf2_en: 1,
+        ..ParamSet::default()
+    };
+    let mut ap = Autopilot::new(params, zurich(), 0.0);
     ap.settle(60.0);
     ap
 }

@@ -176,7 +176,7 @@ fn the_motor_test_spins_one_motor_disarmed_on_the_ground_for_its_time() {
     let m = ap.motor_commands();
     assert!((m[1] - 0.2 * max).abs() < 1e-9, "{m:?}");
     assert_eq!([m[0], m[2], m[3]], [ap.params().thrust_min; 3]);
-    assert!(ap.state().pos_ned.z.abs() < 1e-3, "one motor lifts nothing");
+    assert!(ap.truth().pos_ned.z.abs() < 1e-3, "one motor lifts nothing");
     run(&mut ap, 0.6);
     assert_eq!(ap.motor_commands()[1], ap.params().thrust_min, "timed out");
     assert_eq!(
