@@ -10,7 +10,7 @@
 
 mod sensing;
 
-pub use sensing::Sensing;
+pub use sensing::{Sensing, Vibration};
 
 use crate::control::{
     ControlOutput, Controller, ControllerConfig, Measured, PlateSetpoint, Setpoint, Vertical,

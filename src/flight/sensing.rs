@@ -5,7 +5,8 @@
 use crate::estimator::{Estimate, Estimator};
 use crate::model::{EulerAngles, PlantState};
 use crate::params::ParamSet;
-use crate::sensors::{Home, Samples, Sensors, Truth};
+use crate::sensors::{Home, ImuSample, Samples, Sensors, Truth};
+use nalgebra::Vector3;
 
 /// The sensors, the estimator and the state they give.
 #[derive(Clone, Debug)]
@@ -22,6 +23,49 @@ pub struct Sensing {
     /// The plant's state with the estimate in place of the truth's position, velocity,
     /// attitude and body rates.
     known: PlantState,
+    /// The IMU's vibration metrics, as PX4's VIBRATION reports them.
+    vibration: Vibration,
+}
+
+/// The IMU's vibration metrics, as PX4's vehicle_imu computes them at every IMU sample and
+/// its VIBRATION stream reports them: low-passed (0.99 / 0.01 per sample) lengths of the
+/// change of the gyro and accelerometer readings between samples, and of the cross product
+/// of successive delta angles (coning).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Vibration {
+    /// Gyro delta-angle coning metric, rad² (VIBRATION.vibration_x).
+    pub coning: f64,
+    /// Gyro high-frequency vibration, rad/s (VIBRATION.vibration_y).
+    pub gyro: f64,
+    /// Accelerometer high-frequency vibration, m/s² (VIBRATION.vibration_z).
+    pub accel: f64,
+    prev_gyro: Option<Vector3<f64>>,
+    prev_accel: Option<Vector3<f64>>,
+}
+
+impl Vibration {
+    /// The weight of each new sample in the metrics (PX4's 0.01).
+    const GAIN: f64 = 0.01;
+
+    /// Takes one IMU sample.
+    #[inline]
+    fn update(&mut self, s: &ImuSample) {
+        let k = Self::GAIN;
+        if let Some(w) = s.gyro_rad_s {
+            if let Some(prev) = self.prev_gyro {
+                self.gyro = (1.0 - k) * self.gyro + k * (w - prev).norm();
+                let coning = (w * s.dt_s).cross(&(prev * s.dt_s)).norm();
+                self.coning = (1.0 - k) * self.coning + k * coning;
+            }
+            self.prev_gyro = Some(w);
+        }
+        if let Some(a) = s.accel_m_s2 {
+            if let Some(prev) = self.prev_accel {
+                self.accel = (1.0 - k) * self.accel + k * (a - prev).norm();
+            }
+            self.prev_accel = Some(a);
+        }
+    }
 }
 
 impl Sensing {
@@ -53,6 +97,7 @@ impl Sensing {
             samples: Samples::default(),
             latest: Samples::default(),
             known: *truth,
+            vibration: Vibration::default(),
         };
         sensing.sense(truth);
         sensing
@@ -75,6 +120,9 @@ impl Sensing {
             )*};
         }
         keep!(imu, baro, mag, gps);
+        if let Some(imu) = &samples.imu {
+            self.vibration.update(imu);
+        }
         let e = self.estimator.estimate();
         let mut known = *truth;
         known.pos_ned = e.pos_ned;
@@ -99,5 +147,10 @@ impl Sensing {
     /// Each sensor's latest sample (`None` for one that has given none yet).
     pub fn latest(&self) -> &Samples {
         &self.latest
+    }
+
+    /// The IMU's vibration metrics.
+    pub fn vibration(&self) -> &Vibration {
+        &self.vibration
     }
 }

@@ -7,11 +7,13 @@
 //! REQUEST_DATA_STREAM and the schedule all read it. Wire units come from [`super::units`].
 //! May depend on the dialect and the vehicle's domain types.
 
+mod estimator;
 mod identity;
 mod mission;
 mod plates;
 mod position;
 mod schedule;
+mod sensing;
 mod sensors;
 mod status;
 
@@ -96,8 +98,13 @@ pub const STREAMS: &[Stream] = &[
     plates::PLATE_STATUS,
     mission::ORBIT_EXECUTION_STATUS,
     sensors::RC_CHANNELS,
-    sensors::HIGHRES_IMU,
+    sensing::HIGHRES_IMU,
+    sensing::SCALED_IMU,
+    sensing::SCALED_PRESSURE,
+    sensing::VIBRATION,
+    estimator::ESTIMATOR_STATUS,
     position::ODOMETRY,
+    estimator::SIM_STATE,
     identity::CURRENT_MODE,
     // On request only.
     identity::AUTOPILOT_VERSION,
@@ -137,3 +144,6 @@ mod tests {
         }
     }
 }
+
+#[cfg(test)]
+mod sensor_tests;

@@ -1,14 +1,18 @@
-//! Where the vehicle is and how it moves: GPS_RAW_INT, LOCAL_POSITION_NED,
-//! GLOBAL_POSITION_INT, VFR_HUD, ALTITUDE, ODOMETRY, HOME_POSITION and GPS_GLOBAL_ORIGIN.
+//! Where the vehicle is and how it moves: GPS_RAW_INT (what the receiver measures), and
+//! LOCAL_POSITION_NED, GLOBAL_POSITION_INT, VFR_HUD, ALTITUDE and ODOMETRY (what the vehicle
+//! knows: its estimate when sensing, through `Autopilot::state`), HOME_POSITION and
+//! GPS_GLOBAL_ORIGIN.
 
+use super::sensing::fresh;
 use super::{Build, Sources, Stream};
 use crate::mavlink::dialect::mavlink_core::MessageData;
 use crate::mavlink::dialect::{
     ALTITUDE_DATA, GLOBAL_POSITION_INT_DATA, GPS_GLOBAL_ORIGIN_DATA, GPS_RAW_INT_DATA, GpsFixType,
-    HOME_POSITION_DATA, LOCAL_POSITION_NED_DATA, MavDataStream, MavFrame, MavMessage,
-    ODOMETRY_DATA, VFR_HUD_DATA,
+    HOME_POSITION_DATA, LOCAL_POSITION_NED_DATA, MavDataStream, MavEstimatorType, MavFrame,
+    MavMessage, ODOMETRY_DATA, VFR_HUD_DATA,
 };
 use crate::mavlink::units::{cdeg_heading, cm_s, deg_e7, mm, time_boot_ms, time_usec};
+use crate::sensors::FixType;
 use crate::vehicle::Autopilot;
 
 /// GPS_RAW_INT at 5 Hz.
@@ -75,10 +79,15 @@ pub const GPS_GLOBAL_ORIGIN: Stream = Stream {
     build: Build::State(|src| Some(gps_global_origin(src.ap))),
 };
 
+/// GPS_RAW_INT from the receiver's latest fix when sensing (as PX4 fills it from
+/// sensor_gps: HDOP/VDOP ×100 in eph/epv, the accuracies in mm and mm/s, the fix's own
+/// time), and no fix once the receiver has stopped; on the truth, the true position with
+/// fixed accuracies, as before the sensors existed. An injected GPS failure (OFF) is no fix
+/// on both.
 fn gps_raw_int(src: &Sources<'_>) -> Option<MavMessage> {
     let ap = src.ap;
-    if !ap.has_position() {
-        return Some(MavMessage::GPS_RAW_INT(GPS_RAW_INT_DATA {
+    let no_fix = || {
+        MavMessage::GPS_RAW_INT(GPS_RAW_INT_DATA {
             time_usec: time_usec(ap),
             eph: u16::MAX,
             epv: u16::MAX,
@@ -87,6 +96,40 @@ fn gps_raw_int(src: &Sources<'_>) -> Option<MavMessage> {
             fix_type: GpsFixType::GPS_FIX_TYPE_NO_FIX,
             satellites_visible: 0,
             ..Default::default()
+        })
+    };
+    if !ap.has_position() {
+        return Some(no_fix());
+    }
+    if let Some(sensing) = ap.flight().sensing() {
+        let now_us = time_usec(ap);
+        let Some(g) = sensing.latest().gps.filter(|g| fresh(g.time_us, now_us)) else {
+            return Some(no_fix());
+        };
+        let fix_type = match g.fix_type {
+            FixType::NoFix => GpsFixType::GPS_FIX_TYPE_NO_FIX,
+            FixType::Fix3D => GpsFixType::GPS_FIX_TYPE_3D_FIX,
+        };
+        let speed = g.vel_ned.xy().norm();
+        let u16_of = |x: f64| x.round().clamp(0.0, f64::from(u16::MAX - 1)) as u16;
+        let u32_of = |x: f64| x.round().clamp(0.0, f64::from(u32::MAX)) as u32;
+        return Some(MavMessage::GPS_RAW_INT(GPS_RAW_INT_DATA {
+            time_usec: g.time_us,
+            lat: deg_e7(g.lat_deg),
+            lon: deg_e7(g.lon_deg),
+            alt: mm(g.alt_amsl_m),
+            eph: u16_of(g.hdop * 100.0),
+            epv: u16_of(g.vdop * 100.0),
+            vel: u16_of(speed * 100.0),
+            cog: cdeg_heading(g.vel_ned.y.atan2(g.vel_ned.x)),
+            fix_type,
+            satellites_visible: g.satellites_used,
+            alt_ellipsoid: mm(g.alt_amsl_m),
+            h_acc: u32_of(g.eph_m * 1000.0),
+            v_acc: u32_of(g.epv_m * 1000.0),
+            vel_acc: u32_of(g.speed_accuracy_m_s * 1000.0),
+            hdg_acc: 0,
+            yaw: 0,
         }));
     }
     let s = ap.state();
@@ -183,9 +226,28 @@ fn altitude(src: &Sources<'_>) -> Option<MavMessage> {
     }))
 }
 
+/// ODOMETRY from the state the vehicle flies on, as PX4 sends vehicle_odometry: pose in the
+/// local NED frame, velocity and rates in the body frame (child frame FRD), the position
+/// variances from the estimator's accuracies (unknown, NaN, elsewhere and on the truth).
 fn odometry(src: &Sources<'_>) -> Option<MavMessage> {
     let ap = src.ap;
     let s = ap.state();
+    let v = s.attitude.inverse_transform_vector(&s.vel_ned);
+    let mut pose_covariance = [f32::NAN; 21];
+    let mut estimator_type = MavEstimatorType::MAV_ESTIMATOR_TYPE_UNKNOWN;
+    let mut reset_counter = 0;
+    if let Some(sensing) = ap.flight().sensing() {
+        let st = sensing.estimator.status();
+        let (h, z) = (st.pos_horiz_accuracy_m, st.pos_vert_accuracy_m);
+        // The upper triangle of the 6×6 covariance, row by row: x, y and z's variances are
+        // elements 0, 6 and 11.
+        pose_covariance[0] = (h * h) as f32;
+        pose_covariance[6] = (h * h) as f32;
+        pose_covariance[11] = (z * z) as f32;
+        estimator_type = MavEstimatorType::MAV_ESTIMATOR_TYPE_GPS_INS;
+        let r = &st.resets;
+        reset_counter = (r.pos_horiz + r.vel + r.pos_vert + r.yaw) as u8;
+    }
     Some(MavMessage::ODOMETRY(ODOMETRY_DATA {
         time_usec: time_usec(ap),
         x: s.pos_ned.x as f32,
@@ -197,17 +259,19 @@ fn odometry(src: &Sources<'_>) -> Option<MavMessage> {
             s.attitude.j as f32,
             s.attitude.k as f32,
         ],
-        vx: s.vel_ned.x as f32,
-        vy: s.vel_ned.y as f32,
-        vz: s.vel_ned.z as f32,
+        vx: v.x as f32,
+        vy: v.y as f32,
+        vz: v.z as f32,
         rollspeed: s.omega_frd.x as f32,
         pitchspeed: s.omega_frd.y as f32,
         yawspeed: s.omega_frd.z as f32,
-        pose_covariance: [f32::NAN; 21],
+        pose_covariance,
         velocity_covariance: [f32::NAN; 21],
         frame_id: MavFrame::MAV_FRAME_LOCAL_NED,
-        child_frame_id: MavFrame::MAV_FRAME_LOCAL_NED,
-        ..Default::default()
+        child_frame_id: MavFrame::MAV_FRAME_BODY_FRD,
+        reset_counter,
+        estimator_type,
+        quality: 0,
     }))
 }
 

@@ -1,11 +1,11 @@
-//! Attitude, sensors and actuators: ATTITUDE, ATTITUDE_QUATERNION, HIGHRES_IMU,
-//! SERVO_OUTPUT_RAW and RC_CHANNELS.
+//! Attitude and actuators: ATTITUDE, ATTITUDE_QUATERNION (both from the state the vehicle
+//! flies on, its estimate when sensing), SERVO_OUTPUT_RAW and RC_CHANNELS.
 
 use super::{Build, Sources, Stream};
 use crate::mavlink::dialect::mavlink_core::MessageData;
 use crate::mavlink::dialect::{
-    ATTITUDE_DATA, ATTITUDE_QUATERNION_DATA, HIGHRES_IMU_DATA, HighresImuUpdatedFlags,
-    MavDataStream, MavMessage, RC_CHANNELS_DATA, SERVO_OUTPUT_RAW_DATA,
+    ATTITUDE_DATA, ATTITUDE_QUATERNION_DATA, MavDataStream, MavMessage, RC_CHANNELS_DATA,
+    SERVO_OUTPUT_RAW_DATA,
 };
 use crate::mavlink::units::{time_boot_ms, time_usec};
 
@@ -39,14 +39,6 @@ pub const RC_CHANNELS: Stream = Stream {
     default_hz: Some(0.0),
     group: Some(MavDataStream::MAV_DATA_STREAM_RC_CHANNELS),
     build: Build::State(rc_channels),
-};
-
-/// HIGHRES_IMU, off until asked.
-pub const HIGHRES_IMU: Stream = Stream {
-    id: HIGHRES_IMU_DATA::ID,
-    default_hz: Some(0.0),
-    group: Some(MavDataStream::MAV_DATA_STREAM_RAW_SENSORS),
-    build: Build::State(highres_imu),
 };
 
 fn attitude(src: &Sources<'_>) -> Option<MavMessage> {
@@ -99,27 +91,6 @@ fn rc_channels(src: &Sources<'_>) -> Option<MavMessage> {
         time_boot_ms: time_boot_ms(src.ap),
         chancount: 0,
         rssi: u8::MAX,
-        ..Default::default()
-    }))
-}
-
-fn highres_imu(src: &Sources<'_>) -> Option<MavMessage> {
-    let ap = src.ap;
-    let s = ap.state();
-    let f = s.attitude.inverse()
-        * (s.accel_ned - nalgebra::Vector3::new(0.0, 0.0, ap.params().gravity));
-    Some(MavMessage::HIGHRES_IMU(HIGHRES_IMU_DATA {
-        time_usec: time_usec(ap),
-        xacc: f.x as f32,
-        yacc: f.y as f32,
-        zacc: f.z as f32,
-        xgyro: s.omega_frd.x as f32,
-        ygyro: s.omega_frd.y as f32,
-        zgyro: s.omega_frd.z as f32,
-        abs_pressure: 1013.25,
-        pressure_alt: ap.position_geo().alt_amsl_m as f32,
-        temperature: 20.0,
-        fields_updated: HighresImuUpdatedFlags::all(),
         ..Default::default()
     }))
 }

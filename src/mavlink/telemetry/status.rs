@@ -1,8 +1,11 @@
-//! The vehicle's health and state: SYS_STATUS, SYSTEM_TIME, BATTERY_STATUS and
+//! The vehicle's health and state: SYS_STATUS (its sensor and estimator health bits from
+//! the sensors' failures and the estimator's status when sensing), SYSTEM_TIME, BATTERY_STATUS and
 //! EXTENDED_SYS_STATE; and STATUSTEXT, the events' message (sent when something happens, not
 //! streamed).
 
+use super::sensing::fresh;
 use super::{Build, Sources, Stream};
+use crate::flight::Sensing;
 use crate::mavlink::dialect::mavlink_core::MessageData;
 use crate::mavlink::dialect::{
     BATTERY_STATUS_DATA, EXTENDED_SYS_STATE_DATA, MavBatteryChargeState, MavBatteryFault,
@@ -11,6 +14,7 @@ use crate::mavlink::dialect::{
     SYSTEM_TIME_DATA,
 };
 use crate::mavlink::units::{time_boot_ms, time_usec};
+use crate::sensors::{Failure, FixType, Unit};
 use crate::vehicle::{Autopilot, LandedState, Severity};
 
 /// SYS_STATUS at 2 Hz.
@@ -45,8 +49,10 @@ pub const EXTENDED_SYS_STATE: Stream = Stream {
     build: Build::State(|src| Some(extended_sys_state(src.ap))),
 };
 
-fn sensors() -> MavSysStatusSensor {
-    MavSysStatusSensor::MAV_SYS_STATUS_SENSOR_3D_GYRO
+/// The sensors and subsystems the vehicle has and enables: with sensing (EKF2_EN = 1) the
+/// estimator too (AHRS), as PX4 reports its EKF.
+fn sensors(sensing: bool) -> MavSysStatusSensor {
+    let all = MavSysStatusSensor::MAV_SYS_STATUS_SENSOR_3D_GYRO
         | MavSysStatusSensor::MAV_SYS_STATUS_SENSOR_3D_ACCEL
         | MavSysStatusSensor::MAV_SYS_STATUS_SENSOR_3D_MAG
         | MavSysStatusSensor::MAV_SYS_STATUS_SENSOR_ABSOLUTE_PRESSURE
@@ -58,14 +64,63 @@ fn sensors() -> MavSysStatusSensor {
         | MavSysStatusSensor::MAV_SYS_STATUS_SENSOR_XY_POSITION_CONTROL
         | MavSysStatusSensor::MAV_SYS_STATUS_SENSOR_MOTOR_OUTPUTS
         | MavSysStatusSensor::MAV_SYS_STATUS_SENSOR_BATTERY
-        | MavSysStatusSensor::MAV_SYS_STATUS_PREARM_CHECK
+        | MavSysStatusSensor::MAV_SYS_STATUS_PREARM_CHECK;
+    if sensing {
+        all | MavSysStatusSensor::MAV_SYS_STATUS_AHRS
+    } else {
+        all
+    }
 }
 
-/// The healthy sensors and subsystems: all but what an injected failure broke, and the
-/// pre-arm checks when they fail.
+/// What the sensors and the estimator make unhealthy: a sensor with a failure in force (OFF,
+/// STUCK, WRONG, DRIFT: QGroundControl's indicators show the truth of the simulation), a GPS
+/// without a current 3D fix; the AHRS until the attitude is aligned (tilt and heading) and
+/// while the IMU gives nothing; the position and altitude control while the estimate has no
+/// horizontal aiding or no height source.
+pub(super) fn sensing_faults(sensing: &Sensing, now_us: u64) -> MavSysStatusSensor {
+    use MavSysStatusSensor as S;
+    let failed = |u: Unit| sensing.sensors.failure(u) != Failure::Ok;
+    let mut faults = S::empty();
+    for (unit, bit) in [
+        (Unit::Gyro, S::MAV_SYS_STATUS_SENSOR_3D_GYRO),
+        (Unit::Accel, S::MAV_SYS_STATUS_SENSOR_3D_ACCEL),
+        (Unit::Mag, S::MAV_SYS_STATUS_SENSOR_3D_MAG),
+        (Unit::Baro, S::MAV_SYS_STATUS_SENSOR_ABSOLUTE_PRESSURE),
+        (Unit::Gps, S::MAV_SYS_STATUS_SENSOR_GPS),
+    ] {
+        if failed(unit) {
+            faults |= bit;
+        }
+    }
+    let fix = sensing
+        .latest()
+        .gps
+        .is_some_and(|g| g.fix_type == FixType::Fix3D && fresh(g.time_us, now_us));
+    if !fix {
+        faults |= S::MAV_SYS_STATUS_SENSOR_GPS;
+    }
+    let st = sensing.estimator.status();
+    if !(st.initialised && st.imu_ok && st.tilt_aligned && st.yaw_aligned) {
+        faults |= S::MAV_SYS_STATUS_AHRS;
+    }
+    if !st.gps_fused {
+        faults |= S::MAV_SYS_STATUS_SENSOR_XY_POSITION_CONTROL;
+    }
+    if st.height_ref.is_none() {
+        faults |= S::MAV_SYS_STATUS_SENSOR_Z_ALTITUDE_CONTROL;
+    }
+    faults
+}
+
+/// The healthy sensors and subsystems: all but what an injected failure broke or the
+/// estimator cannot give, and the pre-arm checks when they fail.
 fn health(ap: &Autopilot) -> MavSysStatusSensor {
     let f = ap.failures();
-    let mut h = sensors() | MavSysStatusSensor::MAV_SYS_STATUS_GEOFENCE;
+    let sensing = ap.flight().sensing();
+    let mut h = sensors(sensing.is_some()) | MavSysStatusSensor::MAV_SYS_STATUS_GEOFENCE;
+    if let Some(s) = sensing {
+        h -= sensing_faults(s, time_usec(ap));
+    }
     if f.gps_off {
         h -= MavSysStatusSensor::MAV_SYS_STATUS_SENSOR_GPS
             | MavSysStatusSensor::MAV_SYS_STATUS_SENSOR_XY_POSITION_CONTROL;
@@ -83,9 +138,10 @@ fn health(ap: &Autopilot) -> MavSysStatusSensor {
 
 fn sys_status(src: &Sources<'_>) -> Option<MavMessage> {
     let bat = src.ap.battery();
+    let present = sensors(src.ap.flight().sensing().is_some());
     Some(MavMessage::SYS_STATUS(SYS_STATUS_DATA {
-        onboard_control_sensors_present: sensors(),
-        onboard_control_sensors_enabled: sensors(),
+        onboard_control_sensors_present: present,
+        onboard_control_sensors_enabled: present,
         // GEOFENCE healthy (not breached) although no fence is "present": MAVProxy's fence
         // module starts out "healthy" and announces "fence breach" on the first SYS_STATUS
         // that lacks this health bit (mavproxy_fence.py handle_sys_status).
