@@ -28,30 +28,6 @@ from conftest import (
 )
 
 
-# Streams the statistics tests do not need: off, so that Python keeps up with the ones they do.
-QUIET = (
-    "SYS_STATUS",
-    "SYSTEM_TIME",
-    "GPS_RAW_INT",
-    "BATTERY_STATUS",
-    "EXTENDED_SYS_STATE",
-    "HOME_POSITION",
-    "MISSION_CURRENT",
-    "CURRENT_MODE",
-    "SCALED_PRESSURE",
-    "ESTIMATOR_STATUS",
-    "VIBRATION",
-    "ATTITUDE",
-    "ATTITUDE_QUATERNION",
-    "LOCAL_POSITION_NED",
-    "GLOBAL_POSITION_INT",
-    "SERVO_OUTPUT_RAW",
-    "VFR_HUD",
-    "ALTITUDE",
-    "PLATE_STATUS",
-)
-
-
 # Under --speedup on a loaded machine pymavlink may fall behind the default streams until
 # quiet_link has turned them off, and miss a reply: requests are retried.
 ATTEMPTS = 4
@@ -126,51 +102,83 @@ def gather(conn, types, duration_s, wall_timeout_s=120.0, in_order=None):
 
     The telemetry comes faster than pymavlink's parser (its CRC is pure Python) could follow
     under --speedup, so while gathering the frames are read straight off the link's socket and
-    decoded with the generated dialect's own layout (its ``unpacker``, MAVLink 2's truncated
-    trailing zeros restored); the loopback's UDP checksum guards their bytes.
+    kept raw, and decoded afterwards with the generated dialect's own layout (its
+    ``unpacker``, MAVLink 2's truncated trailing zeros restored); the loopback's UDP checksum
+    guards their bytes.
     """
     m = mavutil.mavlink
     wanted = {getattr(m, f"MAVLINK_MSG_ID_{t}"): t for t in types}
     classes = {i: m.mavlink_map[i] for i in wanted}
     first_id = getattr(m, f"MAVLINK_MSG_ID_{types[0]}")
-    seen = {t: {} for t in types}
+
+    def decode(msgid, payload):
+        cls = classes[msgid]
+        size = cls.unpacker.size
+        values = cls.unpacker.unpack(payload[:size].ljust(size, b"\0"))
+        return Sample(wanted[msgid], dict(zip(cls.ordered_fieldnames, values)))
+
+    def stamp_of(sample):
+        if hasattr(sample, "time_usec"):
+            return sample.time_usec
+        if hasattr(sample, "time_boot_ms"):
+            return sample.time_boot_ms * 1000
+        return None
+
+    # The capture keeps the raw frames only (decoding all of them as they come would make
+    # Python drop datagrams); every 64th of the first type is decoded for its time.
+    raw = []
     start = None
+    firsts = 0
     sock = conn.port
+    sock.setblocking(True)
+    sock.settimeout(0.5)
     deadline = time.monotonic() + wall_timeout_s
-    while time.monotonic() < deadline:
-        ready, _, _ = select.select([sock], [], [], 0.5)
-        if not ready:
-            continue
-        try:
-            datagram = sock.recv(65536)
-        except BlockingIOError:
-            continue
-        for sysid, compid, msgid, payload in frames(datagram):
-            if msgid not in wanted or (sysid, compid) != (1, 1):
+    done = False
+    try:
+        while not done and time.monotonic() < deadline:
+            try:
+                datagram = sock.recv(65536)
+            except (TimeoutError, BlockingIOError):
                 continue
-            cls = classes[msgid]
-            size = cls.unpacker.size
-            values = cls.unpacker.unpack(payload[:size].ljust(size, b"\0"))
-            sample = Sample(wanted[msgid], dict(zip(cls.ordered_fieldnames, values)))
+            for sysid, compid, msgid, payload in frames(datagram):
+                if msgid not in wanted or (sysid, compid) != (1, 1):
+                    continue
+                raw.append((msgid, payload))
+                if msgid == first_id:
+                    firsts += 1
+                    if start is None or firsts % 64 == 0:
+                        t = stamp_of(decode(msgid, payload))
+                        start = t if start is None else start
+                        done = done or (t - start) / 1e6 >= duration_s
+    finally:
+        sock.setblocking(False)
+    if done:
+        seen = {t: {} for t in types}
+        for msgid, payload in raw:
+            sample = decode(msgid, payload)
             if in_order is not None:
                 in_order.append(sample)
-            if hasattr(sample, "time_usec"):
-                stamp = sample.time_usec
-            elif hasattr(sample, "time_boot_ms"):
-                stamp = sample.time_boot_ms * 1000
-            else:
-                continue
-            seen[sample.kind].setdefault(stamp, sample)
-            if msgid == first_id:
-                start = stamp if start is None else start
-                if (stamp - start) / 1e6 >= duration_s:
-                    return {t: [v[k] for k in sorted(v)] for t, v in seen.items()}
+            stamp = stamp_of(sample)
+            if stamp is not None:
+                seen[sample.kind].setdefault(stamp, sample)
+        return {t: [v[k] for k in sorted(v)] for t, v in seen.items()}
     raise AssertionError(f"{duration_s} s of {types} not gathered in {wall_timeout_s} s")
 
 
 def quiet_link(conn):
-    for name in QUIET:
-        set_rate(conn, name, 0)
+    """Turns every stream of the link off (REQUEST_DATA_STREAM, MAV_DATA_STREAM_ALL: all but
+    the HEARTBEAT) and throws away, straight off the socket, what was already on its way:
+    under --speedup the default set outruns pymavlink, whose replies would queue behind it."""
+    m = mavutil.mavlink
+    conn.mav.request_data_stream_send(1, 1, m.MAV_DATA_STREAM_ALL, 0, 0)
+    deadline = time.monotonic() + 1.0
+    while time.monotonic() < deadline:
+        ready, _, _ = select.select([conn.port], [], [], 0.1)
+        if ready:
+            try:
+                conn.port.recv(65536)
+            except BlockingIOError:
+                pass
 
 
 # --------------------------------------------------------------------------------------------
@@ -246,14 +254,14 @@ def imu_samples(sim, seconds, speedup):
 
 @pytest.mark.timeout(240)
 def test_the_imus_allan_deviation_matches_its_noise_parameters(sim):
-    """HIGHRES_IMU at the IMU's rate (250 Hz), 600 s of a vehicle at rest: the noise density
+    """HIGHRES_IMU at the IMU's rate (250 Hz), 1200 s of a vehicle at rest: the noise density
     (the Allan deviation's τ^-1/2 slope, fitted) matches SIM_GYR_NOISE / SIM_ACC_NOISE, and the
     bias instability — the Allan deviation's minimum, at τ* = √3·N/K — matches what white
     noise and the Gauss-Markov bias (SIM_*_RW, SIM_*_BIAS_TC) give there; for the
     accelerometer, whose bias dominates within seconds, the fitted random walk matches
     SIM_ACC_RW too. All within 10 %."""
-    seconds = 600.0
-    p, msgs = imu_samples(sim, seconds, speedup=25)
+    seconds = 1200.0
+    p, msgs = imu_samples(sim, seconds, speedup=40)
     rate = p["SIM_IMU_RATE"]
     dt = 1.0 / rate
     stamps = np.array([m.time_usec for m in msgs], dtype=np.int64)
