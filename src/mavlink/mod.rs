@@ -7,7 +7,7 @@
 //! is the simulation's. One file (or folder) per microservice; wire units and the dialect's
 //! enums are converted in [`units`] and nowhere else. May depend on [`crate::vehicle`] and below; never on sockets or clocks.
 //!
-//! Depends on: textfile, params, control, vehicle, ulog.
+//! Depends on: textfile, params, control, sensors, estimator, flight, vehicle, ulog.
 
 // Clients still send the legacy messages (SET_MODE, REQUEST_DATA_STREAM, PING, …) that
 // MAVLink marks deprecated; answering them is the point.
