@@ -323,6 +323,15 @@ impl Estimator {
         self.in_air = true;
     }
 
+    /// Forgets the learnt gyro bias, its uncertainty back to EKF2_GBIAS_INIT, as EKF2 does
+    /// (`resetGyroBias`) when the gyro's calibration changes: the bias the new offsets take
+    /// off the samples would otherwise be taken off twice.
+    pub fn reset_gyro_bias(&mut self) {
+        self.x.gyro_bias = Vector3::zeros();
+        let var = self.config.gyro_bias_init * self.config.gyro_bias_init;
+        filter::reset_block(&mut self.p, GYRO_BIAS, 3, var);
+    }
+
     /// Tells the estimator whether the vehicle is flying (the land detector's verdict): it
     /// chooses the fake position's noise, as in EKF2.
     pub fn set_in_air(&mut self, in_air: bool) {

@@ -10,7 +10,7 @@
 
 mod sensing;
 
-pub use sensing::{Sensing, Vibration};
+pub use sensing::{ImuCorrection, Sensing, Vibration, board_rotation};
 
 use crate::control::{
     ControlOutput, Controller, ControllerConfig, Measured, PlateSetpoint, Setpoint, Vertical,
@@ -117,6 +117,10 @@ impl FlightLoop {
 
     /// Applies changed parameters without disturbing the state (the step rate is kept).
     pub fn reconfigure(&mut self, params: &ParamSet) {
+        // The IMU calibration takes effect at once, as PX4's sensors module applies it.
+        if let Some(s) = &mut self.sensing {
+            s.set_correction(ImuCorrection::from_params(params));
+        }
         self.plant.reconfigure(
             Airframe::from_params(params),
             ModelOptions::from_params(params),

@@ -1,12 +1,74 @@
 //! What the flight controller knows of its vehicle: the sensors sampling the plant and the
 //! estimator fusing their samples, and the state the two make, which the controller, and
 //! everything above the flight loop, flies on in place of the truth.
+//!
+//! Between the two sits the IMU's calibration ([`ImuCorrection`]): the gyro offsets
+//! (CAL_GYRO0_*OFF) are taken off and the board rotation (SENS_BOARD_*_OFF) applied, as PX4's
+//! sensors module corrects the raw `sensor_gyro` and `sensor_accel` into what the EKF gets.
 
 use crate::estimator::{Estimate, Estimator};
 use crate::model::{EulerAngles, PlantState};
 use crate::params::ParamSet;
 use crate::sensors::{Home, ImuSample, Samples, Sensors, Truth};
-use nalgebra::Vector3;
+use nalgebra::{Rotation3, Vector3};
+
+/// The IMU calibration in force: what turns a raw IMU sample into the one the estimator gets,
+/// as PX4 corrects it: `board_rotation · (raw − offset)` for the gyro and
+/// `board_rotation · raw` for the accelerometer (svquad's accelerometer has no calibration of
+/// its own).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ImuCorrection {
+    /// Gyro offsets, rad/s, sensor frame (CAL_GYRO0_XOFF, _YOFF, _ZOFF).
+    pub gyro_offset: Vector3<f64>,
+    /// The board rotation, sensor to body (SENS_BOARD_X_OFF, _Y_OFF, _Z_OFF, degrees, as
+    /// roll, pitch and yaw).
+    pub board: Rotation3<f64>,
+}
+
+impl ImuCorrection {
+    /// The calibration `params` hold.
+    pub fn from_params(params: &ParamSet) -> ImuCorrection {
+        ImuCorrection {
+            gyro_offset: Vector3::new(
+                params.cal_gyro0_xoff,
+                params.cal_gyro0_yoff,
+                params.cal_gyro0_zoff,
+            ),
+            board: board_rotation(
+                params.sens_board_x_off,
+                params.sens_board_y_off,
+                params.sens_board_z_off,
+            ),
+        }
+    }
+
+    /// No correction at all: the raw samples go through untouched, bit for bit.
+    pub fn is_identity(&self) -> bool {
+        self.gyro_offset == Vector3::zeros() && self.board == Rotation3::identity()
+    }
+
+    /// `raw`, corrected.
+    pub fn apply(&self, raw: &ImuSample) -> ImuSample {
+        ImuSample {
+            gyro_rad_s: raw.gyro_rad_s.map(|g| self.board * (g - self.gyro_offset)),
+            accel_m_s2: raw.accel_m_s2.map(|a| self.board * a),
+            ..*raw
+        }
+    }
+}
+
+/// The board rotation SENS_BOARD_X_OFF, _Y_OFF and _Z_OFF (degrees) describe: roll, pitch and
+/// yaw, as PX4 composes its board offset.
+pub fn board_rotation(roll_deg: f64, pitch_deg: f64, yaw_deg: f64) -> Rotation3<f64> {
+    if roll_deg == 0.0 && pitch_deg == 0.0 && yaw_deg == 0.0 {
+        return Rotation3::identity();
+    }
+    Rotation3::from_euler_angles(
+        roll_deg.to_radians(),
+        pitch_deg.to_radians(),
+        yaw_deg.to_radians(),
+    )
+}
 
 /// The sensors, the estimator and the state they give.
 #[derive(Clone, Debug)]
@@ -15,7 +77,12 @@ pub struct Sensing {
     pub sensors: Sensors,
     /// The estimator.
     pub estimator: Estimator,
-    /// What the sensors gave in the last step.
+    /// The IMU calibration applied to the samples before the estimator gets them.
+    correction: ImuCorrection,
+    /// The raw IMU sample of the last step, before the calibration (what a calibration
+    /// averages, as PX4's calibrations read the raw `sensor_gyro`).
+    raw_imu: Option<ImuSample>,
+    /// What the sensors gave in the last step, calibrated.
     samples: Samples,
     /// The latest of each sensor's samples, whenever it came (for the telemetry, whose rates
     /// are not the sensors').
@@ -94,6 +161,8 @@ impl Sensing {
         let mut sensing = Sensing {
             sensors,
             estimator,
+            correction: ImuCorrection::from_params(params),
+            raw_imu: None,
             samples: Samples::default(),
             latest: Samples::default(),
             known: *truth,
@@ -107,7 +176,13 @@ impl Sensing {
     /// state.
     #[inline]
     pub fn sense(&mut self, truth: &PlantState) {
-        let samples = self.sensors.step(&Truth::from(truth));
+        let mut samples = self.sensors.step(&Truth::from(truth));
+        self.raw_imu = samples.imu;
+        if !self.correction.is_identity()
+            && let Some(raw) = &samples.imu
+        {
+            samples.imu = Some(self.correction.apply(raw));
+        }
         // The land detector's verdict, from the plant's ground contact.
         self.estimator.set_in_air(!crate::flight::down(truth));
         self.estimator.update(&samples);
@@ -139,7 +214,28 @@ impl Sensing {
         &self.known
     }
 
-    /// What the sensors gave in the last step.
+    /// Takes `correction` as the IMU calibration from the next sample on.
+    /// A new gyro offset resets the estimator's gyro bias, as EKF2 resets it on a new gyro
+    /// calibration.
+    pub fn set_correction(&mut self, correction: ImuCorrection) {
+        if correction.gyro_offset != self.correction.gyro_offset {
+            self.estimator.reset_gyro_bias();
+        }
+        self.correction = correction;
+    }
+
+    /// The IMU calibration in force.
+    pub fn correction(&self) -> &ImuCorrection {
+        &self.correction
+    }
+
+    /// The raw IMU sample of the last step, before the calibration; `None` when the IMU gave
+    /// none.
+    pub fn raw_imu(&self) -> Option<&ImuSample> {
+        self.raw_imu.as_ref()
+    }
+
+    /// What the sensors gave in the last step, calibrated.
     pub fn samples(&self) -> &Samples {
         &self.samples
     }

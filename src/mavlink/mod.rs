@@ -678,6 +678,11 @@ impl Node {
         self.ap.step();
         self.mission.step(&mut self.ap, &mut self.out);
         self.say_events();
+        for index in self.ap.take_param_changes() {
+            if let Some(m) = self.params.adopt(&mut self.ap, index) {
+                self.out.reply(Dest::All, m);
+            }
+        }
         if let Some(logs) = self.logs.as_mut() {
             logs.recorder.after_step(&self.ap);
             logs.poll(&mut self.out);

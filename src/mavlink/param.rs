@@ -282,6 +282,26 @@ impl Service {
     }
 }
 
+impl Service {
+    /// Takes up a parameter the vehicle changed itself (a calibration's result, as PX4's
+    /// calibrations save theirs): saved to the store, and its PARAM_VALUE returned for every
+    /// link, so that a ground station's copy follows.
+    pub fn adopt(&mut self, ap: &mut Autopilot, index: usize) -> Option<MavMessage> {
+        let value = ap.params().get(index)?;
+        if let Some(store) = self.store.as_mut()
+            && let Err(e) = store.set(index, value)
+        {
+            let name = DEFS.get(index).map_or("?", |d| d.name);
+            tracing::warn!("{name} not saved: {e}");
+            ap.notify(
+                Severity::Error,
+                format!("{name} not saved: cannot save it ({e})"),
+            );
+        }
+        value_message(ap.params(), index)
+    }
+}
+
 /// Takes `next` as the parameters in force and returns PARAM_VALUE for each that changed.
 fn apply(ap: &mut Autopilot, next: ParamSet) -> Vec<MavMessage> {
     let changed: Vec<usize> = (0..DEFS.len())

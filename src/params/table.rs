@@ -151,6 +151,12 @@ declare_params! {
     cal_gyro0_id "CAL_GYRO0_ID": i32 = 1310988, [0, 2147483647], "", "Gyro calibration id (non-zero: calibrated); read by ground stations only.";
     cal_acc0_id "CAL_ACC0_ID": i32 = 1310988, [0, 2147483647], "", "Accelerometer calibration id (non-zero: calibrated); read by ground stations only.";
     cal_mag0_id "CAL_MAG0_ID": i32 = 197388, [0, 2147483647], "", "Magnetometer calibration id (non-zero: calibrated); read by ground stations only.";
+    cal_gyro0_xoff "CAL_GYRO0_XOFF": f64 = 0.0, [-10.0, 10.0], "rad/s", "Gyro offset, x, subtracted from the raw samples before the estimator gets them; the gyro calibration finds it (MAV_CMD_PREFLIGHT_CALIBRATION param1 = 1). Takes effect at once.";
+    cal_gyro0_yoff "CAL_GYRO0_YOFF": f64 = 0.0, [-10.0, 10.0], "rad/s", "Gyro offset, y (see CAL_GYRO0_XOFF).";
+    cal_gyro0_zoff "CAL_GYRO0_ZOFF": f64 = 0.0, [-10.0, 10.0], "rad/s", "Gyro offset, z (see CAL_GYRO0_XOFF).";
+    sens_board_x_off "SENS_BOARD_X_OFF": f64 = 0.0, [-45.0, 45.0], "deg", "Board roll offset: the IMU's samples are rotated by it before the estimator gets them; the level-horizon calibration finds it (param5 = 2). Takes effect at once.";
+    sens_board_y_off "SENS_BOARD_Y_OFF": f64 = 0.0, [-45.0, 45.0], "deg", "Board pitch offset (see SENS_BOARD_X_OFF).";
+    sens_board_z_off "SENS_BOARD_Z_OFF": f64 = 0.0, [-45.0, 45.0], "deg", "Board yaw offset (see SENS_BOARD_X_OFF); no calibration sets it.";
     sys_has_mag "SYS_HAS_MAG": i32 = 1, [0, 1], "", "A magnetometer is fitted; read by ground stations only.";
     rc_in_mode "COM_RC_IN_MODE": i32 = 1, [0, 4], "", "Manual input source, as PX4 (1 = MAVLink joystick only); read by ground stations only.";
 

@@ -27,6 +27,7 @@
 
 mod actions;
 mod battery;
+mod calibration;
 pub mod commander;
 mod estimation;
 pub mod failsafe;
@@ -44,6 +45,7 @@ mod types;
 mod uploads;
 
 pub use battery::{Battery, rotor_power_w};
+pub use calibration::{CalibrationKind, CalibrationRequest};
 pub use commander::{PlateError, PrearmFailure, Refusal};
 pub use failure::{FailureKind, FailureUnit, Failures};
 pub use inputs::{Moment, SetpointError};
@@ -93,6 +95,10 @@ pub struct Autopilot {
     reboots: u32,
     /// The motor test running, if any.
     motor_test: Option<actions::MotorTest>,
+    /// The sensor calibration running, if any.
+    calibration: Option<calibration::Calibration>,
+    /// Parameters the vehicle changed itself (a calibration's results), not yet announced.
+    param_changes: Vec<usize>,
 }
 
 impl Autopilot {
@@ -131,6 +137,8 @@ impl Autopilot {
             wall_s: None,
             reboots: 0,
             motor_test: None,
+            calibration: None,
+            param_changes: Vec::new(),
         }
     }
 
@@ -245,6 +253,7 @@ impl Autopilot {
                 self.set_mission_current(seq, reset_jumps)
             }
             Command::Reboot => self.reboot(),
+            Command::Calibrate(request) => self.calibrate(request),
         }
     }
 
@@ -543,6 +552,7 @@ impl Autopilot {
             self.say(Severity::Info, "Takeoff complete, holding");
         }
         self.detect_landing(dt);
+        self.calibration_step();
     }
 
     /// The land detector's step, and what follows from it: the landed state, the hold point

@@ -185,6 +185,8 @@ pub enum Command {
     /// Start again as a reboot would (MAV_CMD_PREFLIGHT_REBOOT_SHUTDOWN): see
     /// [`super::Autopilot::command`].
     Reboot,
+    /// Start or cancel a sensor calibration (MAV_CMD_PREFLIGHT_CALIBRATION).
+    Calibrate(super::CalibrationRequest),
     /// Circle a point (MAV_CMD_DO_ORBIT): each None keeps the current orbit's value, or the
     /// default (see [`super::navigator::orbit::Orbit::new`]).
     Orbit {

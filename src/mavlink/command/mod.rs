@@ -9,6 +9,7 @@
 //!
 //! May depend on the telemetry builders, the parameter service and the vehicle.
 
+mod calibration;
 mod flight;
 mod messages;
 mod mission;
@@ -34,6 +35,8 @@ pub struct Request {
     pub p: [f32; 4],
     /// param5 as sent (COMMAND_INT's x), for the commands whose param5 is no latitude.
     pub p5: f64,
+    /// param6 as sent (COMMAND_INT's y), for the commands whose param6 is no longitude.
+    pub p6: f64,
     /// param7 / z.
     pub p7: f32,
     /// Latitude and longitude, degrees, when the command carries a location (None = unset).
@@ -56,6 +59,7 @@ impl Request {
             command: c.command,
             p: [c.param1, c.param2, c.param3, c.param4],
             p5: f64::from(c.param5),
+            p6: f64::from(c.param6),
             p7: c.param7,
             lat_lon: (lat.is_finite() && lon.is_finite()).then_some((lat, lon)),
             alt_ref: GlobalAlt::MeanSeaLevel,
@@ -71,6 +75,7 @@ impl Request {
             command: c.command,
             p: [c.param1, c.param2, c.param3, c.param4],
             p5: f64::from(c.x),
+            p6: f64::from(c.y),
             p7: c.z,
             lat_lon: (!unset).then(|| (from_deg_e7(c.x), from_deg_e7(c.y))),
             alt_ref: global_alt(c.frame).unwrap_or(GlobalAlt::MeanSeaLevel),
@@ -253,6 +258,10 @@ pub const COMMANDS: &[Entry] = {
         vehicle(MAV_CMD_DO_SET_PLATES, system::set_plates),
         vehicle(MAV_CMD_INJECT_FAILURE, system::inject_failure),
         vehicle(MAV_CMD_PREFLIGHT_REBOOT_SHUTDOWN, system::reboot_shutdown),
+        vehicle(
+            MAV_CMD_PREFLIGHT_CALIBRATION,
+            calibration::preflight_calibration,
+        ),
         // The checks run every step (SYS_STATUS reports them): there is nothing to start.
         vehicle(MAV_CMD_RUN_PREARM_CHECKS, |_, _| {
             Decision::Answer(MavResult::MAV_RESULT_ACCEPTED)
