@@ -140,6 +140,17 @@ impl Packed {
         self.0.extend_from_slice(&v.to_le_bytes());
         self
     }
+
+    /// A `uint64_t` field.
+    pub fn u64(mut self, v: u64) -> Packed {
+        self.0.extend_from_slice(&v.to_le_bytes());
+        self
+    }
+
+    /// A `float[N]` field from a vector.
+    pub fn f32s(self, v: &[f64]) -> Packed {
+        v.iter().fold(self, |p, x| p.f32(*x))
+    }
 }
 
 #[cfg(test)]

@@ -1,6 +1,11 @@
 //! Flight logs as PX4 keeps them: one ULog file per flight (arming to disarming) under
 //! `log/YYYY-MM-DD/HH_MM_SS.ulg`, with the topics Flight Review and PlotJuggler plot for a
-//! PX4 multicopter, plus the plates.
+//! PX4 multicopter, plus the plates. With the simulated sensors on (EKF2_EN = 1) the sensors'
+//! samples (`sensor_combined`, `vehicle_gps_position`, `sensor_baro`, `sensor_mag`) and the
+//! estimator's state (`estimator_status`, `estimator_innovations`) are logged too;
+//! `vehicle_attitude` and `vehicle_local_position` carry the estimate, and
+//! `vehicle_attitude_groundtruth` and `vehicle_local_position_groundtruth` the plant's truth,
+//! as PX4 SITL logs them, so that a plot shows the estimator's error.
 //!
 //! Reads the autopilot after each step (never changes it); the bytes go to the process's one
 //! writer thread ([`writer`]), so a step does no file I/O. Reads the vehicle's state and the
@@ -12,7 +17,10 @@ pub mod format;
 pub mod writer;
 
 use crate::control::{Horizontal, PlateMode, Vertical};
+use crate::estimator::Status;
+use crate::model::PlantState;
 use crate::params::{DEFS, ParamValue};
+use crate::sensors::FixType;
 use crate::vehicle::{Autopilot, FlightMode, LandedState, Severity, StatusEvent};
 use format::{Encoder, Field, Packed};
 use std::path::{Path, PathBuf};
@@ -143,7 +151,244 @@ const TOPICS: &[(&str, &[Field])] = &[
             ("uint8_t", "mode"),
         ],
     ),
+    (
+        "vehicle_attitude_groundtruth",
+        &[("uint64_t", "timestamp"), ("float[4]", "q")],
+    ),
+    ("vehicle_local_position_groundtruth", LOCAL_POSITION),
 ];
+
+/// vehicle_local_position's fields (and its ground truth's).
+const LOCAL_POSITION: &[Field] = &[
+    ("uint64_t", "timestamp"),
+    ("float", "x"),
+    ("float", "y"),
+    ("float", "z"),
+    ("float", "vx"),
+    ("float", "vy"),
+    ("float", "vz"),
+    ("float", "ax"),
+    ("float", "ay"),
+    ("float", "az"),
+    ("float", "heading"),
+    ("bool", "xy_valid"),
+    ("bool", "z_valid"),
+];
+
+/// The topics of the simulated sensors and the estimator, logged when the vehicle has them
+/// (EKF2_EN = 1): PX4's names and fields (a subset of each).
+const SENSING_TOPICS: &[(&str, &[Field])] = &[
+    (
+        "sensor_combined",
+        &[
+            ("uint64_t", "timestamp"),
+            ("float[3]", "gyro_rad"),
+            ("uint32_t", "gyro_integral_dt"),
+            ("float[3]", "accelerometer_m_s2"),
+            ("uint32_t", "accelerometer_integral_dt"),
+        ],
+    ),
+    (
+        "vehicle_gps_position",
+        &[
+            ("uint64_t", "timestamp"),
+            ("double", "latitude_deg"),
+            ("double", "longitude_deg"),
+            ("double", "altitude_msl_m"),
+            ("float", "eph"),
+            ("float", "epv"),
+            ("float", "hdop"),
+            ("float", "vel_m_s"),
+            ("float", "vel_n_m_s"),
+            ("float", "vel_e_m_s"),
+            ("float", "vel_d_m_s"),
+            ("uint8_t", "fix_type"),
+            ("uint8_t", "satellites_used"),
+        ],
+    ),
+    (
+        "sensor_baro",
+        &[
+            ("uint64_t", "timestamp"),
+            ("float", "pressure"),
+            ("float", "temperature"),
+        ],
+    ),
+    (
+        "sensor_mag",
+        &[
+            ("uint64_t", "timestamp"),
+            ("float", "x"),
+            ("float", "y"),
+            ("float", "z"),
+        ],
+    ),
+    (
+        "estimator_status",
+        &[
+            ("uint64_t", "timestamp"),
+            ("uint64_t", "control_mode_flags"),
+            ("float", "pos_horiz_accuracy"),
+            ("float", "pos_vert_accuracy"),
+            ("float", "mag_test_ratio"),
+            ("float", "vel_test_ratio"),
+            ("float", "pos_test_ratio"),
+            ("float", "hgt_test_ratio"),
+            ("uint8_t", "reset_count_vel_ne"),
+            ("uint8_t", "reset_count_pos_ne"),
+            ("uint8_t", "reset_count_pos_d"),
+            ("uint8_t", "reset_count_quat"),
+            ("float[3]", "gyro_bias"),
+            ("float[3]", "accel_bias"),
+        ],
+    ),
+    (
+        "estimator_innovations",
+        &[
+            ("uint64_t", "timestamp"),
+            ("float[2]", "gps_hvel"),
+            ("float", "gps_vvel"),
+            ("float[2]", "gps_hpos"),
+            ("float", "gps_vpos"),
+            ("float", "baro_vpos"),
+            ("float", "heading"),
+        ],
+    ),
+];
+
+/// EKF2's control status bits (estimator_status's control_mode_flags) that svquad's
+/// estimator has.
+fn control_mode_flags(st: &Status, in_air: bool) -> u64 {
+    [
+        (0, st.tilt_aligned),
+        (1, st.yaw_aligned),
+        (2, st.gps_fused),
+        (4, st.mag_hdg_fused),
+        (7, in_air),
+        (9, st.baro_hgt_fused),
+        (11, st.gps_hgt_fused),
+        (29, st.dead_reckoning),
+        (32, st.fake_pos_fused),
+    ]
+    .iter()
+    .filter(|(_, on)| *on)
+    .fold(0, |flags, (bit, _)| flags | 1 << bit)
+}
+
+/// vehicle_local_position's sample of `s`.
+fn local_position(t_us: u64, s: &PlantState, xy_valid: bool) -> Vec<u8> {
+    let (_, _, yaw) = s.euler();
+    Packed::at(t_us)
+        .f32(s.pos_ned.x)
+        .f32(s.pos_ned.y)
+        .f32(s.pos_ned.z)
+        .f32(s.vel_ned.x)
+        .f32(s.vel_ned.y)
+        .f32(s.vel_ned.z)
+        .f32(s.accel_ned.x)
+        .f32(s.accel_ned.y)
+        .f32(s.accel_ned.z)
+        .f32(yaw)
+        .u8(u8::from(xy_valid))
+        .u8(1)
+        .0
+}
+
+/// The samples of the sensing topics at this step, in [`SENSING_TOPICS`]' order: each
+/// sensor's latest sample (its own timestamp), the estimator's status now.
+fn sensing_samples(ap: &Autopilot, t_us: u64) -> Option<Vec<Vec<u8>>> {
+    let sensing = ap.flight().sensing()?;
+    let latest = sensing.latest();
+    let nan3 = [f64::NAN; 3];
+    let imu = latest.imu;
+    let us = |dt_s: f64| (dt_s * 1e6).round() as u32;
+    let combined = Packed::at(imu.map_or(t_us, |i| i.time_us))
+        .f32s(
+            imu.and_then(|i| i.gyro_rad_s)
+                .as_ref()
+                .map_or(&nan3[..], |g| g.as_slice()),
+        )
+        .u32(imu.map_or(0, |i| us(i.dt_s)))
+        .f32s(
+            imu.and_then(|i| i.accel_m_s2)
+                .as_ref()
+                .map_or(&nan3[..], |a| a.as_slice()),
+        )
+        .u32(imu.map_or(0, |i| us(i.dt_s)));
+    let gps = match latest.gps {
+        Some(g) => Packed::at(g.time_us)
+            .f64(g.lat_deg)
+            .f64(g.lon_deg)
+            .f64(g.alt_amsl_m)
+            .f32(g.eph_m)
+            .f32(g.epv_m)
+            .f32(g.hdop)
+            .f32(g.vel_ned.xy().norm())
+            .f32s(g.vel_ned.as_slice())
+            // PX4's fix_type: 0 none, 3 a 3D fix.
+            .u8(match g.fix_type {
+                FixType::NoFix => 0,
+                FixType::Fix3D => 3,
+            })
+            .u8(g.satellites_used),
+        None => Packed::at(t_us)
+            .f64(f64::NAN)
+            .f64(f64::NAN)
+            .f64(f64::NAN)
+            .f32s(&[f64::NAN; 7])
+            .u8(0)
+            .u8(0),
+    };
+    let baro = match latest.baro {
+        Some(b) => Packed::at(b.time_us)
+            .f32(b.pressure_pa)
+            .f32(b.temperature_c),
+        None => Packed::at(t_us).f32(f64::NAN).f32(f64::NAN),
+    };
+    let mag = match latest.mag {
+        Some(m) => Packed::at(m.time_us).f32s(m.field_gauss.as_slice()),
+        None => Packed::at(t_us).f32s(&nan3),
+    };
+    let st = sensing.estimator.status();
+    let e = sensing.estimator.estimate();
+    let r = st.resets;
+    let count = |n: u32| n.min(255) as u8;
+    let status = Packed::at(t_us)
+        .u64(control_mode_flags(
+            st,
+            ap.landed_state() != LandedState::OnGround,
+        ))
+        .f32(st.pos_horiz_accuracy_m)
+        .f32(st.pos_vert_accuracy_m)
+        .f32(st.test_ratios.mag)
+        .f32(st.test_ratios.vel)
+        .f32(st.test_ratios.pos_horiz)
+        .f32(st.test_ratios.pos_vert)
+        .u8(count(r.vel))
+        .u8(count(r.pos_horiz))
+        .u8(count(r.pos_vert))
+        .u8(count(r.yaw))
+        .f32s(e.gyro_bias.as_slice())
+        .f32s(e.accel_bias.as_slice());
+    let i = st.innovations;
+    let innovations = Packed::at(t_us)
+        .f32(i.gps_vel.x)
+        .f32(i.gps_vel.y)
+        .f32(i.gps_vel.z)
+        .f32(i.gps_pos.x)
+        .f32(i.gps_pos.y)
+        .f32(i.gps_pos.z)
+        .f32(i.baro_hgt)
+        .f32(i.heading);
+    Some(vec![
+        combined.0,
+        gps.0,
+        baro.0,
+        mag.0,
+        status.0,
+        innovations.0,
+    ])
+}
 
 /// PX4's vehicle_status nav_state of `mode`.
 fn nav_state(mode: FlightMode) -> u8 {
@@ -165,7 +410,6 @@ fn level(severity: Severity) -> u8 {
 /// The samples of every topic at this step, in [`TOPICS`]' order.
 fn samples(ap: &Autopilot, t_us: u64) -> Vec<Vec<u8>> {
     let s = ap.state();
-    let (_, _, yaw) = s.euler();
     let q = s.attitude;
     let out = ap.flight().last_output();
     let [r_sp, p_sp, y_sp] = out.attitude_sp_rad;
@@ -203,6 +447,9 @@ fn samples(ap: &Autopilot, t_us: u64) -> Vec<Vec<u8>> {
     for k in 0..12 {
         motors = motors.f32(s.thrust_n.get(k).map_or(f64::NAN, |t| t / max));
     }
+    let truth = ap.truth();
+    let tq = truth.attitude;
+    let truth_att = Packed::at(t_us).f32s(&[tq.w, tq.i, tq.j, tq.k]);
     let mut att = Packed::at(t_us);
     let mut att_sp = Packed::at(t_us).f32(r_sp).f32(p_sp).f32(y_sp);
     for (a, b) in [(q.w, q_sp.w), (q.i, q_sp.i), (q.j, q_sp.j), (q.k, q_sp.k)] {
@@ -217,20 +464,7 @@ fn samples(ap: &Autopilot, t_us: u64) -> Vec<Vec<u8>> {
             .f32(s.omega_frd.y)
             .f32(s.omega_frd.z)
             .0,
-        Packed::at(t_us)
-            .f32(s.pos_ned.x)
-            .f32(s.pos_ned.y)
-            .f32(s.pos_ned.z)
-            .f32(s.vel_ned.x)
-            .f32(s.vel_ned.y)
-            .f32(s.vel_ned.z)
-            .f32(s.accel_ned.x)
-            .f32(s.accel_ned.y)
-            .f32(s.accel_ned.z)
-            .f32(yaw)
-            .u8(u8::from(ap.has_position()))
-            .u8(1)
-            .0,
+        local_position(t_us, s, ap.has_position()),
         Packed::at(t_us)
             .f32(x_sp)
             .f32(y_sp_ne)
@@ -284,6 +518,8 @@ fn samples(ap: &Autopilot, t_us: u64) -> Vec<Vec<u8>> {
                 PlateMode::Locked => 2,
             })
             .0,
+        truth_att.0,
+        local_position(t_us, truth, true),
     ]
 }
 
@@ -292,15 +528,27 @@ struct OpenLog {
     path: PathBuf,
     enc: Encoder,
     file: LogFile,
+    /// The sensing topics are logged (the vehicle had sensors when the flight began).
+    sensing: bool,
 }
 
 impl OpenLog {
-    fn create(path: PathBuf, enc: Encoder, writer: &LogWriter) -> std::io::Result<OpenLog> {
+    fn create(
+        path: PathBuf,
+        enc: Encoder,
+        writer: &LogWriter,
+        sensing: bool,
+    ) -> std::io::Result<OpenLog> {
         if let Some(dir) = path.parent() {
             std::fs::create_dir_all(dir)?;
         }
         let file = writer.create(&path)?;
-        let mut log = OpenLog { path, enc, file };
+        let mut log = OpenLog {
+            path,
+            enc,
+            file,
+            sensing,
+        };
         log.flush();
         Ok(log)
     }
@@ -388,6 +636,13 @@ impl FlightRecorder {
             for (id, sample) in samples(ap, t_us).into_iter().enumerate() {
                 log.enc.data(id as u16, &sample);
             }
+            if log.sensing
+                && let Some(more) = sensing_samples(ap, t_us)
+            {
+                for (k, sample) in more.into_iter().enumerate() {
+                    log.enc.data((TOPICS.len() + k) as u16, &sample);
+                }
+            }
             self.next_sample_s += 1.0 / RATE_HZ;
             log.flush();
         }
@@ -426,7 +681,9 @@ impl FlightRecorder {
             n += 1;
         }
         let mut enc = Encoder::start(t_us);
-        for (name, fields) in TOPICS {
+        let sensing = ap.flight().sensing().is_some();
+        let sensing_topics = if sensing { SENSING_TOPICS } else { &[] };
+        for (name, fields) in TOPICS.iter().chain(sensing_topics) {
             enc.format(name, fields);
         }
         enc.info("sys_name", "PX4");
@@ -441,10 +698,10 @@ impl FlightRecorder {
                 ParamValue::Real(v) => enc.param_f32(def.name, v as f32),
             }
         }
-        for (id, (name, _)) in TOPICS.iter().enumerate() {
+        for (id, (name, _)) in TOPICS.iter().chain(sensing_topics).enumerate() {
             enc.subscribe(id as u16, name);
         }
-        OpenLog::create(path, enc, &self.writer)
+        OpenLog::create(path, enc, &self.writer, sensing)
     }
 
     /// The logs this recorder completed.

@@ -151,3 +151,64 @@ def test_log_dir_off_writes_no_log(sim, dialect, tmp_path):
     arm_and_takeoff(conn, 3.0)
     land(conn)
     assert not list(state.rglob("*.ulg"))
+
+
+SENSING_TOPICS = (
+    "sensor_combined",
+    "vehicle_gps_position",
+    "sensor_baro",
+    "sensor_mag",
+    "estimator_status",
+    "estimator_innovations",
+    "vehicle_attitude_groundtruth",
+    "vehicle_local_position_groundtruth",
+)
+
+
+@pytest.mark.timeout(150)
+def test_the_log_holds_the_sensors_the_estimator_and_the_truth_beside_the_estimate(
+    sim, dialect, tmp_path
+):
+    logdir = tmp_path / "logs"
+    conn = sim("--speedup", "10", "--log-dir", str(logdir)).connect()
+    arm_and_takeoff(conn, 5.0)
+    land(conn)
+    files = logs_in(logdir)
+    assert len(files) == 1, files
+    ulog = ULog(str(files[0]))
+    names = {d.name for d in ulog.data_list}
+    assert set(SENSING_TOPICS) <= names, sorted(names)
+    data = {t: ulog.get_dataset(t).data for t in SENSING_TOPICS}
+
+    # The IMU at rest and in a hover reads about one g, the gyro little.
+    sc = data["sensor_combined"]
+    accel = np.sqrt(sum(sc[f"accelerometer_m_s2[{i}]"] ** 2 for i in range(3)))
+    assert np.median(accel) == pytest.approx(9.81, abs=1.0)
+    assert np.median(np.abs(sc["gyro_rad[2]"])) < 0.2
+    assert np.all(sc["gyro_integral_dt"] == 4000)  # SIM_IMU_RATE 250 Hz
+    gps = data["vehicle_gps_position"]
+    assert np.all(gps["fix_type"][-10:] == 3)
+    assert np.median(gps["latitude_deg"]) == pytest.approx(47.397742, abs=1e-3)
+    assert np.median(gps["altitude_msl_m"]) == pytest.approx(490.0, abs=10.0)
+    assert 90_000 < np.median(data["sensor_baro"]["pressure"]) < 102_000
+    mag = data["sensor_mag"]
+    strength = np.sqrt(mag["x"] ** 2 + mag["y"] ** 2 + mag["z"] ** 2)
+    assert np.median(strength) == pytest.approx(0.483, abs=0.05)  # SIM_MAG_STR
+    status = data["estimator_status"]
+    # Tilt and yaw aligned, GPS fused (EKF2's control_mode_flags bits 0, 1, 2).
+    assert np.all(status["control_mode_flags"][-10:] & 0b111 == 0b111)
+    assert np.all(status["pos_test_ratio"] < 1.0)
+    assert np.isfinite(data["estimator_innovations"]["gps_hpos[0]"]).all()
+
+    # The truth differs from the estimate by the estimator's error: not zero, and small.
+    est = ulog.get_dataset("vehicle_local_position").data
+    truth = data["vehicle_local_position_groundtruth"]
+    err = np.sqrt(sum((est[a] - truth[a]) ** 2 for a in "xyz"))
+    assert np.max(err) > 1e-4, "the ground truth is the estimate"
+    assert np.sqrt(np.mean(err**2)) < 2.0
+    att = ulog.get_dataset("vehicle_attitude").data
+    att_truth = data["vehicle_attitude_groundtruth"]
+    dot = np.abs(sum(att[f"q[{i}]"] * att_truth[f"q[{i}]"] for i in range(4)))
+    angle_deg = np.degrees(2 * np.arccos(np.clip(dot, 0.0, 1.0)))
+    assert np.max(angle_deg) > 1e-3
+    assert np.median(angle_deg) < 3.0
