@@ -168,6 +168,8 @@ pub struct Status {
     pub pos_vert_accuracy_m: f64,
     /// Predictions through which the accelerometer saturated, since the start.
     pub accel_clipped_count: u32,
+    /// Horizontal velocity accuracy (1σ), m/s.
+    pub vel_horiz_accuracy_m_s: f64,
 }
 
 impl Status {
@@ -757,6 +759,8 @@ impl Estimator {
         self.status.tilt_aligned |= tilt_var < TILT_ALIGNED_VAR;
         self.status.pos_horiz_accuracy_m = (self.p[(POS, POS)] + self.p[(POS + 1, POS + 1)]).sqrt();
         self.status.pos_vert_accuracy_m = self.p[(POS + 2, POS + 2)].sqrt();
+        self.status.vel_horiz_accuracy_m_s =
+            (self.p[(VEL, VEL)] + self.p[(VEL + 1, VEL + 1)]).sqrt();
     }
 
     fn fuse_fake_position(&mut self) {

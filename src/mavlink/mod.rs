@@ -722,6 +722,8 @@ pub(crate) fn test_node(params: ParamSet, links: usize) -> Node {
         params,
         ..NodeConfig::default()
     });
+    // As `svquad run` meets its clients: the estimator settled (arming waits for it).
+    n.settle(60.0);
     for _ in 0..links {
         n.add_link();
     }

@@ -453,9 +453,15 @@ fn the_prearm_health_bit_says_whether_the_vehicle_would_arm() {
         ),
     );
     assert_eq!(acks(&mut n)[0].result, MavResult::MAV_RESULT_ACCEPTED);
-    n.step();
-    n.drain().for_each(drop);
-    assert!(!prearm_healthy(&mut n));
+    // The estimator notices: its position is invalid once it has dead-reckoned for
+    // EKF2_NOAID_TOUT (5 s) without GPS.
+    let mut steps = 0;
+    while prearm_healthy(&mut n) {
+        n.step();
+        n.drain().for_each(drop);
+        steps += 1;
+        assert!(steps < 10_000, "the position stayed valid without GPS");
+    }
     send(&mut n, arm_command());
     assert_eq!(acks(&mut n)[0].result, MavResult::MAV_RESULT_DENIED);
     // GPS back: ready again, and armed it stays healthy.
@@ -467,9 +473,17 @@ fn the_prearm_health_bit_says_whether_the_vehicle_would_arm() {
             (1, 1),
         ),
     );
-    n.step();
-    n.drain().for_each(drop);
-    assert!(prearm_healthy(&mut n));
+    // GPS fusion restarts, and the position counts again after PX4's second of probation.
+    let mut steps = 0;
+    while !prearm_healthy(&mut n) {
+        n.step();
+        n.drain().for_each(drop);
+        steps += 1;
+        assert!(
+            steps < 10_000,
+            "the position did not come back with the GPS"
+        );
+    }
     send(&mut n, arm_command());
     assert!(n.autopilot().armed());
     assert!(prearm_healthy(&mut n));

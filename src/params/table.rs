@@ -177,11 +177,13 @@ declare_params! {
     gf_action "GF_ACTION": i32 = 3, [0, 5], "", "Geofence breach action when flying: 0 none, 1 warning, 2 hold, 3 return, 4 terminate (disarm), 5 land.";
 
     // --- Failure injection and the failure detector (PX4 names and meanings) ---
-    failure_en "SYS_FAILURE_EN": i32 = 0, [0, 1], "", "Allow MAV_CMD_INJECT_FAILURE (motor off, GPS off, plate stuck); 0 denies it.";
+    failure_en "SYS_FAILURE_EN": i32 = 0, [0, 1], "", "Allow MAV_CMD_INJECT_FAILURE (motors, plates, and the gyro, accelerometer, magnetometer, barometer and GPS off or stuck, the GPS also wrong or drifting); 0 denies it.";
     fd_fail_r "FD_FAIL_R": f64 = 60.0, [0.0, 180.0], "deg", "Roll beyond which the failure detector reports an attitude failure (0 = off).";
     fd_fail_p "FD_FAIL_P": f64 = 60.0, [0.0, 180.0], "deg", "Pitch beyond which the failure detector reports an attitude failure (0 = off).";
     act_fail_act "COM_ACT_FAIL_ACT": i32 = 4, [0, 4], "", "Motor failure in flight: 0 warn only, 1 hold, 2 land, 3 return, 4 terminate (a '+' quadrotor cannot fly on three rotors; PX4's default is 0).";
     fd_act_en "FD_ACT_EN": i32 = 1, [0, 1], "", "Attitude failure in flight (not ACRO): 1 terminates the flight (motors off), 0 only reports it.";
+    pos_fs_eph "COM_POS_FS_EPH": f64 = 5.0, [-1.0, 400.0], "m", "Position-loss failsafe: the estimate's horizontal accuracy (1σ) a position mode needs; once valid it fails at 2.5 times this (PX4's hysteresis). Negative = no accuracy check.";
+    vel_fs_evh "COM_VEL_FS_EVH": f64 = 1.0, [0.0, 100.0], "m/s", "Position-loss failsafe: the estimate's horizontal velocity accuracy (1σ) a position mode needs; once valid it fails at 2.5 times this.";
 
     // --- Simulated sensors (PX4 SITL's models and figures; see docs/estimator.md) ---
     sim_imu_rate "SIM_IMU_RATE": i32 = 250, [50, 1000], "Hz", "IMU (gyro and accelerometer) sample rate; PX4 SITL's IMU runs at 250 Hz.";

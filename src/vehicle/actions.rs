@@ -82,7 +82,11 @@ impl Autopilot {
             return self.deny(Refusal::FailureInjectionDisabled);
         }
         let at = self.state().plate_pos_m;
-        match self.failures.inject(unit, kind, [at.x, at.y]) {
+        let sensors = self
+            .flight
+            .sensing_mut()
+            .map(|s| &mut s.sensors as &mut dyn failure::SensorSink);
+        match self.failures.inject(unit, kind, [at.x, at.y], sensors) {
             Ok((severity, text)) => {
                 self.flight.set_failed_motors(self.failures.motor_off);
                 self.say(severity, text);

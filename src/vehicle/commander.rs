@@ -16,6 +16,9 @@ use super::{AutoMode, FlightMode, Moment, Severity};
 use crate::params::ParamSet;
 use nalgebra::Vector3;
 
+mod estimator_check;
+pub use estimator_check::{EstimatorCheck, EstimatorFailure, FusionEvent};
+
 /// Why the vehicle would not arm without force: the pre-arm checks, which SYS_STATUS also
 /// reports (MAV_SYS_STATUS_PREARM_CHECK).
 #[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
@@ -44,6 +47,9 @@ pub enum PrearmFailure {
     /// A position mode without a fix.
     #[error("{} needs a position fix", mode_name(.0))]
     NoPosition(FlightMode),
+    /// The estimator is not ready (not converged): PX4's words for why.
+    #[error("{0}")]
+    Estimator(EstimatorFailure),
 }
 
 /// Why a plate setpoint cannot be applied.
@@ -89,6 +95,10 @@ pub enum Refusal {
     /// Arming refused by a pre-arm check.
     #[error("Arming denied: {0}")]
     Arming(PrearmFailure),
+    /// Arming refused because the estimator has not converged, as PX4's estimator checks
+    /// say it.
+    #[error("Preflight Fail: {0}")]
+    Preflight(EstimatorFailure),
     /// Disarming in the air without force.
     #[error("Disarming denied: vehicle is not landed")]
     DisarmInAir,
@@ -193,8 +203,11 @@ pub enum Refusal {
 pub(super) struct Readiness {
     /// The land detector says the vehicle is on the ground.
     pub landed: bool,
-    /// The GPS gives a fix.
+    /// The vehicle knows its position (the estimate's position is valid; on the truth, the
+    /// GPS works).
     pub has_position: bool,
+    /// Why the estimator is not ready for a position mode, if it is not (none on the truth).
+    pub estimator: Option<EstimatorFailure>,
     /// Sticks have been heard within COM_RC_LOSS_T.
     pub sticks_fresh: bool,
     /// Offboard setpoints have been heard within COM_OF_LOSS_T.
@@ -243,9 +256,11 @@ pub(super) enum ModeChange {
 pub(super) enum Response {
     /// Tell the users, and fly on.
     Tell(Severity, String),
-    /// Tell the users (critical) and enter `mode`, even when already in it: a hold holds
-    /// here, not at an old target.
+    /// Tell the users and enter `mode`, even when already in it: a hold holds here, not at
+    /// an old target.
     Switch {
+        /// How loudly (critical, but for a mode given back).
+        severity: Severity,
         /// What the users are told.
         text: String,
         /// The mode entered.
@@ -287,6 +302,8 @@ pub(super) struct Commander {
     /// The physics has diverged and the users have been told; the vehicle is frozen.
     halted: bool,
     home: Home,
+    /// The estimator checks, from the first look at the estimator on (none on the truth).
+    estimator: Option<EstimatorCheck>,
 }
 
 impl Commander {
@@ -309,7 +326,36 @@ impl Commander {
                 yaw_rad: home_yaw_rad,
                 by_command: false,
             },
+            estimator: None,
         }
+    }
+
+    /// Runs the estimator checks at `now_s` on the estimator's `status` and the latest GPS
+    /// sample. The first look starts them valid when the estimator has converged already (a
+    /// warm start in the air), failed otherwise, as PX4's at boot.
+    pub fn check_estimator(
+        &mut self,
+        now_s: f64,
+        status: &crate::estimator::Status,
+        gps: Option<&crate::sensors::GpsSample>,
+        params: &ParamSet,
+    ) -> Option<FusionEvent> {
+        let check = self.estimator.get_or_insert_with(|| {
+            let mut c = EstimatorCheck::new(now_s);
+            if status.converged() {
+                c = EstimatorCheck::new(now_s - 2.0 * estimator_check::PROBATION_S);
+                c.update(now_s, status, gps, params);
+            }
+            c
+        });
+        let event = check.update(now_s, status, gps, params);
+        // Only a flight hears of GNSS fusion starting and stopping, as in PX4.
+        event.filter(|_| self.armed)
+    }
+
+    /// The estimator checks, when the vehicle flies on an estimate and they have run.
+    pub fn estimator_check(&self) -> Option<&EstimatorCheck> {
+        self.estimator.as_ref()
     }
 
     /// The flight mode.
@@ -367,6 +413,12 @@ impl Commander {
         if r.battery_remaining <= 0.05 {
             return Err(PrearmFailure::BatteryEmpty);
         }
+        // Every mode needs an attitude; the position modes need the position too.
+        if let Some(why) = r.estimator
+            && (why == EstimatorFailure::MissingData || self.mode.needs_position())
+        {
+            return Err(PrearmFailure::Estimator(why));
+        }
         if self.mode.needs_position() && !r.has_position {
             return Err(PrearmFailure::NoPosition(self.mode));
         }
@@ -392,7 +444,10 @@ impl Commander {
             return Err(Refusal::Arming(PrearmFailure::Diverged));
         }
         if !force && let Err(why) = self.prearm_check(r) {
-            return Err(Refusal::Arming(why));
+            return Err(match why {
+                PrearmFailure::Estimator(e) => Refusal::Preflight(e),
+                why => Refusal::Arming(why),
+            });
         }
         self.armed = true;
         self.armed_at = now;
@@ -516,6 +571,11 @@ impl Commander {
                 Some(Response::Tell(Severity::Warning, d.warn_text()))
             }
             (_, Some(m)) => Some(Response::Switch {
+                severity: if d.reason == Reason::PositionRegained {
+                    Severity::Info
+                } else {
+                    Severity::Critical
+                },
                 text: d.switch_text(m),
                 mode: m,
             }),

@@ -35,6 +35,8 @@ pub enum Action {
     AltCtl,
     /// Hand the vehicle to the pilot in STABILIZED.
     Stabilized,
+    /// Go back to the mode a fallback left, now that what it needed is back.
+    Resume(FlightMode),
 }
 
 impl Action {
@@ -47,6 +49,7 @@ impl Action {
             Action::PosCtl => Some(FlightMode::PosCtl),
             Action::AltCtl => Some(FlightMode::AltCtl),
             Action::Stabilized => Some(FlightMode::Stabilized),
+            Action::Resume(m) => Some(m),
             Action::None | Action::Warn | Action::Terminate => None,
         }
     }
@@ -158,8 +161,13 @@ pub enum Reason {
     },
     /// Roll or pitch stayed beyond the failure detector's limits.
     Attitude,
-    /// A mode that needs a position fix lost it.
+    /// A mode that needs a position lost it: the estimate's position or velocity is no
+    /// longer valid (PX4's mode fallback).
     NoPosition,
+    /// The position estimate is valid again after a [`Reason::NoPosition`] fallback.
+    PositionRegained,
+    /// The attitude estimate is invalid (the IMU has stopped): no mode can fly.
+    NoAttitude,
     /// The ground station fell silent.
     DataLink,
     /// The offboard setpoints stopped.
@@ -192,8 +200,11 @@ pub struct Situation {
     pub landed: bool,
     /// The vehicle is landing (AUTO.LAND, or the last leg of a return).
     pub landing: bool,
-    /// The GPS gives a fix.
+    /// The vehicle knows its position: the estimate's position and velocity are valid (on
+    /// the truth, the GPS works).
     pub has_position: bool,
+    /// The attitude estimate is valid (always on the truth).
+    pub attitude_valid: bool,
     /// Sticks have been heard within COM_RC_LOSS_T.
     pub sticks_fresh: bool,
     /// Offboard setpoints have been heard within COM_OF_LOSS_T.
@@ -220,6 +231,9 @@ pub struct Failsafe {
     attitude_tripped: bool,
     /// FD_FAIL_R and FD_FAIL_P, rad (none where the parameter is 0 or less: no limit).
     attitude_limits_rad: [Option<f64>; 2],
+    /// The position-loss fallback in force: the mode the user chose, and the one the
+    /// vehicle fell back to.
+    position_fallback: Option<(FlightMode, FlightMode)>,
 }
 
 impl Failsafe {
@@ -235,6 +249,7 @@ impl Failsafe {
             attitude_lost_s: 0.0,
             attitude_tripped: false,
             attitude_limits_rad: [None; 2],
+            position_fallback: None,
         };
         f.configure(params);
         f
@@ -301,14 +316,21 @@ impl Failsafe {
     ///
     /// 1. battery (a new level: low warns, critical and emergency act);
     /// 2. attitude failure;
-    /// 3. no position fix in a mode that needs one (always AUTO.LAND, descending level);
-    /// 4. data link lost (AUTO and OFFBOARD, not while landing);
-    /// 5. offboard setpoints lost (OFFBOARD);
-    /// 6. manual control lost (the stick modes; always hold);
-    /// 7. geofence breached.
+    /// 3. no attitude estimate (the flight is terminated: no mode can fly without one);
+    /// 4. no valid position in a mode that needs one, PX4's mode fallback: POSCTL with sticks
+    ///    falls back to ALTCTL, anything else descends level (AUTO.LAND, PX4's Descend); once
+    ///    the position is valid again the vehicle goes back to the mode it fell back from, if
+    ///    it is still in the fallback;
+    /// 5. data link lost (AUTO and OFFBOARD, not while landing);
+    /// 6. offboard setpoints lost (OFFBOARD);
+    /// 7. manual control lost (the stick modes; always hold);
+    /// 8. geofence breached.
     ///
     /// None of them acts on a disarmed or landed vehicle.
     pub fn evaluate(&mut self, s: &Situation) -> Option<Decision> {
+        if !s.armed {
+            self.position_fallback = None;
+        }
         if !s.armed || s.landed {
             return None;
         }
@@ -327,8 +349,33 @@ impl Failsafe {
         if std::mem::take(&mut self.attitude_tripped) {
             return decide(Reason::Attitude, self.actions.attitude_failure);
         }
+        if !s.attitude_valid {
+            return decide(Reason::NoAttitude, Action::Terminate);
+        }
         if !s.has_position && s.mode.needs_position() {
-            return decide(Reason::NoPosition, Action::Land);
+            let action = if s.mode == FlightMode::PosCtl && s.sticks_fresh {
+                Action::AltCtl
+            } else {
+                Action::Land
+            };
+            if let Some(fallback) = action.mode() {
+                let intended = self.position_fallback.map_or(s.mode, |(m, _)| m);
+                self.position_fallback = Some((intended, fallback));
+            }
+            return decide(Reason::NoPosition, action);
+        }
+        if s.has_position
+            && let Some((intended, fallback)) = self.position_fallback.take()
+            && s.mode == fallback
+        {
+            // As PX4, an orbit (and a takeoff, whose climb is over) comes back as a hold.
+            let back = match intended {
+                FlightMode::Orbit | FlightMode::Auto(AutoMode::Takeoff) => {
+                    FlightMode::Auto(AutoMode::Loiter)
+                }
+                m => m,
+            };
+            return decide(Reason::PositionRegained, Action::Resume(back));
         }
         let auto_or_offboard = matches!(s.mode, FlightMode::Auto(_) | FlightMode::Offboard);
         // As PX4, a landing carries on without the ground station.
@@ -391,7 +438,14 @@ impl Decision {
                 )
             }
             Reason::Attitude => format!("Failure detector: attitude failure, {name}"),
-            Reason::NoPosition => "Failsafe: no position fix, AUTO.LAND (descending level)".into(),
+            Reason::NoPosition if mode == FlightMode::Auto(AutoMode::Land) => {
+                format!("Failsafe activated: Autopilot disengaged, switching to {name} (descend)")
+            }
+            Reason::NoPosition => {
+                format!("Failsafe activated: Autopilot disengaged, switching to {name}")
+            }
+            Reason::PositionRegained => format!("Position estimate valid again, {name}"),
+            Reason::NoAttitude => format!("Failsafe activated: no attitude estimate, {name}"),
             Reason::DataLink => format!("Failsafe: data link lost, {name}"),
             Reason::Offboard => format!("Failsafe: offboard lost, {name}"),
             Reason::ManualControl => format!("Failsafe: manual control lost, {name}"),
@@ -408,7 +462,9 @@ impl Decision {
             }
             Reason::Attitude => "Failure detector: attitude failure".into(),
             Reason::Geofence => "Geofence breached".into(),
-            Reason::NoPosition => "Failsafe: no position fix".into(),
+            Reason::NoPosition => "Failsafe: no valid position estimate".into(),
+            Reason::PositionRegained => "Position estimate valid again".into(),
+            Reason::NoAttitude => "Failsafe: no attitude estimate".into(),
             Reason::DataLink => "Failsafe: data link lost".into(),
             Reason::Offboard => "Failsafe: offboard lost".into(),
             Reason::ManualControl => "Failsafe: manual control lost".into(),
@@ -426,6 +482,10 @@ impl Decision {
             Reason::Geofence => (
                 "Geofence breached, flight terminated",
                 "Disarmed: flight termination",
+            ),
+            Reason::NoAttitude => (
+                "Failsafe activated: no attitude estimate, flight terminated",
+                "Disarmed: flight terminated",
             ),
             _ => (
                 "Failsafe: motor failure, flight terminated",
@@ -446,6 +506,7 @@ mod tests {
             landed: false,
             landing: false,
             has_position: true,
+            attitude_valid: true,
             sticks_fresh: true,
             offboard_fresh: true,
             data_link_lost: false,
@@ -654,5 +715,58 @@ mod tests {
             acro.watch_attitude(FlightMode::Acro, 1.2, 0.0, dt);
         }
         assert_eq!(acro.evaluate(&flying(FlightMode::Acro)), None);
+    }
+
+    #[test]
+    fn a_lost_position_falls_back_as_px4_and_comes_back_when_it_is_valid_again() {
+        let mut f = Failsafe::new(&params());
+        // POSCTL with sticks: ALTCTL, and back to POSCTL once the position is valid.
+        let mut s = Situation {
+            has_position: false,
+            ..flying(FlightMode::PosCtl)
+        };
+        let d = f.evaluate(&s).unwrap();
+        assert_eq!((d.reason, d.action), (Reason::NoPosition, Action::AltCtl));
+        s.mode = FlightMode::AltCtl;
+        assert_eq!(f.evaluate(&s), None);
+        s.has_position = true;
+        assert_eq!(
+            f.evaluate(&s).map(|d| d.action),
+            Some(Action::Resume(FlightMode::PosCtl))
+        );
+        assert_eq!(f.evaluate(&s), None);
+        // POSCTL without sticks, and a hold, descend level (AUTO.LAND).
+        for mode in [FlightMode::PosCtl, FlightMode::Auto(AutoMode::Loiter)] {
+            let s = Situation {
+                has_position: false,
+                sticks_fresh: false,
+                ..flying(mode)
+            };
+            assert_eq!(f.evaluate(&s).map(|d| d.action), Some(Action::Land));
+        }
+        // A pilot who chose another mode meanwhile keeps it.
+        let regained = Situation {
+            has_position: true,
+            ..flying(FlightMode::Stabilized)
+        };
+        assert_eq!(f.evaluate(&regained), None);
+    }
+
+    #[test]
+    fn without_an_attitude_estimate_the_flight_ends() {
+        let mut f = Failsafe::new(&params());
+        let s = Situation {
+            attitude_valid: false,
+            ..flying(FlightMode::Auto(AutoMode::Loiter))
+        };
+        let d = f.evaluate(&s).unwrap();
+        assert_eq!(
+            (d.reason, d.action),
+            (Reason::NoAttitude, Action::Terminate)
+        );
+        assert_eq!(
+            d.terminate_texts().0,
+            "Failsafe activated: no attitude estimate, flight terminated"
+        );
     }
 }

@@ -283,6 +283,7 @@ impl Autopilot {
         Readiness {
             landed: self.landed(),
             has_position: self.has_position(),
+            estimator: self.estimator_not_ready(),
             sticks_fresh: self.sticks_fresh(),
             offboard_fresh: self.offboard_fresh(),
             battery_remaining: self.battery.remaining(),
@@ -463,6 +464,7 @@ impl Autopilot {
                 landed: self.landed(),
                 landing: self.nav.landing(mode),
                 has_position: self.has_position(),
+                attitude_valid: self.knows_attitude(),
                 sticks_fresh: !(offboard || mode.needs_sticks()) || self.sticks_fresh(),
                 offboard_fresh: !offboard || self.offboard_fresh(),
                 data_link_lost: matches!(mode, FlightMode::Auto(_) | FlightMode::Offboard)
@@ -485,8 +487,12 @@ impl Autopilot {
     fn apply_failsafe(&mut self, d: Decision) {
         match self.commander.respond(d, self.has_position()) {
             Some(Response::Tell(severity, text)) => self.say(severity, text),
-            Some(Response::Switch { text, mode }) => {
-                self.say(Severity::Critical, text);
+            Some(Response::Switch {
+                severity,
+                text,
+                mode,
+            }) => {
+                self.say(severity, text);
                 self.enter_mode(mode);
             }
             Some(Response::Terminate { text, why }) => {
@@ -514,6 +520,7 @@ impl Autopilot {
     /// and geofence, navigation, setpoint, flight loop, battery, progress, land detector.
     pub fn step(&mut self) {
         let dt = self.flight.dt_s();
+        self.check_estimate();
         self.failsafes(dt);
         self.mission_step(dt);
         let sp = self.setpoint();

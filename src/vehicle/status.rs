@@ -109,9 +109,11 @@ impl Autopilot {
         &self.failures
     }
 
-    /// True when the vehicle has a position fix (the GPS works).
+    /// True when the vehicle knows its position: on the estimate, when its position and
+    /// velocity are valid (PX4's COM_POS_FS_EPH and COM_VEL_FS_EVH checks); on the truth,
+    /// when the GPS works.
     pub fn has_position(&self) -> bool {
-        !self.failures.gps_off
+        self.knows_position()
     }
 
     /// The battery.

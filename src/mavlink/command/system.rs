@@ -115,6 +115,10 @@ fn failure_of(p: [f32; 4]) -> Result<Command, String> {
     // svquad.xml's plate unit), read from the enums rather than written again here.
     let whole = |v: f32| (v >= 0.0 && v.fract() == 0.0 && v <= 255.0).then_some(v as u32);
     let unit = match whole(p[0]).and_then(dialect::FailureUnit::from_u32) {
+        Some(dialect::FailureUnit::FAILURE_UNIT_SENSOR_GYRO) => FailureUnit::Gyro,
+        Some(dialect::FailureUnit::FAILURE_UNIT_SENSOR_ACCEL) => FailureUnit::Accel,
+        Some(dialect::FailureUnit::FAILURE_UNIT_SENSOR_MAG) => FailureUnit::Mag,
+        Some(dialect::FailureUnit::FAILURE_UNIT_SENSOR_BARO) => FailureUnit::Baro,
         Some(dialect::FailureUnit::FAILURE_UNIT_SENSOR_GPS) => FailureUnit::Gps,
         Some(dialect::FailureUnit::FAILURE_UNIT_SYSTEM_MOTOR) => FailureUnit::Motor(instance),
         Some(dialect::FailureUnit::FAILURE_UNIT_SVQUAD_PLATE) => FailureUnit::Plate(instance),
@@ -124,6 +128,12 @@ fn failure_of(p: [f32; 4]) -> Result<Command, String> {
         Some(FailureType::FAILURE_TYPE_OK) => FailureKind::Ok,
         Some(FailureType::FAILURE_TYPE_OFF) => FailureKind::Off,
         Some(FailureType::FAILURE_TYPE_STUCK) => FailureKind::Stuck,
+        Some(FailureType::FAILURE_TYPE_GARBAGE) => FailureKind::Garbage,
+        Some(FailureType::FAILURE_TYPE_WRONG) => FailureKind::Wrong,
+        Some(FailureType::FAILURE_TYPE_SLOW) => FailureKind::Slow,
+        Some(FailureType::FAILURE_TYPE_DELAYED) => FailureKind::Delayed,
+        Some(FailureType::FAILURE_TYPE_INTERMITTENT) => FailureKind::Intermittent,
+        Some(FailureType::FAILURE_TYPE_DRIFT) => FailureKind::Drift,
         _ => return Err(format!("Failure injection: type {} is not simulated", p[1])),
     };
     Ok(Command::InjectFailure { unit, kind })

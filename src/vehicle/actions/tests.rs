@@ -238,7 +238,7 @@ fn failure_injection_is_denied_unless_sys_failure_en_allows_it() {
     assert!(ap.failures().none());
     let mut ap = airborne_with_failure_injection(5.0);
     assert_eq!(
-        inject(&mut ap, FailureUnit::Gps, FailureKind::Stuck),
+        inject(&mut ap, FailureUnit::Gps, FailureKind::Garbage),
         Outcome::Unsupported
     );
     assert!(matches!(

@@ -21,6 +21,7 @@ fn ready() -> Readiness {
     Readiness {
         landed: true,
         has_position: true,
+        estimator: None,
         sticks_fresh: true,
         offboard_fresh: true,
         battery_remaining: 1.0,
@@ -297,8 +298,9 @@ fn offboard_needs_a_stream_and_falls_back_when_it_stops() {
 }
 
 #[test]
-fn without_gps_the_vehicle_descends_level_lands_and_refuses_position_modes() {
-    // On the truth: on the estimate a level descent drifts with the tilt error.
+fn on_the_truth_gps_off_descends_level_at_once_lands_and_refuses_position_modes() {
+    // On the truth the vehicle knows its position from the GPS alone, so it loses it at once
+    // (on the estimate it dead-reckons first: see the tests below).
     let mut ap = with_failure_injection(airborne(autopilot_on_truth(), 10.0));
     let start = ap.state().pos_ned;
     assert_eq!(
@@ -430,6 +432,8 @@ fn data_link_loss_triggers_the_configured_action_on_sim_time() {
         ..ParamSet::default()
     };
     let mut ap = Autopilot::new(params, zurich(), 0.0);
+    // Arming waits for the estimator.
+    ap.settle(60.0);
     ap.gcs_heartbeat();
     ap.command(Command::Arm { force: false });
     ap.command(Command::Takeoff {
@@ -539,6 +543,8 @@ fn a_draining_battery_warns_then_returns_then_lands() {
         ..ParamSet::default()
     };
     let mut ap = Autopilot::new(params, zurich(), 0.0);
+    // Arming waits for the estimator.
+    ap.settle(60.0);
     ap.command(Command::Arm { force: false });
     ap.command(Command::Takeoff {
         alt_amsl_m: Some(498.0),
@@ -572,8 +578,9 @@ fn without_gps_a_failsafe_that_asks_for_a_position_mode_lands_instead() {
     // a position both land, and the vehicle never leaves AUTO.LAND once it is there.
     let mut ap = airborne_with_failure_injection(10.0);
     inject(&mut ap, FailureUnit::Gps, FailureKind::Off);
-    run(&mut ap, 0.01);
-    assert_eq!(ap.mode(), FlightMode::Auto(AutoMode::Land));
+    // The estimate dead-reckons for EKF2_NOAID_TOUT before its position is invalid.
+    assert!(run_until(&mut ap, 15.0, |a| a.mode()
+        == FlightMode::Auto(AutoMode::Land)));
     let _ = ap.take_events();
     let params = ParamSet {
         bat_capacity: 30.0,
@@ -587,8 +594,11 @@ fn without_gps_a_failsafe_that_asks_for_a_position_mode_lands_instead() {
         }
     });
     assert_eq!(modes, vec![FlightMode::Auto(AutoMode::Land)], "{texts:?}");
+    // The dead-reckoning before the fallback drained the small pack past critical already.
     assert!(
-        texts.iter().any(|t| t.starts_with("Battery critical")),
+        texts
+            .iter()
+            .any(|t| t.starts_with("Battery critical") || t.starts_with("Battery emergency")),
         "{texts:?}"
     );
     assert!(
@@ -758,7 +768,8 @@ fn a_reboot_brings_a_diverged_vehicle_back_where_it_booted_and_keeps_what_is_sto
             .any(|e| e.text == "Rebooted: disarmed at the boot position")
     );
     assert!(ap.diverged().is_none() && !ap.armed());
-    assert!(ap.failures().none() && ap.has_position() && !ap.in_failsafe());
+    // The estimator starts again cold: no position until it has converged.
+    assert!(ap.failures().none() && !ap.has_position() && !ap.in_failsafe());
     assert_eq!(ap.mode(), FlightMode::PosCtl);
     let s = ap.state();
     assert_eq!(
@@ -775,7 +786,9 @@ fn a_reboot_brings_a_diverged_vehicle_back_where_it_booted_and_keeps_what_is_sto
         (0, Progress::NotStarted)
     );
     assert_eq!(ap.rally().len(), 1);
-    // And it flies again: the mission from its takeoff.
+    // And it flies again, once the estimator has converged: the mission from its takeoff.
+    ap.settle(60.0);
+    assert!(ap.has_position());
     assert_eq!(
         ap.command(Command::StartMission { first: None }),
         Outcome::Accepted
@@ -836,4 +849,177 @@ fn a_diverging_physics_halts_the_vehicle_disarmed_and_says_why() {
             Outcome::Denied(why) if why.to_string().contains("diverged")
         ));
     }
+}
+
+fn texts(ap: &mut Autopilot) -> Vec<String> {
+    ap.take_events().into_iter().map(|e| e.text).collect()
+}
+
+#[test]
+fn gps_off_in_a_hold_dead_reckons_then_descends_and_ok_brings_the_hold_back() {
+    let mut ap = airborne_with_failure_injection(10.0);
+    assert!(ap.has_position());
+    ap.take_events();
+    let t0 = ap.time_s();
+    assert_eq!(
+        inject(&mut ap, FailureUnit::Gps, FailureKind::Off),
+        Outcome::Accepted
+    );
+    // The estimate dead-reckons: still a hold, until EKF2_NOAID_TOUT without aiding.
+    run(&mut ap, 2.0);
+    assert_eq!(ap.mode(), FlightMode::Auto(AutoMode::Loiter));
+    assert!(ap.has_position());
+    assert!(run_until(&mut ap, 15.0, |a| a.mode()
+        == FlightMode::Auto(AutoMode::Land)));
+    let fallback_s = ap.time_s() - t0;
+    // EKF2_NOAID_TOUT (5 s) after the last GPS fusion, within a step or two.
+    assert!((4.5..6.5).contains(&fallback_s), "{fallback_s} s");
+    let said = texts(&mut ap);
+    assert!(
+        said.contains(&"Failure injected: GPS off".to_string()),
+        "{said:?}"
+    );
+    assert!(
+        said.contains(&"GNSS data fusion stopped".to_string()),
+        "{said:?}"
+    );
+    assert!(
+        said.contains(
+            &"Failsafe activated: Autopilot disengaged, switching to AUTO.LAND (descend)"
+                .to_string()
+        ),
+        "{said:?}"
+    );
+    let drift = (ap.state().pos_ned.xy() - ap.truth().pos_ned.xy()).norm();
+    eprintln!("GPS off: fallback after {fallback_s:.2} s, estimate {drift:.2} m off the truth");
+    assert!(
+        drift < 5.0,
+        "the estimate drifted {drift} m in the dead-reckoning"
+    );
+    // Position modes are refused meanwhile.
+    assert!(matches!(
+        ap.command(Command::SetMode(FlightMode::Auto(AutoMode::Loiter))),
+        Outcome::Denied(_)
+    ));
+    // GPS back: fusion restarts, the position is valid a second later and the hold comes back.
+    run(&mut ap, 1.0);
+    inject(&mut ap, FailureUnit::Gps, FailureKind::Ok);
+    assert!(run_until(&mut ap, 5.0, |a| a.mode()
+        == FlightMode::Auto(AutoMode::Loiter)));
+    let said = texts(&mut ap);
+    assert!(
+        said.contains(&"GNSS data fusion started".to_string()),
+        "{said:?}"
+    );
+    assert!(
+        said.iter()
+            .any(|t| t.starts_with("Position estimate valid again")),
+        "{said:?}"
+    );
+    run(&mut ap, 3.0);
+    let err = (ap.state().pos_ned - ap.truth().pos_ned).norm();
+    assert!(err < 1.0, "the estimate converged again to within {err} m");
+    assert!(ap.armed() && !ap.landed());
+}
+
+#[test]
+fn gps_off_in_posctl_with_sticks_falls_back_to_altctl() {
+    let mut ap = airborne_with_failure_injection(10.0);
+    ap.command(Command::SetMode(FlightMode::PosCtl));
+    let heard = |ap: &mut Autopilot| {
+        ap.manual_control(crate::vehicle::Sticks {
+            throttle: 0.5,
+            ..Default::default()
+        })
+    };
+    heard(&mut ap);
+    inject(&mut ap, FailureUnit::Gps, FailureKind::Off);
+    for _ in 0..150 {
+        heard(&mut ap);
+        run(&mut ap, 0.1);
+    }
+    assert_eq!(ap.mode(), FlightMode::AltCtl);
+    assert!(
+        texts(&mut ap)
+            .contains(&"Failsafe activated: Autopilot disengaged, switching to ALTCTL".to_string())
+    );
+}
+
+#[test]
+fn baro_off_the_height_comes_from_gps() {
+    let mut ap = airborne_with_failure_injection(10.0);
+    assert_eq!(
+        inject(&mut ap, FailureUnit::Baro, FailureKind::Off),
+        Outcome::Accepted
+    );
+    run(&mut ap, 20.0);
+    let status = *ap.flight().sensing().unwrap().estimator.status();
+    assert_eq!(status.height_ref, Some(crate::estimator::HeightSource::Gps));
+    assert_eq!(ap.mode(), FlightMode::Auto(AutoMode::Loiter));
+    let alt = -ap.truth().pos_ned.z;
+    assert!((alt - 10.0).abs() < 1.5, "true height {alt} m");
+}
+
+#[test]
+fn mag_off_the_heading_holds_and_its_uncertainty_grows() {
+    let mut ap = airborne_with_failure_injection(10.0);
+    let var0 = ap.flight().sensing().unwrap().estimator.yaw_variance();
+    inject(&mut ap, FailureUnit::Mag, FailureKind::Off);
+    run(&mut ap, 30.0);
+    let sensing = ap.flight().sensing().unwrap();
+    assert!(!sensing.estimator.status().mag_hdg_fused);
+    let var = sensing.estimator.yaw_variance();
+    assert!(var > 2.0 * var0, "yaw variance {var0} -> {var}");
+    let (_, _, yaw_est) = ap.state().euler();
+    let (_, _, yaw_true) = ap.truth().euler();
+    assert!((yaw_est - yaw_true).abs() < 0.1, "{yaw_est} vs {yaw_true}");
+    assert_eq!(ap.mode(), FlightMode::Auto(AutoMode::Loiter));
+}
+
+#[test]
+fn gyro_or_accel_off_leaves_no_attitude_and_the_flight_is_terminated() {
+    for unit in [FailureUnit::Gyro, FailureUnit::Accel] {
+        let mut ap = airborne_with_failure_injection(10.0);
+        ap.take_events();
+        inject(&mut ap, unit, FailureKind::Off);
+        run(&mut ap, 0.9);
+        assert!(ap.armed(), "{unit:?}");
+        assert!(run_until(&mut ap, 0.3, |a| !a.armed()), "{unit:?}");
+        assert!(
+            texts(&mut ap).contains(
+                &"Failsafe activated: no attitude estimate, flight terminated".to_string()
+            ),
+            "{unit:?}"
+        );
+    }
+}
+
+#[test]
+fn arming_is_refused_with_px4s_words_until_the_estimator_has_converged() {
+    // A cold start: asked to arm every half second, the vehicle says why not until it can.
+    let mut ap = Autopilot::new(ParamSet::default(), zurich(), 0.0);
+    let mut refusals: Vec<String> = Vec::new();
+    while ap.command(Command::Arm { force: false }) != Outcome::Accepted {
+        for t in texts(&mut ap) {
+            assert!(t.starts_with("Preflight Fail: "), "{t}");
+            if refusals.last() != Some(&t) {
+                refusals.push(t);
+            }
+        }
+        run(&mut ap, 0.5);
+        assert!(ap.time_s() < 30.0, "{refusals:?}");
+    }
+    // Levelling, then EKF2_REQ_GPS_H (10 s) of good GPS, then PX4's second of probation.
+    assert_eq!(
+        refusals,
+        [
+            "Preflight Fail: ekf2 missing data",
+            "Preflight Fail: Estimator not using GPS"
+        ]
+    );
+    eprintln!(
+        "cold start: armed at {:.1} s after {refusals:?}",
+        ap.time_s()
+    );
+    assert!((10.0..13.0).contains(&ap.time_s()), "{} s", ap.time_s());
 }

@@ -74,6 +74,7 @@ fn rtl_climbs_returns_and_lands_at_home() {
         ..ParamSet::default()
     };
     let mut ap = Autopilot::new(params, zurich(), 0.0);
+    // Arming waits for the estimator.
     ap.settle(60.0);
     ap.command(Command::Arm { force: false });
     ap.command(Command::Takeoff {
