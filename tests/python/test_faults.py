@@ -603,12 +603,12 @@ def test_unsimulated_failures_are_unsupported_and_unknown_instances_denied(
     m = dialect
     conn = sim(*FLIGHT, "--params", str(params_file(tmp_path, SYS_FAILURE_EN=1))).connect()
     cases = [
-        ((UNIT_GPS, STUCK, 0), m.MAV_RESULT_UNSUPPORTED),
+        ((UNIT_GPS, m.FAILURE_TYPE_GARBAGE, 0), m.MAV_RESULT_UNSUPPORTED),
         ((UNIT_PLATE, OFF, 1), m.MAV_RESULT_UNSUPPORTED),
         ((UNIT_MOTOR, STUCK, 1), m.MAV_RESULT_UNSUPPORTED),
-        ((m.FAILURE_UNIT_SENSOR_GYRO, OFF, 0), m.MAV_RESULT_UNSUPPORTED),  # not simulated
-        # FAILURE_UNIT_SENSOR_BARO (3), which svquad once took for the GPS: not simulated.
-        ((m.FAILURE_UNIT_SENSOR_BARO, OFF, 0), m.MAV_RESULT_UNSUPPORTED),
+        # The gyro and the baro fail OFF and STUCK only, as in PX4's SITL.
+        ((m.FAILURE_UNIT_SENSOR_GYRO, m.FAILURE_TYPE_WRONG, 0), m.MAV_RESULT_UNSUPPORTED),
+        ((m.FAILURE_UNIT_SENSOR_BARO, m.FAILURE_TYPE_DRIFT, 0), m.MAV_RESULT_UNSUPPORTED),
         ((42, OFF, 0), m.MAV_RESULT_UNSUPPORTED),  # no such unit at all
         ((UNIT_GPS, m.FAILURE_TYPE_INTERMITTENT, 0), m.MAV_RESULT_UNSUPPORTED),
         ((UNIT_MOTOR, OFF, 9), m.MAV_RESULT_DENIED),  # a quadrotor has motors 1…4
@@ -670,8 +670,15 @@ def test_gps_off_in_a_hover_lands_level_without_position_and_refuses_posctl(
         conn, "ATTITUDE", "ALTITUDE", "GLOBAL_POSITION_INT", "LOCAL_POSITION_NED", "GPS_RAW_INT"
     )
     assert_result(inject(conn, UNIT_GPS, OFF), m.MAV_RESULT_ACCEPTED)
-    wait_text(conn, r"GPS lost", since, timeout=wall(2))
-    wait_text(conn, r"Failsafe: no position fix, AUTO\.LAND", since, timeout=wall(2))
+    wait_text(conn, r"Failure injected: GPS off", since, timeout=wall(2))
+    # The estimate dead-reckons for EKF2_NOAID_TOUT (5 s) before the position-loss fallback.
+    wait_text(
+        conn,
+        # (STATUSTEXT carries 50 characters: the mode comes in the second chunk.)
+        r"Failsafe activated: Autopilot disengaged",
+        since,
+        timeout=wall(10),
+    )
     wait_msg(conn, "GPS_RAW_INT", lambda g: g.fix_type == m.GPS_FIX_TYPE_NO_FIX, timeout=wall(2))
     hb = wait_msg(conn, "HEARTBEAT", lambda h: h.custom_mode == LAND, timeout=wall(3))
     assert hb.system_status == m.MAV_STATE_CRITICAL and is_armed(hb)
@@ -696,7 +703,7 @@ def test_gps_off_in_a_hover_lands_level_without_position_and_refuses_posctl(
     failsafes = [t for t in vehicle_texts(conn) if t.startswith("Failsafe")]
     # (One failsafe, said once; STATUSTEXT carries 50 characters, the rest is a second chunk.)
     assert len(failsafes) == 1, failsafes
-    assert failsafes[0].startswith("Failsafe: no position fix, AUTO.LAND"), failsafes
+    assert failsafes[0].startswith("Failsafe activated: Autopilot disengaged"), failsafes
     no_fix = m.GPS_FIX_TYPE_NO_FIX
     fix_lost_s = min(sim_time_of(g) for g in rec.of("GPS_RAW_INT") if g.fix_type == no_fix)
     positions = [
@@ -707,7 +714,9 @@ def test_gps_off_in_a_hover_lands_level_without_position_and_refuses_posctl(
     assert all(g.fix_type == no_fix for g in rec.of("GPS_RAW_INT") if sim_time_of(g) > fix_lost_s)
     alts = [a.altitude_relative for a in rec.of("ALTITUDE")]
     assert alts[0] > GPS_OFF_ALT_M - 0.5 and alts[-1] < 0.3, alts
-    assert all(b <= a + 0.05 for a, b in zip(alts, alts[1:])), f"not a steady descent: {alts}"
+    # 0.15 m, not 0.05: the altitude is the estimate's, noisy by the baro's noise, and it holds
+    # for the dead-reckoning (EKF2_NOAID_TOUT) before the descent.
+    assert all(b <= a + 0.15 for a, b in zip(alts, alts[1:])), f"not a steady descent: {alts}"
     attitudes = [a for a in rec.of("ATTITUDE") if sim_time_of(a) > fix_lost_s]
     tilt = max(max(abs(a.roll), abs(a.pitch)) for a in attitudes)
     assert math.degrees(tilt) < 3.0, f"tilted {math.degrees(tilt):.1f}° in a level descent"
