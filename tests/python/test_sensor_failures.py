@@ -6,14 +6,28 @@ notices through its estimator, as PX4 does (docs/estimator.md, *Failures*). A co
 converged. Times are simulation time (the telemetry's time_boot_ms).
 """
 
+import asyncio
 import time
 
 import pytest
+from mavsdk.asyncio import ComponentType, Configuration, Mavsdk
+from mavsdk.asyncio.plugins.action import ActionAsync
+from mavsdk.asyncio.plugins.failure import FailureAsync, FailureType, FailureUnit
+from mavsdk.asyncio.plugins.param import ParamAsync
+from mavsdk.asyncio.plugins.telemetry import FlightMode, TelemetryAsync
 from pymavlink.dialects.v20 import common
 
+from client_support import isolate_home
 from conftest import arm_and_takeoff, assert_result, command_long, wait_msg, wait_text
+from flight_support import run, start_vehicle, wait_for
 
 SPEEDUP = 10.0
+
+
+@pytest.fixture(autouse=True)
+def _isolated_home(monkeypatch, tmp_path):
+    """Nothing this suite starts writes to the real home directory."""
+    return isolate_home(monkeypatch, tmp_path)
 INJECT = common.MAV_CMD_INJECT_FAILURE
 OK, OFF = common.FAILURE_TYPE_OK, common.FAILURE_TYPE_OFF
 
@@ -84,3 +98,43 @@ def test_sensor_failure_types_px4_does_not_simulate_are_unsupported(sim, dialect
     )
     for kind in (m.FAILURE_TYPE_WRONG, m.FAILURE_TYPE_DRIFT, OK):
         assert_result(inject(conn, m.FAILURE_UNIT_SENSOR_GPS, kind), m.MAV_RESULT_ACCEPTED)
+
+
+@pytest.mark.timeout(120)
+def test_mavsdk_failure_plugin_gps_off_at_10_m_descends_after_the_dead_reckoning(
+    sim, dialect, tmp_path
+):
+    """The MAVSDK `failure` plugin's GPS OFF at 10 m in a hold: the position-loss fallback
+    (a level descent, reported as LAND) after EKF2_NOAID_TOUT, not at once."""
+    speedup = 6.0
+    vehicle, api_port = start_vehicle(sim, tmp_path, "--speedup", str(speedup))
+    observer = vehicle.connect()
+
+    async def body():
+        mavsdk = Mavsdk(Configuration.create_with_component_type(ComponentType.GROUND_STATION))
+        try:
+            await mavsdk.add_any_connection(f"udpin://127.0.0.1:{api_port}")
+            system = await mavsdk.first_autopilot(timeout_s=5.0)
+            telemetry, action = TelemetryAsync(system), ActionAsync(system)
+            await ParamAsync(system).set_param_int("SYS_FAILURE_EN", 1)
+            await ParamAsync(system).set_param_float("MIS_TAKEOFF_ALT", 10.0)
+            await action.arm()
+            await action.takeoff()
+            await wait_for(
+                telemetry.position, lambda p: p.relative_altitude_m > 9.5, 40, "at 10 m"
+            )
+            await wait_for(telemetry.flight_mode, lambda m: m == FlightMode.HOLD, 10, "HOLD")
+            injected = time.monotonic()
+            await FailureAsync(system).inject(FailureUnit.SENSOR_GPS, FailureType.OFF, 0)
+            # Still holding for a while: the estimate dead-reckons first.
+            await asyncio.sleep(2.0 / speedup)
+            assert await telemetry.flight_mode() == FlightMode.HOLD
+            await wait_for(telemetry.flight_mode, lambda m: m == FlightMode.LAND, 15, "LAND")
+            fallback_s = (time.monotonic() - injected) * speedup
+            print(f"MAVSDK GPS off: LAND about {fallback_s:.1f} s of simulation later")
+            assert fallback_s > 3.0, fallback_s
+        finally:
+            mavsdk.destroy()
+
+    run(body(), 90)
+    wait_text(observer, r"Failsafe activated: Autopilot disengaged", 0)
