@@ -11,7 +11,7 @@
 //! writer thread ([`writer`]), so a step does no file I/O. Reads the vehicle's state and the
 //! controller's setpoint types, and writes the ULog encoding ([`format`]); never MAVLink.
 //!
-//! Depends on: params, control, vehicle.
+//! Depends on: params, model, control, sensors, estimator, vehicle.
 
 pub mod format;
 pub mod writer;

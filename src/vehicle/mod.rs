@@ -23,7 +23,7 @@
 //! plant, parameters); speaks domain types ([`Command`], [`FlightMode`], [`OffboardSetpoint`])
 //! and never MAVLink, which translates to and from them above.
 //!
-//! Depends on: params, model, control, flight, sensors.
+//! Depends on: params, model, control, flight, sensors, estimator.
 
 mod actions;
 mod battery;
@@ -387,48 +387,6 @@ impl Autopilot {
             }
             Err(why) => self.deny(why),
         }
-    }
-
-    /// Starts the vehicle again as a reboot of a real autopilot in SITL would: on the ground
-    /// where it booted, disarmed, in POSCTL, battery full, nothing broken, no failsafe, and the
-    /// physics running again if it had diverged. What a real autopilot keeps in its storage
-    /// is kept: the parameters, the mission (to be flown from its first item), the fence and
-    /// the rally points. The simulation clock runs on. Denied while armed, as PX4 does.
-    fn reboot(&mut self) -> Outcome {
-        if let Err(why) = self.commander.check_reboot() {
-            return self.deny(why);
-        }
-        let yaw = self.commander.home_yaw_rad();
-        let mut fresh = Autopilot::new(self.params.clone(), self.frame.origin, yaw);
-        // The old flight loop carries the clock and the wind's noise sequence on.
-        std::mem::swap(&mut fresh.flight, &mut self.flight);
-        fresh.flight.plant.place(Vector3::zeros(), yaw);
-        // The sensors and the estimator start again too, cold, with the parameters in force.
-        estimation::start(&mut fresh.flight, &fresh.params, fresh.frame.origin);
-        fresh.flight.controller.reset();
-        fresh.flight.controller.reset_plates();
-        fresh.flight.set_failed_motors([false; 4]);
-        fresh.nav.keep_mission_from(&self.nav);
-        fresh.fence = std::mem::take(&mut self.fence);
-        fresh.rally = std::mem::take(&mut self.rally);
-        fresh.events = std::mem::take(&mut self.events);
-        fresh.reboots = self.reboots + 1;
-        fresh.wall_s = self.wall_s;
-        *self = fresh;
-        self.say(Severity::Notice, "Rebooted: disarmed at the boot position");
-        // The simulation's step is the process's, shared by every vehicle it runs and by the
-        // clock that paces them: a new SIM_RATE_HZ waits for svquad itself to start again.
-        let running_hz = (1.0 / self.flight.dt_s()).round();
-        if f64::from(self.params.rate_hz) != running_hz {
-            self.say(
-                Severity::Warning,
-                format!(
-                    "SIM_RATE_HZ {} applies when svquad restarts; the simulation runs on at {running_hz} Hz",
-                    self.params.rate_hz
-                ),
-            );
-        }
-        Outcome::Accepted
     }
 
     /// The physics diverged: disarms, and tells the users once. The plant stays frozen at its

@@ -40,6 +40,9 @@ from pymavlink import mavutil  # noqa: E402
 from pymavlink.generator import mavgen, mavparse  # noqa: E402
 
 REPO = Path(__file__).resolve().parents[2]
+# The arguments that fly a simulator on its sensors and EKF (EKF2_EN 1; the default is 0 for
+# now): for the tests of the sensors, the estimator and what acts on them.
+EKF = ("--params", str(REPO / "tests" / "python" / "ekf.params"))
 DIALECT_NAME = "svquad"
 DIALECT_XML = REPO / "svquad.xml"
 UPSTREAM_DIR = REPO / "dialect" / "mavlink-definitions"

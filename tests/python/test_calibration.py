@@ -21,7 +21,7 @@ from mavsdk.plugins.calibration import CalibrationError, CalibrationResult
 from pymavlink import mavutil
 
 from client_support import isolate_home
-from conftest import assert_result, command_long, vehicle_texts, wait_msg, wait_text
+from conftest import EKF, assert_result, command_long, vehicle_texts, wait_msg, wait_text
 from flight_support import run, start_vehicle
 
 
@@ -69,7 +69,7 @@ async def results_of(generator):
 def test_mavsdk_gyro_and_level_calibrations_succeed_and_set_px4s_parameters(
     sim, dialect, tmp_path
 ):
-    vehicle, api_port = start_vehicle(sim, tmp_path)
+    vehicle, api_port = start_vehicle(sim, tmp_path, *EKF)
     observer = vehicle.connect()
 
     seen = {}
@@ -126,7 +126,7 @@ def test_pymavlink_gyro_calibration_acks_then_reports_progress_and_sends_the_new
     sim, dialect
 ):
     m = mavutil.mavlink
-    conn = sim().connect()
+    conn = sim(*EKF).connect()
     before = len(conn.svquad_statustexts)
     assert_result(command_long(conn, CAL, 1), m.MAV_RESULT_ACCEPTED)
     # PX4's calibrations save their results and announce them: the PARAM_VALUE comes unasked.
@@ -144,7 +144,7 @@ def test_pymavlink_calibration_is_refused_armed_and_while_busy_and_can_be_cancel
     sim, dialect
 ):
     m = mavutil.mavlink
-    conn = sim().connect()
+    conn = sim(*EKF).connect()
     # An accelerometer calibration runs for half a minute: a second request is rejected for
     # now, a cancel (every parameter 0) ends it.
     assert_result(command_long(conn, CAL, 0, 0, 0, 0, 1), m.MAV_RESULT_ACCEPTED)
@@ -164,7 +164,7 @@ def test_pymavlink_calibration_is_refused_armed_and_while_busy_and_can_be_cancel
 @pytest.mark.timeout(90)
 def test_pymavlink_magnetometer_calibration_fails_as_px4_sitl_without_a_rotation(sim, dialect):
     m = mavutil.mavlink
-    conn = sim("--speedup", SLOW_SPEEDUP).connect()
+    conn = sim("--speedup", SLOW_SPEEDUP, *EKF).connect()
     before = len(conn.svquad_statustexts)
     assert_result(command_long(conn, CAL, 0, 1), m.MAV_RESULT_ACCEPTED)
     wait_text(conn, r"^\[cal\] Continue rotation for down 7\.0 s$", since=before, timeout=20)
@@ -175,7 +175,7 @@ def test_pymavlink_magnetometer_calibration_fails_as_px4_sitl_without_a_rotation
 
 def test_calibrations_px4_sitl_does_not_run_are_unsupported(sim, dialect):
     m = mavutil.mavlink
-    conn = sim().connect()
+    conn = sim(*EKF).connect()
     # Barometer (param3), airspeed (param6), ESC (param7).
     for params in ((0, 0, 1), (0, 0, 0, 0, 0, 1), (0, 0, 0, 0, 0, 0, 1)):
         assert_result(command_long(conn, CAL, *params), m.MAV_RESULT_UNSUPPORTED)

@@ -18,7 +18,7 @@ from mavsdk.asyncio.plugins.telemetry import FlightMode, TelemetryAsync
 from pymavlink.dialects.v20 import common
 
 from client_support import isolate_home
-from conftest import arm_and_takeoff, assert_result, command_long, wait_msg, wait_text
+from conftest import EKF, arm_and_takeoff, assert_result, command_long, wait_msg, wait_text
 from flight_support import run, start_vehicle, wait_for
 
 SPEEDUP = 10.0
@@ -39,7 +39,7 @@ def inject(conn, unit, kind):
 @pytest.mark.timeout(120)
 def test_a_cold_start_refuses_to_arm_with_px4s_words_until_the_estimator_converges(sim, dialect):
     m = dialect
-    conn = sim("--cold-start", "--speedup", str(SPEEDUP)).connect()
+    conn = sim("--cold-start", "--speedup", str(SPEEDUP), *EKF).connect()
     refusals = []
     deadline = time.monotonic() + 60.0
     while True:
@@ -63,7 +63,7 @@ def test_a_cold_start_refuses_to_arm_with_px4s_words_until_the_estimator_converg
 def test_baro_off_in_a_hover_flies_on_gps_height_and_ok_mends_it(sim, dialect, tmp_path):
     m = dialect
     params = tmp_path / "f.params"
-    params.write_text("SYS_FAILURE_EN 1\n")
+    params.write_text("SYS_FAILURE_EN 1\nEKF2_EN 1\n")
     conn = sim("--speedup", str(SPEEDUP), "--params", str(params)).connect()
     arm_and_takeoff(conn, 8.0)
     since = len(conn.svquad_statustexts)
@@ -84,7 +84,7 @@ def test_baro_off_in_a_hover_flies_on_gps_height_and_ok_mends_it(sim, dialect, t
 def test_sensor_failure_types_px4_does_not_simulate_are_unsupported(sim, dialect, tmp_path):
     m = dialect
     params = tmp_path / "f.params"
-    params.write_text("SYS_FAILURE_EN 1\n")
+    params.write_text("SYS_FAILURE_EN 1\nEKF2_EN 1\n")
     conn = sim("--speedup", str(SPEEDUP), "--params", str(params)).connect()
     for unit in (
         m.FAILURE_UNIT_SENSOR_GYRO,
@@ -107,7 +107,7 @@ def test_mavsdk_failure_plugin_gps_off_at_10_m_descends_after_the_dead_reckoning
     """The MAVSDK `failure` plugin's GPS OFF at 10 m in a hold: the position-loss fallback
     (a level descent, reported as LAND) after EKF2_NOAID_TOUT, not at once."""
     speedup = 6.0
-    vehicle, api_port = start_vehicle(sim, tmp_path, "--speedup", str(speedup))
+    vehicle, api_port = start_vehicle(sim, tmp_path, "--speedup", str(speedup), *EKF)
     observer = vehicle.connect()
 
     async def body():

@@ -19,6 +19,7 @@ import pytest
 from pymavlink import mavutil
 
 from conftest import (
+    EKF,
     arm_and_takeoff,
     assert_result,
     command_int,
@@ -243,7 +244,7 @@ IMU_PARAMS = (
 def imu_samples(sim, seconds, speedup):
     """The IMU's parameters, and ``seconds`` of HIGHRES_IMU at the IMU's own rate from a
     vehicle at rest."""
-    s = sim("--speedup", str(speedup))
+    s = sim("--speedup", str(speedup), *EKF)
     conn = s.connect()
     quiet_link(conn)
     params = {n: get_param(conn, n) for n in IMU_PARAMS}
@@ -335,7 +336,7 @@ def test_gps_and_baro_noise_match_their_parameters(sim):
     latitude and longitude, 1 cm/s of speed) is taken out of the variances (Sheppard's
     correction, q²/12)."""
     seconds = 600.0
-    s = sim("--speedup", "40")
+    s = sim("--speedup", "40", *EKF)
     conn = s.connect()
     quiet_link(conn)
     p = {n: get_param(conn, n) for n in GPS_BARO_PARAMS}
@@ -443,7 +444,7 @@ def test_in_a_hover_the_estimate_stays_close_to_sim_state(sim):
     < 0.5°, position RMS < 0.5 m, velocity RMS < 0.2 m/s."""
     seconds = 60.0
     rate = 50.0
-    s = sim("--speedup", "10")
+    s = sim("--speedup", "10", *EKF)
     conn = s.connect()
     home = arm_and_takeoff(conn, 10.0)
     turn_full_circle(conn, home, 10.0)

@@ -16,7 +16,7 @@ import pytest
 from pyulog import ULog
 
 from client_support import isolate_home
-from conftest import arm_and_takeoff, assert_result, command_long, land, wait_msg
+from conftest import EKF, arm_and_takeoff, assert_result, command_long, land, wait_msg
 from flight_support import start_vehicle
 from test_mavsdk_grpc import drone_at
 
@@ -170,7 +170,7 @@ def test_the_log_holds_the_sensors_the_estimator_and_the_truth_beside_the_estima
     sim, dialect, tmp_path
 ):
     logdir = tmp_path / "logs"
-    conn = sim("--speedup", "10", "--log-dir", str(logdir)).connect()
+    conn = sim("--speedup", "10", "--log-dir", str(logdir), *EKF).connect()
     arm_and_takeoff(conn, 5.0)
     land(conn)
     files = logs_in(logdir)

@@ -72,7 +72,11 @@ mod tests {
 
     #[test]
     fn a_gyro_calibration_is_accepted_and_sets_the_offsets_the_samples_then_lose() {
-        let mut n = node();
+        let params = crate::params::ParamSet {
+            ekf2_en: 1,
+            ..crate::params::ParamSet::default()
+        };
+        let mut n = crate::mavlink::test_node(params, 1);
         send(
             &mut n,
             command(CAL, [1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0], (1, 1)),

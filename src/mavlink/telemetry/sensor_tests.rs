@@ -27,8 +27,16 @@ const PLANS: PlanStatus = PlanStatus {
 };
 
 /// A vehicle on the ground whose estimator has converged (EKF2_EN = 1, the default).
+/// The default parameters flying on the sensors and the EKF (EKF2_EN 1).
+fn ekf() -> ParamSet {
+    ParamSet {
+        ekf2_en: 1,
+        ..ParamSet::default()
+    }
+}
+
 fn settled() -> Autopilot {
-    let mut ap = Autopilot::new(ParamSet::default(), DEFAULT_HOME, 0.0);
+    let mut ap = Autopilot::new(ekf(), DEFAULT_HOME, 0.0);
     ap.settle(60.0);
     ap
 }
@@ -37,7 +45,7 @@ fn settled() -> Autopilot {
 fn on_truth() -> Autopilot {
     let params = ParamSet {
         ekf2_en: 0,
-        ..ParamSet::default()
+        ..ekf()
     };
     Autopilot::new(params, DEFAULT_HOME, 0.0)
 }
@@ -136,7 +144,7 @@ fn a_converged_estimator_reports_a_full_solution_and_a_cold_one_none() {
     assert_eq!(m.flags, f);
     assert!(m.pos_horiz_accuracy > 0.0 && m.pos_horiz_accuracy < 5.0);
 
-    let cold = Autopilot::new(ParamSet::default(), DEFAULT_HOME, 0.0);
+    let cold = Autopilot::new(ekf(), DEFAULT_HOME, 0.0);
     let st = cold.flight().sensing().expect("sensing").estimator.status();
     assert!(!solution_flags(st).contains(EstimatorStatusFlags::ESTIMATOR_POS_HORIZ_ABS));
 }

@@ -997,7 +997,11 @@ fn gyro_or_accel_off_leaves_no_attitude_and_the_flight_is_terminated() {
 #[test]
 fn arming_is_refused_with_px4s_words_until_the_estimator_has_converged() {
     // A cold start: asked to arm every half second, the vehicle says why not until it can.
-    let mut ap = Autopilot::new(ParamSet::default(), zurich(), 0.0);
+    let params = ParamSet {
+        ekf2_en: 1,
+        ..ParamSet::default()
+    };
+    let mut ap = Autopilot::new(params, zurich(), 0.0);
     let mut refusals: Vec<String> = Vec::new();
     while ap.command(Command::Arm { force: false }) != Outcome::Accepted {
         for t in texts(&mut ap) {
